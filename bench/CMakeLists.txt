@@ -1,0 +1,1 @@
+# Benchmarks are scripts driving the bvhopt CLI; see bench/README.md.

@@ -1,0 +1,17 @@
+# bvhopt_core: C11, libc + libm + pthreads only. No file I/O, printing or JSON.
+add_library(bvhopt_core STATIC
+    src/status.c
+    src/aabb.c
+    src/mesh.c
+    src/bvh.c
+    src/bvh_validate.c
+    src/build.c
+    src/build_select.c
+    src/build_median.c
+    src/build_sweep.c
+    src/build_binned.c
+    src/cost_sah.c
+    src/collapse.c
+)
+target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
+target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)
