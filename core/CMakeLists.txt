@@ -12,6 +12,10 @@ add_library(bvhopt_core STATIC
     src/build_binned.c
     src/cost_sah.c
     src/collapse.c
+    src/optimize.c
+    src/optimize_select.c
+    src/optimize_insert.c
+    src/optimize_trace.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

@@ -54,6 +54,7 @@ static int bo_test_failures;
 #define CHECK_DBL_LE(a, b) CHECK_DBL_OP(a, <=, b)
 #define CHECK_DBL_LT(a, b) CHECK_DBL_OP(a, <, b)
 #define CHECK_DBL_GE(a, b) CHECK_DBL_OP(a, >=, b)
+#define CHECK_DBL_GT(a, b) CHECK_DBL_OP(a, >, b)
 
 /* |a - b| <= tol * max(1, |a|, |b|) */
 #define CHECK_NEAR(a, b, tol)                                                                   \

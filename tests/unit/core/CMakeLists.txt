@@ -1,3 +1,8 @@
 foreach(t aabb mesh build cost degenerate)
     bo_add_test(test_core_${t} SOURCES test_${t}.c LIBS bvhopt_core LABELS unit TIMEOUT 120)
 endforeach()
+
+# White-box: the optimizer test also checks the reinsertion search against an
+# exhaustive one, through core's private header.
+bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS unit TIMEOUT 300)
+target_include_directories(test_core_optimize PRIVATE ${CMAKE_SOURCE_DIR}/core/src)

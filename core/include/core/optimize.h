@@ -1,0 +1,125 @@
+/* Insertion-based BVH optimization (Bittner, Hapala, Havran 2013).
+ *
+ * Repeatedly selects a batch of inefficient inner nodes, takes each out together with
+ * its parent, and reinserts its two children (the larger one first) where a
+ * branch-and-bound search from the root finds the least growth of the tree's summed
+ * inner-node area. A move that would raise the cost is undone, so the cost never
+ * rises. Works on trees with one primitive per leaf (as the builders make them); run
+ * bvh_collapse afterwards.
+ *
+ * The cost the optimizer tracks is the SAH cost of the tree as it stands (one
+ * primitive per leaf), with the configured constants. */
+#ifndef CORE_OPTIMIZE_H
+#define CORE_OPTIMIZE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "core/bvh.h"
+#include "core/cost.h"
+#include "core/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum bvh_select_measure {
+    BVH_SELECT_COMBINED, /* M_sum * M_min * M_area */
+    BVH_SELECT_AREA,     /* SA(N) */
+    BVH_SELECT_RANDOM,   /* uniformly random inner nodes */
+} bvh_select_measure;
+
+typedef enum bvh_stop_reason {
+    BVH_STOP_CONVERGED,    /* no new best cost for converge_batches batches */
+    BVH_STOP_TARGET_COST,  /* cost <= target_cost */
+    BVH_STOP_TIME_LIMIT,   /* time_limit seconds elapsed */
+    BVH_STOP_BATCH_LIMIT,  /* max_batches batches done */
+    BVH_STOP_CANCELLED,    /* the progress callback returned false */
+    BVH_STOP_NOTHING_TO_DO /* the tree has no movable node (fewer than 4 primitives, or
+                              a zero-area root) */
+} bvh_stop_reason;
+
+/* Called after every batch with the elapsed seconds and the current cost; returning
+ * false stops the optimizer (stop reason BVH_STOP_CANCELLED, status BO_OK: the tree is
+ * valid and no worse than the input). */
+typedef bool (*bvh_progress_fn)(void *user, uint32_t batch, double seconds, double cost);
+
+/* A monotonic clock in seconds; lets tests drive the time limit deterministically. */
+typedef double (*bvh_clock_fn)(void *user);
+
+typedef struct bvh_optimize_config {
+    bvh_select_measure select;
+    double batch_fraction;       /* share of the inner nodes per batch, (0, 1]; 0.01 */
+    uint32_t min_batch;          /* at least this many per batch; 8 */
+    uint32_t random_after;       /* switch to random selection after this many batches
+                                    without a new best cost; 0 = never; 5 */
+    uint32_t converge_batches;   /* stop after this many batches without a new best cost
+                                    (counted from the selection switch); 0 = off; 20 */
+    double converge_rel;         /* a "new best" must beat the old by this share; 1e-5 */
+    double target_cost;          /* stop at or below this cost; <= 0 = off */
+    double time_limit;           /* seconds; <= 0 = off */
+    uint32_t max_batches;        /* 0 = off */
+    uint64_t seed;               /* random selection and tie order; 1 */
+    bvh_cost_params cost;        /* C_T, C_I */
+    bvh_progress_fn progress;    /* NULL = none */
+    void *progress_user;
+    bvh_clock_fn clock;          /* NULL = the C11 clock (timespec_get) */
+    void *clock_user;
+    bool validate_each_batch;    /* run bvh_validate after every batch (tests) */
+} bvh_optimize_config;
+
+void bvh_optimize_config_defaults(bvh_optimize_config *cfg);
+
+/* "combined", "area", "random"; parse returns false for an unknown name. */
+const char *bvh_select_measure_name(bvh_select_measure m);
+bool bvh_select_measure_parse(const char *name, bvh_select_measure *out);
+/* "converged", "target_cost", "time_limit", "batch_limit", "cancelled", "nothing_to_do" */
+const char *bvh_stop_reason_name(bvh_stop_reason r);
+
+/* One point of the optimizer's run: the "error against run time" series. */
+typedef struct bvh_trace_point {
+    uint32_t batch;       /* 0 = before the first batch */
+    double seconds;       /* since the optimizer started */
+    double cost;          /* after this batch */
+    double best_cost;     /* lowest so far (equals cost: moves never raise it) */
+    uint32_t nodes_moved; /* moves kept in this batch */
+} bvh_trace_point;
+
+/* A growing list of trace points, owned by the caller. */
+typedef struct bvh_trace bvh_trace;
+
+bo_status bvh_trace_create(bvh_trace **out, bo_error *err);
+void bvh_trace_destroy(bvh_trace *trace);
+uint32_t bvh_trace_count(const bvh_trace *trace);
+/* Borrowed array of bvh_trace_count points; valid until the trace changes. */
+const bvh_trace_point *bvh_trace_points(const bvh_trace *trace);
+/* Appends a point (used by the optimizer; exposed for tests and tools). */
+bo_status bvh_trace_append(bvh_trace *trace, const bvh_trace_point *p, bo_error *err);
+/* Picks at most max_points of the trace's points into out (capacity max_points):
+ * the first and the last, and the points where the cost changed most in between, in
+ * order. Returns the number written. max_points >= 2. */
+uint32_t bvh_trace_decimate(const bvh_trace *trace, uint32_t max_points, bvh_trace_point *out);
+
+typedef struct bvh_optimize_result {
+    double cost_before;
+    double cost_after;
+    uint32_t batches;
+    double seconds;
+    bvh_stop_reason stop_reason;
+    uint64_t moves_tried;
+    uint64_t moves_kept;
+    bool switched_to_random; /* random_after took effect */
+    uint32_t switch_batch;   /* the batch after which it did */
+} bvh_optimize_result;
+
+/* Optimizes tree in place. cfg NULL means defaults; result and trace may be NULL.
+ * Fails with BO_ERR_INVALID_ARG for a tree with multi-primitive leaves or a bad
+ * config; with BO_ERR_INTERNAL if validate_each_batch finds a broken tree. */
+bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg,
+                       bvh_optimize_result *result, bvh_trace *trace, bo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

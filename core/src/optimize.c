@@ -1,0 +1,276 @@
+/* bvh_optimize: the batch loop of the insertion optimizer and its stop rules. */
+#include "optimize_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* The incremental area sum is re-summed from scratch this often, so rounding in the
+ * running sum cannot drift into the stop decisions. */
+#define RESYNC_BATCHES 16u
+/* The time limit is also checked inside a batch, every this many moves. */
+#define TIME_CHECK_MOVES 64u
+
+void bvh_optimize_config_defaults(bvh_optimize_config *cfg) {
+    memset(cfg, 0, sizeof *cfg);
+    cfg->select = BVH_SELECT_COMBINED;
+    cfg->batch_fraction = 0.01;
+    cfg->min_batch = 8;
+    cfg->random_after = 5;
+    cfg->converge_batches = 20;
+    cfg->converge_rel = 1e-5;
+    cfg->target_cost = 0.0;
+    cfg->time_limit = 0.0;
+    cfg->max_batches = 0;
+    cfg->seed = 1;
+    bvh_cost_params_defaults(&cfg->cost);
+}
+
+static const char *const measure_names[] = {"combined", "area", "random"};
+
+const char *bvh_select_measure_name(bvh_select_measure m) {
+    return (unsigned)m <= BVH_SELECT_RANDOM ? measure_names[m] : "unknown";
+}
+
+bool bvh_select_measure_parse(const char *name, bvh_select_measure *out) {
+    for (unsigned i = 0; i <= BVH_SELECT_RANDOM; ++i) {
+        if (name && strcmp(name, measure_names[i]) == 0) {
+            *out = (bvh_select_measure)i;
+            return true;
+        }
+    }
+    return false;
+}
+
+static const char *const stop_names[] = {"converged",   "target_cost", "time_limit",
+                                         "batch_limit", "cancelled",   "nothing_to_do"};
+
+const char *bvh_stop_reason_name(bvh_stop_reason r) {
+    return (unsigned)r <= BVH_STOP_NOTHING_TO_DO ? stop_names[r] : "unknown";
+}
+
+static double default_clock(void *user) {
+    (void)user;
+    struct timespec ts;
+    if (timespec_get(&ts, TIME_UTC) != TIME_UTC) {
+        return 0.0;
+    }
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+typedef struct opt_state {
+    bvh_tree *tree;
+    const bvh_optimize_config *cfg;
+    bvh__mover mover;
+    bvh__selector sel;
+    uint32_t *batch;
+    double leaf_area_sum, root_area, inner_sum;
+    double t0;
+} opt_state;
+
+static double cost_of(const opt_state *s) {
+    return (s->cfg->cost.ct * s->inner_sum + s->cfg->cost.ci * s->leaf_area_sum) /
+           s->root_area;
+}
+
+static double elapsed(const opt_state *s) {
+    return s->cfg->clock(s->cfg->clock_user) - s->t0;
+}
+
+static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *cfg,
+                              bo_error *err) {
+    if (!(cfg->batch_fraction > 0.0 && cfg->batch_fraction <= 1.0)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "batch fraction %g is outside (0, 1]",
+                            cfg->batch_fraction);
+    }
+    if (!(cfg->cost.ct > 0.0) || !(cfg->cost.ci > 0.0) || !isfinite(cfg->cost.ct) ||
+        !isfinite(cfg->cost.ci)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "cost constants must be positive");
+    }
+    if ((unsigned)cfg->select > BVH_SELECT_RANDOM) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown selection measure %d",
+                            (int)cfg->select);
+    }
+    if (isnan(cfg->time_limit) || isnan(cfg->target_cost) || !(cfg->converge_rel >= 0.0)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "NaN limit in the optimizer config");
+    }
+    for (uint32_t i = 0; i < tree->n_nodes; ++i) {
+        if (tree->nodes[i].n_prims > 1) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG,
+                                "the optimizer needs one primitive per leaf; node %u holds %u "
+                                "(optimize before collapsing)",
+                                i, tree->nodes[i].n_prims);
+        }
+    }
+    return BO_OK;
+}
+
+static bo_status record(bvh_trace *trace, uint32_t batch, double seconds, double cost,
+                        double best, uint32_t moved, bo_error *err) {
+    if (!trace) {
+        return BO_OK;
+    }
+    bvh_trace_point p = {batch, seconds, cost, best, moved};
+    return bvh_trace_append(trace, &p, err);
+}
+
+bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
+                       bvh_optimize_result *result, bvh_trace *trace, bo_error *err) {
+    bvh_optimize_config cfg;
+    if (cfg_in) {
+        cfg = *cfg_in;
+    } else {
+        bvh_optimize_config_defaults(&cfg);
+    }
+    if (!cfg.clock) {
+        cfg.clock = default_clock;
+    }
+    bvh_optimize_result res_local;
+    bvh_optimize_result *res = result ? result : &res_local;
+    memset(res, 0, sizeof *res);
+    bo_status st = check_config(tree, &cfg, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    opt_state s;
+    memset(&s, 0, sizeof s);
+    s.tree = tree;
+    s.cfg = &cfg;
+    s.t0 = cfg.clock(cfg.clock_user);
+    const uint32_t nn = tree->n_nodes;
+    s.mover.heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)nn + 1));
+    s.mover.heap.cap = nn + 1;
+    s.sel.measure = malloc(sizeof(double) * ((size_t)nn + 1));
+    s.sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    s.sel.cap = nn + 1;
+    s.batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    if (!s.mover.heap.items || !s.sel.measure || !s.sel.cand || !s.batch) {
+        st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
+                          "nodes", nn);
+        goto done;
+    }
+    for (uint32_t i = 0; i < nn; ++i) {
+        if (bvh__is_leaf(&tree->nodes[i])) {
+            s.leaf_area_sum += bvh__node_area(&tree->nodes[i]);
+        }
+    }
+    s.inner_sum = bvh__inner_area_sum(tree);
+    s.root_area = bvh__node_area(&tree->nodes[tree->root]);
+    const uint32_t n_inner = (nn - 1) / 2;
+    if (!(s.root_area > 0.0) || tree->n_prims < 4) {
+        res->cost_before = res->cost_after = bvh_cost_sah(tree, &cfg.cost);
+        res->stop_reason = BVH_STOP_NOTHING_TO_DO;
+        st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0, err);
+        goto done;
+    }
+    double cost = cost_of(&s);
+    double best = cost;           /* lowest cost seen */
+    double best_for_stall = cost; /* last cost that counted as a new best */
+    res->cost_before = cost;
+    st = record(trace, 0, 0.0, cost, cost, 0, err);
+    if (st != BO_OK) {
+        goto done;
+    }
+    double k_real = ceil(cfg.batch_fraction * (double)n_inner);
+    uint32_t k = k_real > (double)UINT32_MAX ? UINT32_MAX : (uint32_t)k_real;
+    if (k < cfg.min_batch) {
+        k = cfg.min_batch;
+    }
+    bvh_select_measure mode = cfg.select;
+    uint64_t rng = cfg.seed;
+    uint32_t since_best = 0;
+    uint32_t batch = 0;
+    bool stopped = false;
+    while (!stopped) {
+        if (cfg.target_cost > 0.0 && cost <= cfg.target_cost) {
+            res->stop_reason = BVH_STOP_TARGET_COST;
+            break;
+        }
+        if (cfg.max_batches && batch >= cfg.max_batches) {
+            res->stop_reason = BVH_STOP_BATCH_LIMIT;
+            break;
+        }
+        if (cfg.time_limit > 0.0 && elapsed(&s) >= cfg.time_limit) {
+            res->stop_reason = BVH_STOP_TIME_LIMIT;
+            break;
+        }
+        uint32_t n_sel = bvh__select_batch(tree, &s.sel, mode, k, &rng, s.batch);
+        if (n_sel == 0) {
+            res->stop_reason = BVH_STOP_NOTHING_TO_DO;
+            break;
+        }
+        uint32_t moved = 0;
+        for (uint32_t i = 0; i < n_sel; ++i) {
+            if (cfg.time_limit > 0.0 && i % TIME_CHECK_MOVES == TIME_CHECK_MOVES - 1 &&
+                elapsed(&s) >= cfg.time_limit) {
+                res->stop_reason = BVH_STOP_TIME_LIMIT;
+                stopped = true;
+                break;
+            }
+            bool applied, kept;
+            double d = bvh__move_node(tree, &s.mover, s.batch[i], &applied, &kept);
+            res->moves_tried += applied;
+            if (kept) {
+                s.inner_sum += d;
+                ++moved;
+            }
+        }
+        res->moves_kept += moved;
+        ++batch;
+        if (batch % RESYNC_BATCHES == 0) {
+            s.inner_sum = bvh__inner_area_sum(tree);
+        }
+        if (cfg.validate_each_batch) {
+            st = bvh_validate(tree, err);
+            double exact = bvh__inner_area_sum(tree);
+            if (st == BO_OK && !(fabs(exact - s.inner_sum) <= 1e-9 * exact)) {
+                st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs "
+                                  "from the recomputed %.17g after batch %u",
+                                  s.inner_sum, exact, batch);
+            }
+            if (st != BO_OK) {
+                goto done;
+            }
+        }
+        cost = cost_of(&s);
+        if (cost < best) {
+            best = cost;
+        }
+        double seconds = elapsed(&s);
+        st = record(trace, batch, seconds, cost, best, moved, err);
+        if (st != BO_OK) {
+            goto done;
+        }
+        if (cost < best_for_stall * (1.0 - cfg.converge_rel)) {
+            best_for_stall = cost;
+            since_best = 0;
+        } else {
+            ++since_best;
+        }
+        if (cfg.random_after && mode != BVH_SELECT_RANDOM && since_best >= cfg.random_after) {
+            /* The measure has reached its fixed point; random picks find what it
+             * cannot. The stall count restarts so convergence is judged afresh. */
+            mode = BVH_SELECT_RANDOM;
+            since_best = 0;
+            res->switched_to_random = true;
+            res->switch_batch = batch;
+        } else if (cfg.converge_batches && since_best >= cfg.converge_batches) {
+            res->stop_reason = BVH_STOP_CONVERGED;
+            stopped = true;
+        }
+        if (cfg.progress && !cfg.progress(cfg.progress_user, batch, seconds, cost)) {
+            res->stop_reason = BVH_STOP_CANCELLED;
+            stopped = true;
+        }
+    }
+    res->batches = batch;
+    res->cost_after = bvh_cost_sah(tree, &cfg.cost);
+done:
+    res->seconds = elapsed(&s);
+    free(s.batch);
+    free(s.sel.cand);
+    free(s.sel.measure);
+    free(s.mover.heap.items);
+    return st;
+}

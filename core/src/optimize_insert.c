@@ -1,0 +1,202 @@
+/* The remove-and-reinsert move of the insertion optimizer, and its branch-and-bound
+ * search for the best insertion point. */
+#include "optimize_internal.h"
+
+#include <math.h>
+
+static void heap_push(bvh__search_heap *h, double induced, uint32_t node) {
+    uint32_t i = h->n++;
+    while (i > 0) {
+        uint32_t parent = (i - 1) / 2;
+        if (h->items[parent].induced <= induced) {
+            break;
+        }
+        h->items[i] = h->items[parent];
+        i = parent;
+    }
+    h->items[i].induced = induced;
+    h->items[i].node = node;
+}
+
+static bvh__heap_entry heap_pop(bvh__search_heap *h) {
+    bvh__heap_entry top = h->items[0];
+    bvh__heap_entry last = h->items[--h->n];
+    uint32_t i = 0;
+    for (;;) {
+        uint32_t c = 2 * i + 1;
+        if (c >= h->n) {
+            break;
+        }
+        if (c + 1 < h->n && h->items[c + 1].induced < h->items[c].induced) {
+            ++c;
+        }
+        if (last.induced <= h->items[c].induced) {
+            break;
+        }
+        h->items[i] = h->items[c];
+        i = c;
+    }
+    if (h->n) {
+        h->items[i] = last;
+    }
+    return top;
+}
+
+uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
+                             double *cost) {
+    const double area_x = aabb_area(x);
+    double best = INFINITY;
+    uint32_t best_node = tree->root;
+    heap->n = 0;
+    heap_push(heap, 0.0, tree->root);
+    while (heap->n) {
+        bvh__heap_entry e = heap_pop(heap);
+        /* SA(x) bounds the direct cost at any node from below, and the induced cost
+         * only grows downwards: nothing left in the queue can win. */
+        if (e.induced + area_x >= best) {
+            break;
+        }
+        const bvh_node *y = &tree->nodes[e.node];
+        double total = e.induced + aabb_union_area(&y->box, x);
+        if (total < best) {
+            best = total;
+            best_node = e.node;
+        }
+        if (!bvh__is_leaf(y)) {
+            double child_induced = total - bvh__node_area(y);
+            if (child_induced + area_x < best) {
+                heap_push(heap, child_induced, y->child[0]);
+                heap_push(heap, child_induced, y->child[1]);
+            }
+        }
+    }
+    *cost = best;
+    return best_node;
+}
+
+static void save_links(bvh__mover *mv, const bvh_tree *tree, uint32_t id) {
+    if (id == BVH_NONE || mv->n_undo >= BVH__UNDO_MAX) {
+        return;
+    }
+    const bvh_node *n = &tree->nodes[id];
+    mv->undo[mv->n_undo++] = (bvh__link_save){id, n->parent, n->child[0], n->child[1]};
+}
+
+/* Recomputes boxes from `start` upwards while they change; returns the summed change
+ * of their areas. */
+static double refit_up(bvh_tree *tree, uint32_t start) {
+    double delta = 0.0;
+    for (uint32_t i = start; i != BVH_NONE; i = tree->nodes[i].parent) {
+        bvh_node *n = &tree->nodes[i];
+        aabb b = aabb_union(tree->nodes[n->child[0]].box, tree->nodes[n->child[1]].box);
+        if (aabb_equal(&b, &n->box)) {
+            break;
+        }
+        delta += aabb_area(&b) - aabb_area(&n->box);
+        n->box = b;
+    }
+    return delta;
+}
+
+static void replace_child(bvh_tree *tree, uint32_t parent, uint32_t old_child,
+                          uint32_t new_child) {
+    if (parent == BVH_NONE) {
+        tree->root = new_child;
+    } else {
+        bvh_node *p = &tree->nodes[parent];
+        p->child[p->child[0] == old_child ? 0 : 1] = new_child;
+    }
+    tree->nodes[new_child].parent = parent;
+}
+
+/* Puts subtree x under the free node f, next to the best node; returns the area
+ * change. */
+static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_t f) {
+    double growth;
+    uint32_t y = bvh__find_insertion(tree, &tree->nodes[x].box, &mv->heap, &growth);
+    uint32_t yp = tree->nodes[y].parent;
+    save_links(mv, tree, y);
+    save_links(mv, tree, yp);
+    save_links(mv, tree, f);
+    save_links(mv, tree, x);
+    replace_child(tree, yp, y, f);
+    bvh_node *fn = &tree->nodes[f];
+    fn->n_prims = 0;
+    fn->child[0] = y;
+    fn->child[1] = x;
+    tree->nodes[y].parent = f;
+    tree->nodes[x].parent = f;
+    fn->box = aabb_union(tree->nodes[y].box, tree->nodes[x].box);
+    return aabb_area(&fn->box) + refit_up(tree, yp);
+}
+
+static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
+    for (uint32_t k = mv->n_undo; k-- > 0;) {
+        const bvh__link_save *s = &mv->undo[k];
+        bvh_node *n = &tree->nodes[s->node];
+        n->parent = s->parent;
+        n->child[0] = s->child0;
+        n->child[1] = s->child1;
+    }
+    tree->root = old_root;
+    /* Every box that changed lies on the root path of a logged node (see the move), so
+     * refitting those paths completely restores them. */
+    for (uint32_t k = 0; k < mv->n_undo; ++k) {
+        bvh__refit_path(tree, mv->undo[k].node);
+    }
+}
+
+double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
+                      bool *kept) {
+    *applied = false;
+    *kept = false;
+    bvh_node *n = &tree->nodes[n_idx];
+    if (bvh__is_leaf(n) || n->parent == BVH_NONE) {
+        return 0.0;
+    }
+    uint32_t p = n->parent;
+    uint32_t g = tree->nodes[p].parent;
+    if (g == BVH_NONE) {
+        return 0.0;
+    }
+    const uint32_t old_root = tree->root;
+    bvh_node *pn = &tree->nodes[p];
+    uint32_t s = pn->child[0] == n_idx ? pn->child[1] : pn->child[0];
+    uint32_t l = n->child[0], r = n->child[1];
+    mv->n_undo = 0;
+    save_links(mv, tree, n_idx);
+    save_links(mv, tree, p);
+    save_links(mv, tree, g);
+    save_links(mv, tree, s);
+    save_links(mv, tree, l);
+    save_links(mv, tree, r);
+    /* Remove: the sibling takes the parent's place; n and p become free. */
+    double delta = -(bvh__node_area(n) + bvh__node_area(pn));
+    replace_child(tree, g, p, s);
+    delta += refit_up(tree, g);
+    /* Reinsert the larger child first, each under one of the free nodes. */
+    uint32_t x1 = l, x2 = r;
+    if (bvh__node_area(&tree->nodes[r]) > bvh__node_area(&tree->nodes[l])) {
+        x1 = r;
+        x2 = l;
+    }
+    delta += insert_subtree(tree, mv, x1, p);
+    delta += insert_subtree(tree, mv, x2, n_idx);
+    *applied = true;
+    if (delta > 0.0) {
+        undo_move(tree, mv, old_root);
+        return 0.0;
+    }
+    *kept = true;
+    return delta;
+}
+
+double bvh__inner_area_sum(const bvh_tree *tree) {
+    double s = 0.0;
+    for (uint32_t i = 0; i < tree->n_nodes; ++i) {
+        if (!bvh__is_leaf(&tree->nodes[i])) {
+            s += bvh__node_area(&tree->nodes[i]);
+        }
+    }
+    return s;
+}

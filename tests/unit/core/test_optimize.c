@@ -1,0 +1,586 @@
+/* The insertion optimizer: invariants after every batch, each stop rule, determinism,
+ * exactness of the reinsertion search, degenerate scenes, and ray queries. */
+#include "check.h"
+#include "core/build.h"
+#include "core/collapse.h"
+#include "core/cost.h"
+#include "core/optimize.h"
+#include "optimize_internal.h"
+#include "soup.h"
+
+static bvh_tree *build(const mesh *m, bvh_builder b) {
+    bvh_build_config cfg;
+    bvh_build_config_defaults(&cfg);
+    cfg.builder = b;
+    bvh_tree *t = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_build_mesh(m, &cfg, &t, &err), &err);
+    return t;
+}
+
+static bvh_optimize_config test_config(void) {
+    bvh_optimize_config c;
+    bvh_optimize_config_defaults(&c);
+    c.validate_each_batch = true;
+    return c;
+}
+
+static void test_validates_every_batch_all_measures(void) {
+    for (int sel = 0; sel < 3; ++sel) {
+        for (int b = 0; b < 3; ++b) {
+            mesh *m = soup_random(3000, 100 + (uint64_t)(sel * 3 + b), 50.0, 3.0);
+            bvh_tree *t = build(m, (bvh_builder)b);
+            double before = bvh_cost_sah(t, NULL);
+            bvh_optimize_config c = test_config();
+            c.select = (bvh_select_measure)sel;
+            c.max_batches = 40;
+            bvh_optimize_result r;
+            bo_error err;
+            bo_error_clear(&err);
+            CHECK_OK(bvh_optimize(t, &c, &r, NULL, &err), &err);
+            CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+            double after = bvh_cost_sah(t, NULL);
+            CHECK_DBL_EQ(r.cost_after, after);
+            CHECK_NEAR(r.cost_before, before, 1e-12);
+            CHECK_DBL_LE(after, before);
+            CHECK_GT(r.moves_kept, 0);
+            /* A median tree of a random soup has something to gain (about 3.5% in 40
+             * batches here). */
+            if (b == BVH_BUILDER_MEDIAN) {
+                CHECK_DBL_LT(after, 0.99 * before);
+            }
+            bvh_destroy(t);
+            mesh_destroy(m);
+        }
+    }
+}
+
+static void test_stop_batch_limit(void) {
+    mesh *m = soup_random(2000, 1, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_optimize_config c = test_config();
+    c.max_batches = 7;
+    c.converge_batches = 0;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_BATCH_LIMIT);
+    CHECK_EQ(r.batches, 7);
+    CHECK_EQ(bvh_trace_count(tr), 8); /* batch 0 plus one point per batch */
+    const bvh_trace_point *p = bvh_trace_points(tr);
+    for (uint32_t i = 1; i < bvh_trace_count(tr); ++i) {
+        CHECK_EQ(p[i].batch, i);
+        CHECK_DBL_LE(p[i].cost, p[i - 1].cost); /* worsening moves are undone */
+        CHECK_DBL_EQ(p[i].best_cost, p[i].cost);
+        CHECK_DBL_GE(p[i].seconds, p[i - 1].seconds);
+    }
+    CHECK_NEAR(p[bvh_trace_count(tr) - 1].cost, r.cost_after, 1e-9);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+static void test_stop_target_cost(void) {
+    mesh *m = soup_random(2000, 2, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    double before = bvh_cost_sah(t, NULL);
+    bvh_optimize_config c = test_config();
+    c.target_cost = 0.97 * before;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_TARGET_COST);
+    CHECK_DBL_LE(r.cost_after, c.target_cost * (1 + 1e-9));
+    /* It stopped as soon as the target was met: the point before was above it. */
+    uint32_t n = bvh_trace_count(tr);
+    CHECK_GE(n, 2);
+    CHECK_DBL_GT(bvh_trace_points(tr)[n - 2].cost, c.target_cost);
+    /* A target already met means no batch at all. */
+    bvh_optimize_config c2 = test_config();
+    c2.target_cost = 2.0 * before;
+    CHECK_OK(bvh_optimize(t, &c2, &r, NULL, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_TARGET_COST);
+    CHECK_EQ(r.batches, 0);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+/* A clock that advances a fixed step on every reading. */
+static double step_clock(void *user) {
+    double *t = user;
+    *t += 0.001;
+    return *t;
+}
+
+static void test_stop_time_limit(void) {
+    mesh *m = soup_random(5000, 3, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_optimize_config c = test_config();
+    c.validate_each_batch = false;
+    c.converge_batches = 0;
+    double now = 0.0;
+    c.clock = step_clock;
+    c.clock_user = &now;
+    c.time_limit = 0.05;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_TIME_LIMIT);
+    /* Checked before every batch and every 64 moves: at most a few readings late. */
+    CHECK_DBL_LE(r.seconds, c.time_limit + 0.005);
+    CHECK_DBL_GE(r.seconds, c.time_limit);
+    CHECK_GT(r.batches, 0);
+    CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+static void test_stop_converged_and_switch(void) {
+    mesh *m = soup_random(1500, 4, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_optimize_config c = test_config();
+    c.random_after = 0;
+    c.converge_batches = 3;
+    c.select = BVH_SELECT_AREA;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_CONVERGED);
+    CHECK(!r.switched_to_random);
+    const bvh_trace_point *p = bvh_trace_points(tr);
+    uint32_t n = bvh_trace_count(tr);
+    CHECK_GE(n, 4);
+    /* The last three batches brought no relative gain above converge_rel. */
+    CHECK_DBL_GE(p[n - 1].cost, p[n - 4].cost * (1.0 - c.converge_rel));
+    bvh_trace_destroy(tr);
+
+    /* With random_after, the switch comes first and convergence is judged afresh. */
+    bvh_optimize_config c2 = test_config();
+    c2.select = BVH_SELECT_AREA;
+    c2.random_after = 2;
+    c2.converge_batches = 3;
+    CHECK_OK(bvh_optimize(t, &c2, &r, NULL, &err), &err);
+    CHECK(r.switched_to_random);
+    CHECK_EQ(r.stop_reason, BVH_STOP_CONVERGED);
+    CHECK_GE(r.batches, r.switch_batch + 3);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+typedef struct cancel_state {
+    uint32_t calls, stop_at;
+    double last_cost;
+} cancel_state;
+
+static bool cancel_cb(void *user, uint32_t batch, double seconds, double cost) {
+    cancel_state *s = user;
+    ++s->calls;
+    s->last_cost = cost;
+    (void)seconds;
+    return batch < s->stop_at;
+}
+
+static void test_cancel_by_callback(void) {
+    mesh *m = soup_random(2000, 5, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_optimize_config c = test_config();
+    cancel_state cs = {0, 4, 0.0};
+    c.progress = cancel_cb;
+    c.progress_user = &cs;
+    bvh_optimize_result r;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_optimize(t, &c, &r, NULL, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_CANCELLED);
+    CHECK_EQ(r.batches, 4);
+    CHECK_EQ(cs.calls, 4);
+    CHECK_NEAR(cs.last_cost, r.cost_after, 1e-9);
+    CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+static void test_seeded_runs_identical(void) {
+    mesh *m = soup_random(2500, 6, 50.0, 3.0);
+    for (int sel = 0; sel < 3; ++sel) {
+        bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+        bvh_optimize_config c = test_config();
+        c.select = (bvh_select_measure)sel;
+        c.max_batches = 30;
+        c.seed = 42;
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(bvh_optimize(a, &c, NULL, NULL, &err), &err);
+        CHECK_OK(bvh_optimize(b, &c, NULL, NULL, &err), &err);
+        CHECK_EQ(bvh_n_nodes(a), bvh_n_nodes(b));
+        CHECK_EQ(bvh_root(a), bvh_root(b));
+        int same = 1;
+        for (uint32_t i = 0; i < bvh_n_nodes(a); ++i) {
+            aabb x = bvh_node_box(a, i), y = bvh_node_box(b, i);
+            same &= aabb_equal(&x, &y) && bvh_node_parent(a, i) == bvh_node_parent(b, i);
+        }
+        CHECK(same);
+        bvh_destroy(a);
+        bvh_destroy(b);
+    }
+    /* A different seed gives a different random run. */
+    bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+    bvh_optimize_config c = test_config();
+    c.select = BVH_SELECT_RANDOM;
+    c.max_batches = 10;
+    c.seed = 1;
+    CHECK_OK(bvh_optimize(a, &c, NULL, NULL, NULL), (bo_error *)NULL);
+    c.seed = 2;
+    CHECK_OK(bvh_optimize(b, &c, NULL, NULL, NULL), (bo_error *)NULL);
+    CHECK(bvh_cost_sah(a, NULL) != bvh_cost_sah(b, NULL));
+    bvh_destroy(a);
+    bvh_destroy(b);
+    mesh_destroy(m);
+}
+
+/* The growth of the summed inner area when x joins node y, by walking y's ancestors. */
+static double insertion_cost_exhaustive(const bvh_tree *t, uint32_t y, const aabb *x) {
+    aabb yb = bvh_node_box(t, y);
+    double c = aabb_union_area(&yb, x);
+    for (uint32_t a = bvh_node_parent(t, y); a != BVH_NONE; a = bvh_node_parent(t, a)) {
+        aabb ab = bvh_node_box(t, a);
+        c += aabb_union_area(&ab, x) - aabb_area(&ab);
+    }
+    return c;
+}
+
+static void test_search_matches_exhaustive(void) {
+    uint64_t s = 77;
+    for (int trial = 0; trial < 200; ++trial) {
+        uint32_t n = 2 + (uint32_t)(bo_test_rand01(&s) * 60);
+        mesh *m = soup_random(n, 500 + (uint64_t)trial, 10.0, 2.0);
+        bvh_tree *t = build(m, (bvh_builder)(trial % 3));
+        bvh__search_heap heap;
+        heap.items = malloc(sizeof(bvh__heap_entry) * bvh_n_nodes(t));
+        heap.cap = bvh_n_nodes(t);
+        for (int q = 0; q < 10; ++q) {
+            aabb x;
+            for (int k = 0; k < 3; ++k) {
+                float a = (float)(bo_test_rand01(&s) * 12 - 1);
+                float w = (float)(bo_test_rand01(&s) * (q < 5 ? 1.0 : 8.0));
+                x.min[k] = a;
+                x.max[k] = a + w;
+            }
+            double got;
+            uint32_t y = bvh__find_insertion(t, &x, &heap, &got);
+            double best = INFINITY;
+            for (uint32_t i = 0; i < bvh_n_nodes(t); ++i) {
+                double c = insertion_cost_exhaustive(t, i, &x);
+                best = c < best ? c : best;
+            }
+            CHECK_NEAR(got, best, 1e-12);
+            CHECK_NEAR(insertion_cost_exhaustive(t, y, &x), best, 1e-12);
+        }
+        free(heap.items);
+        bvh_destroy(t);
+        mesh_destroy(m);
+    }
+}
+
+static void test_measure_combined(void) {
+    /* Root over A=[0,1]^3 and B=[2,3]x[0,1]^2 ... use three cubes; inner node AB. */
+    const aabb boxes[4] = {{{0, 0, 0}, {1, 1, 1}},
+                           {{1.5f, 0, 0}, {2.5f, 1, 1}},
+                           {{10, 0, 0}, {11, 1, 1}},
+                           {{10, 0, 0}, {10, 0, 0}}};
+    bvh_tree *t = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_build(boxes, 3, NULL, &t, &err), &err);
+    /* The inner node over A, B: SA = 12, children 6 and 6:
+     * M_sum = 12 / 6 = 2, M_min = 12 / 6 = 2, M_area = 12 -> 48. */
+    uint32_t ab = BVH_NONE;
+    for (uint32_t i = 0; i < bvh_n_nodes(t); ++i) {
+        if (!bvh_node_is_leaf(t, i) && i != bvh_root(t)) {
+            ab = i;
+        }
+    }
+    CHECK(ab != BVH_NONE);
+    CHECK_DBL_EQ(bvh__measure_combined(t, ab), 48.0);
+    bvh_destroy(t);
+    /* A node over C and a point inside C's box: the zero-area child is floored at
+     * 1e-3 * SA(N): M_min = 1000, M_sum = 6 / 3 = 2, so 2 * 1000 * 6. */
+    CHECK_OK(bvh_build(boxes + 2, 2, NULL, &t, &err), &err);
+    double mc = bvh__measure_combined(t, bvh_root(t));
+    CHECK_NEAR(mc, 12000.0, 1e-12);
+    CHECK(isfinite(mc));
+    bvh_destroy(t);
+}
+
+static void optimize_and_check(const char *what, mesh *m) {
+    for (int b = 0; b < 3; ++b) {
+        bvh_tree *t = build(m, (bvh_builder)b);
+        if (!t) {
+            continue;
+        }
+        double before = bvh_cost_sah(t, NULL);
+        bvh_optimize_config c = test_config();
+        c.max_batches = 60;
+        bvh_optimize_result r;
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(bvh_optimize(t, &c, &r, NULL, &err), &err);
+        CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+        double after = bvh_cost_sah(t, NULL);
+        CHECK(isfinite(after));
+        if (!(after <= before * (1 + 1e-12))) {
+            fprintf(stderr, "%s/%s: %.17g > %.17g\n", what, bvh_builder_name((bvh_builder)b),
+                    after, before);
+            CHECK_DBL_LE(after, before * (1 + 1e-12));
+        }
+        CHECK_OK(bvh_collapse(t, NULL, &err), &err);
+        CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+        bvh_destroy(t);
+    }
+    mesh_destroy(m);
+}
+
+static void test_degenerate_scenes(void) {
+    optimize_and_check("identical", soup_identical(2000));
+    optimize_and_check("flat grid", soup_grid(30, 0.5, 0.0));
+    optimize_and_check("1e30", soup_scaled(2000, 9, 1e30));
+    optimize_and_check("1e-30", soup_scaled(2000, 10, 1e-30));
+    optimize_and_check("one centroid", soup_one_centroid(3000, 11));
+    optimize_and_check("stadium", soup_stadium(3000, 12));
+    optimize_and_check("tiny", soup_random(3, 13, 1.0, 0.5));
+    optimize_and_check("four", soup_random(4, 14, 1.0, 0.5));
+    /* Zero-area root: every triangle is the same point. */
+    float pos[3] = {1, 1, 1};
+    uint32_t idx[30] = {0};
+    mesh *pt = NULL;
+    CHECK_OK(mesh_create(pos, 1, idx, 10, &pt, NULL), (bo_error *)NULL);
+    bvh_tree *t = build(pt, BVH_BUILDER_SWEEP);
+    bvh_optimize_result r;
+    CHECK_OK(bvh_optimize(t, NULL, &r, NULL, NULL), (bo_error *)NULL);
+    CHECK_EQ(r.stop_reason, BVH_STOP_NOTHING_TO_DO);
+    bvh_destroy(t);
+    mesh_destroy(pt);
+}
+
+static void test_rejects_collapsed_tree(void) {
+    mesh *m = soup_random(500, 15, 10.0, 1.0);
+    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_collapse(t, NULL, &err), &err);
+    CHECK_EQ(bvh_optimize(t, NULL, NULL, NULL, &err), BO_ERR_INVALID_ARG);
+    CHECK_CONTAINS(err.message, "one primitive per leaf");
+    bo_error_clear(&err);
+    bvh_optimize_config c;
+    bvh_optimize_config_defaults(&c);
+    c.batch_fraction = 0.0;
+    bvh_tree *t2 = build(m, BVH_BUILDER_SWEEP);
+    CHECK_EQ(bvh_optimize(t2, &c, NULL, NULL, &err), BO_ERR_INVALID_ARG);
+    bvh_destroy(t2);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+/* Closest hit by Moller-Trumbore in double; returns t or INFINITY. */
+static double ray_tri(const double o[3], const double d[3], const float *a, const float *b,
+                      const float *c) {
+    double e1[3], e2[3], p[3], q[3], s[3];
+    for (int k = 0; k < 3; ++k) {
+        e1[k] = (double)b[k] - (double)a[k];
+        e2[k] = (double)c[k] - (double)a[k];
+        s[k] = o[k] - (double)a[k];
+    }
+    p[0] = d[1] * e2[2] - d[2] * e2[1];
+    p[1] = d[2] * e2[0] - d[0] * e2[2];
+    p[2] = d[0] * e2[1] - d[1] * e2[0];
+    double det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2];
+    if (det == 0.0) {
+        return INFINITY;
+    }
+    double inv = 1.0 / det;
+    double u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) * inv;
+    if (u < 0.0 || u > 1.0) {
+        return INFINITY;
+    }
+    q[0] = s[1] * e1[2] - s[2] * e1[1];
+    q[1] = s[2] * e1[0] - s[0] * e1[2];
+    q[2] = s[0] * e1[1] - s[1] * e1[0];
+    double v = (d[0] * q[0] + d[1] * q[1] + d[2] * q[2]) * inv;
+    if (v < 0.0 || u + v > 1.0) {
+        return INFINITY;
+    }
+    double t = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) * inv;
+    return t > 0.0 ? t : HUGE_VAL;
+}
+
+/* Slab test in double; robust to zero direction components through IEEE infinities
+ * (0 * inf cannot occur: a zero component only meets finite box distances). */
+static bool ray_box(const double o[3], const double inv_d[3], const aabb *b, double tmax) {
+    double t0 = 0.0, t1 = tmax;
+    for (int k = 0; k < 3; ++k) {
+        double lo = ((double)b->min[k] - o[k]) * inv_d[k];
+        double hi = ((double)b->max[k] - o[k]) * inv_d[k];
+        if (isnan(lo) || isnan(hi)) {
+            /* Origin exactly on the slab plane with a parallel ray: inside. */
+            if (o[k] < (double)b->min[k] || o[k] > (double)b->max[k]) {
+                return false;
+            }
+            continue;
+        }
+        if (lo > hi) {
+            double t = lo;
+            lo = hi;
+            hi = t;
+        }
+        t0 = lo > t0 ? lo : t0;
+        t1 = hi < t1 ? hi : t1;
+        if (t0 > t1) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static void closest_hit_tree(const bvh_tree *t, const mesh *m, const double o[3],
+                             const double d[3], double *best_t, uint32_t *best_tri) {
+    double inv_d[3] = {1.0 / d[0], 1.0 / d[1], 1.0 / d[2]};
+    uint32_t stack[4096];
+    size_t sp = 0;
+    stack[sp++] = bvh_root(t);
+    *best_t = INFINITY;
+    *best_tri = UINT32_MAX;
+    while (sp) {
+        uint32_t id = stack[--sp];
+        aabb b = bvh_node_box(t, id);
+        if (!ray_box(o, inv_d, &b, *best_t)) {
+            continue;
+        }
+        if (bvh_node_is_leaf(t, id)) {
+            const uint32_t *prims;
+            uint32_t np;
+            bvh_node_prims(t, id, &prims, &np);
+            for (uint32_t i = 0; i < np; ++i) {
+                float a[3], bb[3], c[3];
+                mesh_triangle(m, prims[i], a, bb, c);
+                double h = ray_tri(o, d, a, bb, c);
+                if (isfinite(h) && (h < *best_t || (h == *best_t && prims[i] < *best_tri))) {
+                    *best_t = h;
+                    *best_tri = prims[i];
+                }
+            }
+        } else if (sp + 2 <= sizeof stack / sizeof stack[0]) {
+            stack[sp++] = bvh_node_child(t, id, 0);
+            stack[sp++] = bvh_node_child(t, id, 1);
+        }
+    }
+}
+
+static void test_rays_match_brute_force(void) {
+    mesh *m = soup_random(4000, 16, 20.0, 2.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_optimize_config c = test_config();
+    c.max_batches = 80;
+    CHECK_OK(bvh_optimize(t, &c, NULL, NULL, NULL), (bo_error *)NULL);
+    bvh_tree *tc = NULL;
+    CHECK_OK(bvh_clone(t, &tc, NULL), (bo_error *)NULL);
+    CHECK_OK(bvh_collapse(tc, NULL, NULL), (bo_error *)NULL);
+    uint64_t s = 99;
+    int mismatches = 0, hits = 0;
+    for (int r = 0; r < 3000; ++r) {
+        double o[3], d[3], len = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            o[k] = bo_test_rand01(&s) * 30 - 5;
+            d[k] = bo_test_rand01(&s) * 2 - 1;
+        }
+        if (r % 10 == 0) {
+            d[0] = d[1] = 0.0; /* axis-parallel rays too */
+            d[2] = 1.0;
+        }
+        for (int k = 0; k < 3; ++k) {
+            len += d[k] * d[k];
+        }
+        len = sqrt(len);
+        for (int k = 0; k < 3; ++k) {
+            d[k] /= len;
+        }
+        double bt = INFINITY;
+        uint32_t btri = UINT32_MAX;
+        for (uint32_t i = 0; i < mesh_n_triangles(m); ++i) {
+            float a[3], b[3], cc[3];
+            mesh_triangle(m, i, a, b, cc);
+            double h = ray_tri(o, d, a, b, cc);
+            if (h < bt) {
+                bt = h;
+                btri = i;
+            }
+        }
+        const bvh_tree *trees[2] = {t, tc};
+        for (int w = 0; w < 2; ++w) {
+            double tt;
+            uint32_t ttri;
+            closest_hit_tree(trees[w], m, o, d, &tt, &ttri);
+            if (!(tt == bt && ttri == btri)) {
+                ++mismatches;
+            }
+        }
+        hits += isfinite(bt);
+    }
+    CHECK_EQ(mismatches, 0);
+    CHECK_GT(hits, 100);
+    bvh_destroy(tc);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+static void test_trace_decimate(void) {
+    bvh_trace *tr = NULL;
+    CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
+    for (uint32_t i = 0; i <= 5000; ++i) {
+        double c = 100.0 + 50.0 * exp(-(double)i / 300.0);
+        bvh_trace_point p = {i, 0.001 * i, c, c, 10};
+        CHECK_OK(bvh_trace_append(tr, &p, NULL), (bo_error *)NULL);
+    }
+    bvh_trace_point out[300];
+    uint32_t n = bvh_trace_decimate(tr, 300, out);
+    CHECK_LE(n, 300);
+    CHECK_GE(n, 100);
+    CHECK_EQ(out[0].batch, 0);
+    CHECK_EQ(out[n - 1].batch, 5000);
+    for (uint32_t i = 1; i < n; ++i) {
+        CHECK_GT(out[i].batch, out[i - 1].batch);
+    }
+    bvh_trace_destroy(tr);
+}
+
+int main(int argc, char **argv) {
+    static const bo_test_case cases[] = {
+        BO_TEST(test_validates_every_batch_all_measures),
+        BO_TEST(test_stop_batch_limit),
+        BO_TEST(test_stop_target_cost),
+        BO_TEST(test_stop_time_limit),
+        BO_TEST(test_stop_converged_and_switch),
+        BO_TEST(test_cancel_by_callback),
+        BO_TEST(test_seeded_runs_identical),
+        BO_TEST(test_search_matches_exhaustive),
+        BO_TEST(test_measure_combined),
+        BO_TEST(test_degenerate_scenes),
+        BO_TEST(test_rejects_collapsed_tree),
+        BO_TEST(test_rays_match_brute_force),
+        BO_TEST(test_trace_decimate)};
+    return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
+}
