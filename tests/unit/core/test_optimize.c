@@ -547,12 +547,42 @@ static void test_rays_match_brute_force(void) {
     mesh_destroy(m);
 }
 
+static void test_collapsed_tracking(void) {
+    mesh *m = soup_random(3000, 17, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    double collapsed0;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_collapse_cost(t, &cc, &collapsed0, &err), &err);
+    bvh_optimize_config c = test_config();
+    c.track_collapsed = &cc;
+    c.target_cost = 0.98 * collapsed0;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_EQ(r.stop_reason, BVH_STOP_TARGET_COST);
+    CHECK_NEAR(r.collapsed_before, collapsed0, 1e-12);
+    CHECK_DBL_LE(r.collapsed_after, c.target_cost);
+    uint32_t n = bvh_trace_count(tr);
+    CHECK_NEAR(bvh_trace_points(tr)[n - 1].collapsed_cost, r.collapsed_after, 1e-12);
+    CHECK_DBL_GT(bvh_trace_points(tr)[n - 2].collapsed_cost, c.target_cost);
+    /* The tracked value is what the collapse then really gives. */
+    CHECK_OK(bvh_collapse(t, &cc, &err), &err);
+    CHECK_NEAR(bvh_cost_sah(t, NULL), r.collapsed_after, 1e-12);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
 static void test_trace_decimate(void) {
     bvh_trace *tr = NULL;
     CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
     for (uint32_t i = 0; i <= 5000; ++i) {
         double c = 100.0 + 50.0 * exp(-(double)i / 300.0);
-        bvh_trace_point p = {i, 0.001 * i, c, c, 10};
+        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0};
         CHECK_OK(bvh_trace_append(tr, &p, NULL), (bo_error *)NULL);
     }
     bvh_trace_point out[300];
@@ -581,6 +611,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_degenerate_scenes),
         BO_TEST(test_rejects_collapsed_tree),
         BO_TEST(test_rays_match_brute_force),
+        BO_TEST(test_collapsed_tracking),
         BO_TEST(test_trace_decimate)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }

@@ -1,0 +1,28 @@
+# bvhopt_jobs: the job layer and the bvhopt command line. Links scenes PUBLIC; jansson
+# PRIVATE (only .c files here see it). Jobs may use POSIX (clock_gettime).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BO_JANSSON REQUIRED IMPORTED_TARGET GLOBAL jansson)
+
+add_library(bvhopt_jobs STATIC
+    src/build_run.c
+    src/cli.c
+    src/cli_build.c
+    src/cli_main.c
+)
+set_target_properties(bvhopt_jobs PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
+    C_EXTENSIONS OFF)
+target_include_directories(bvhopt_jobs PUBLIC include PRIVATE src)
+target_compile_definitions(bvhopt_jobs PRIVATE
+    _POSIX_C_SOURCE=200809L
+    BO_VERSION="${PROJECT_VERSION}"
+    # The scene `bvhopt main` runs on when no --scene is given.
+    BO_BUNDLED_SCENE="${CMAKE_SOURCE_DIR}/scenes/files/bunny_npm.obj.gz")
+target_link_libraries(bvhopt_jobs
+    PUBLIC bvhopt_scenes
+    PRIVATE PkgConfig::BO_JANSSON bo_warnings)
+
+# The bvhopt program: a thin main() over job_cli_run, at the top of the build folder.
+add_executable(bvhopt tools/bvhopt_main.c)
+set_target_properties(bvhopt PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+    RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
+target_link_libraries(bvhopt PRIVATE bvhopt_jobs bo_warnings)

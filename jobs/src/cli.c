@@ -1,0 +1,189 @@
+/* The bvhopt command table and dispatch, help and version, and the option-parsing and
+ * diagnostic helpers the subcommands share. */
+#include "cli_internal.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int cli_help(int argc, char **argv, const job_cli_io *io);
+static int cli_version(int argc, char **argv, const job_cli_io *io);
+
+/* Every subcommand, in help order. A new one is a row here and a run function. */
+static const job__cli_command commands[] = {
+    {"build",
+     "FILE [--builder median|sweep|binned] [--bins N] [--collapse [--max-leaf N]] [--ct X] "
+     "[--ci Y] [--repeat N] [--json]",
+     "import a mesh, build a BVH and report its SAH cost", job__cli_build},
+    {"main", "[--scene FILE]",
+     "the main job: the bundled scene, sweep SAH, leaf collapse (max 8), report", job__cli_main},
+    {"help", "", "show this help", cli_help},
+    {"version", "", "show the version", cli_version},
+};
+
+#define N_COMMANDS (sizeof commands / sizeof commands[0])
+
+static const char *const help_details =
+    "\n"
+    "build options:\n"
+    "  --builder NAME   median (spatial median), sweep (full-sweep SAH, default) or\n"
+    "                   binned (binned SAH)\n"
+    "  --bins N         bins for --builder binned, 2..256 (default 32)\n"
+    "  --collapse       SAH-collapse subtrees into multi-triangle leaves after building\n"
+    "  --max-leaf N     largest leaf the collapse may make (default 8)\n"
+    "  --ct X, --ci Y   SAH traversal and intersection costs (default 3 and 2)\n"
+    "  --repeat N       build N times from scratch and report the median build time\n"
+    "  --json           print one JSON object instead of the text report\n"
+    "\n"
+    "Scene files: OBJ, PLY, glTF and the other formats assimp reads, optionally gzipped\n"
+    "(NAME.obj.gz). Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
+    "error. Errors are one line on stderr, starting with \"bvhopt: \".\n";
+
+static int cli_help(int argc, char **argv, const job_cli_io *io) {
+    (void)argc;
+    (void)argv;
+    job__cli_print(io, "usage: bvhopt COMMAND [ARGS]\n\ncommands:\n");
+    for (size_t c = 0; c < N_COMMANDS; ++c) {
+        job__cli_print(io, "  %-8s %s\n", commands[c].name, commands[c].summary);
+    }
+    job__cli_print(io, "\n");
+    for (size_t c = 0; c < N_COMMANDS; ++c) {
+        job__cli_print(io, "  bvhopt %s%s%s\n", commands[c].name, *commands[c].synopsis ? " " : "",
+                       commands[c].synopsis);
+    }
+    job__cli_print(io, "%s", help_details);
+    return JOB_CLI_EXIT_OK;
+}
+
+static int cli_version(int argc, char **argv, const job_cli_io *io) {
+    (void)argc;
+    (void)argv;
+    job__cli_print(io, "bvhopt %s\n", BO_VERSION);
+    return JOB_CLI_EXIT_OK;
+}
+
+void job__cli_print_usage(const job_cli_io *io, const char *name) {
+    for (size_t c = 0; c < N_COMMANDS; ++c) {
+        if (strcmp(commands[c].name, name) == 0) {
+            job__cli_print(io, "usage: bvhopt %s %s\n  %s (see 'bvhopt --help')\n", name,
+                           commands[c].synopsis, commands[c].summary);
+        }
+    }
+}
+
+int job_cli_run(int argc, char **argv, const job_cli_io *io) {
+    job_cli_io std_io = {stdout, stderr};
+    if (!io) {
+        io = &std_io;
+    }
+    if (argc < 2) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "no command given (try 'bvhopt --help')");
+    }
+    const char *name = argv[1];
+    if (strcmp(name, "--help") == 0 || strcmp(name, "-h") == 0) {
+        name = "help";
+    } else if (strcmp(name, "--version") == 0) {
+        name = "version";
+    }
+    for (size_t c = 0; c < N_COMMANDS; ++c) {
+        if (strcmp(name, commands[c].name) == 0) {
+            int rc = commands[c].run(argc - 1, argv + 1, io);
+            errno = 0;
+            if ((fflush(io->out) != 0 || ferror(io->out)) && rc == JOB_CLI_EXIT_OK) {
+                return job__cli_fail(io, JOB_CLI_EXIT_INPUT, "cannot write the output: %s",
+                                     errno ? strerror(errno) : "write error");
+            }
+            return rc;
+        }
+    }
+    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "unknown command '%s' (try 'bvhopt --help')",
+                         name);
+}
+
+void job__cli_print(const job_cli_io *io, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    (void)vfprintf(io->out, fmt, ap);
+    va_end(ap);
+}
+
+int job__cli_fail(const job_cli_io *io, int exit_code, const char *fmt, ...) {
+    char msg[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    (void)vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    for (char *p = msg; *p; ++p) {
+        if (iscntrl((unsigned char)*p)) {
+            *p = ' ';
+        }
+    }
+    /* Nothing useful is left to do when stderr itself fails. */
+    (void)fprintf(io->err, "bvhopt: %s\n", msg);
+    (void)fflush(io->err);
+    return exit_code;
+}
+
+int job__cli_fail_error(const job_cli_io *io, const bo_error *err) {
+    int code = err->status == BO_ERR_INTERNAL || (unsigned)err->status >= BO_STATUS_COUNT
+                   ? JOB_CLI_EXIT_INTERNAL
+                   : JOB_CLI_EXIT_INPUT;
+    if (code == JOB_CLI_EXIT_INTERNAL) {
+        return job__cli_fail(io, code, "internal error: %s", err->message);
+    }
+    return job__cli_fail(io, code, "%s",
+                         err->message[0] ? err->message : bo_status_text(err->status));
+}
+
+bool job__cli_option(int argc, char **argv, int *i, const char *name, const char **value) {
+    const char *arg = argv[*i];
+    size_t n = strlen(name);
+    if (strncmp(arg, name, n) != 0) {
+        return false;
+    }
+    if (arg[n] == '=') {
+        *value = arg + n + 1;
+        return true;
+    }
+    if (arg[n] != '\0') {
+        return false; /* a longer option with this prefix */
+    }
+    if (*i + 1 < argc) {
+        *i += 1;
+        *value = argv[*i];
+    } else {
+        *value = NULL;
+    }
+    return true;
+}
+
+bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out) {
+    if (!s || !isdigit((unsigned char)s[0])) {
+        return false; /* strtoul would take "-1" and " 1" */
+    }
+    errno = 0;
+    char *end = NULL;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (errno != 0 || *end != '\0' || v < lo || v > hi) {
+        return false;
+    }
+    *out = (uint32_t)v;
+    return true;
+}
+
+bool job__cli_parse_positive(const char *s, double *out) {
+    if (!s || !*s || isspace((unsigned char)s[0])) {
+        return false;
+    }
+    errno = 0;
+    char *end = NULL;
+    double v = strtod(s, &end);
+    if (errno != 0 || *end != '\0' || !isfinite(v) || !(v > 0.0)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}

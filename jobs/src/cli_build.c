@@ -1,0 +1,262 @@
+/* `bvhopt build FILE [options]`: import, build (optionally collapse), validate, report as
+ * text or as one JSON object. Also the text report that `bvhopt main` prints. */
+#include "build_run.h"
+#include "cli_internal.h"
+
+#include <jansson.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_LEAF_LIMIT 65536u
+
+typedef struct build_options {
+    job__build_spec spec;
+    bool json;
+    bool bins_set;
+    bool max_leaf_set;
+} build_options;
+
+static int usage_fail(const job_cli_io *io, const char *msg, const char *arg) {
+    if (arg) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s, got '%s'", msg, arg);
+    }
+    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s", msg);
+}
+
+static int missing_value(const job_cli_io *io, const char *option) {
+    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s needs a value", option);
+}
+
+/* Handles one option that takes a value; returns -1 when argv[*i] is not one of them,
+ * 0 when it was parsed, else an exit status. */
+static int parse_valued_option(int argc, char **argv, int *i, const job_cli_io *io,
+                               build_options *o) {
+    const char *v = NULL;
+    job__build_spec *s = &o->spec;
+    if (job__cli_option(argc, argv, i, "--builder", &v)) {
+        if (!v) {
+            return missing_value(io, "--builder");
+        }
+        if (!bvh_builder_parse(v, &s->build.builder)) {
+            return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                 "build: unknown builder '%s' (expected median, sweep or binned)",
+                                 v);
+        }
+    } else if (job__cli_option(argc, argv, i, "--bins", &v)) {
+        if (!v) {
+            return missing_value(io, "--bins");
+        }
+        if (!job__cli_parse_u32(v, 2, 256, &s->build.n_bins)) {
+            return usage_fail(io, "--bins must be an integer in 2..256", v);
+        }
+        o->bins_set = true;
+    } else if (job__cli_option(argc, argv, i, "--max-leaf", &v)) {
+        if (!v) {
+            return missing_value(io, "--max-leaf");
+        }
+        if (!job__cli_parse_u32(v, 1, MAX_LEAF_LIMIT, &s->max_leaf_size)) {
+            return usage_fail(io, "--max-leaf must be an integer in 1..65536", v);
+        }
+        o->max_leaf_set = true;
+    } else if (job__cli_option(argc, argv, i, "--ct", &v)) {
+        if (!v) {
+            return missing_value(io, "--ct");
+        }
+        if (!job__cli_parse_positive(v, &s->cost.ct)) {
+            return usage_fail(io, "--ct must be a positive number", v);
+        }
+    } else if (job__cli_option(argc, argv, i, "--ci", &v)) {
+        if (!v) {
+            return missing_value(io, "--ci");
+        }
+        if (!job__cli_parse_positive(v, &s->cost.ci)) {
+            return usage_fail(io, "--ci must be a positive number", v);
+        }
+    } else if (job__cli_option(argc, argv, i, "--repeat", &v)) {
+        if (!v) {
+            return missing_value(io, "--repeat");
+        }
+        if (!job__cli_parse_u32(v, 1, JOB_BUILD_MAX_REPEAT, &s->repeat)) {
+            return usage_fail(io, "--repeat must be an integer in 1..10000", v);
+        }
+    } else {
+        return -1;
+    }
+    return 0;
+}
+
+/* Returns -1 when the options are fine, else the exit status (help included). */
+static int parse_build_options(int argc, char **argv, const job_cli_io *io, build_options *o) {
+    job__build_spec_defaults(&o->spec);
+    for (int i = 1; i < argc; ++i) {
+        const char *arg = argv[i];
+        int rc = parse_valued_option(argc, argv, &i, io, o);
+        if (rc >= 0) {
+            if (rc != 0) {
+                return rc;
+            }
+        } else if (strcmp(arg, "--json") == 0) {
+            o->json = true;
+        } else if (strcmp(arg, "--collapse") == 0) {
+            o->spec.collapse = true;
+        } else if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+            job__cli_print_usage(io, "build");
+            return JOB_CLI_EXIT_OK;
+        } else if (arg[0] == '-' && arg[1] != '\0') {
+            return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                 "build: unknown option '%s' (try 'bvhopt --help')", arg);
+        } else if (o->spec.path) {
+            return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: more than one FILE ('%s', '%s')",
+                                 o->spec.path, arg);
+        } else {
+            o->spec.path = arg;
+        }
+    }
+    if (!o->spec.path) {
+        return usage_fail(io, "missing FILE (usage: bvhopt build FILE [options])", NULL);
+    }
+    if (o->bins_set && o->spec.build.builder != BVH_BUILDER_BINNED) {
+        return usage_fail(io, "--bins applies only to --builder binned", NULL);
+    }
+    if (o->max_leaf_set && !o->spec.collapse) {
+        return usage_fail(io, "--max-leaf applies only with --collapse", NULL);
+    }
+    if (o->spec.collapse && !o->max_leaf_set) {
+        bvh_collapse_config defaults;
+        bvh_collapse_config_defaults(&defaults);
+        o->spec.max_leaf_size = defaults.max_leaf_size;
+    }
+    return -1;
+}
+
+void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
+                           const job__build_result *res) {
+    char policy[64];
+    job__build_leaf_policy_text(spec, policy, sizeof policy);
+    const bvh_stats *st = &res->stats;
+    job__cli_print(io, "scene:      %s\n", spec->path);
+    job__cli_print(io, "triangles:  %u (%u degenerate), %u vertices\n", mesh_n_triangles(res->mesh),
+                   res->n_degenerate, mesh_n_vertices(res->mesh));
+    if (spec->build.builder == BVH_BUILDER_BINNED) {
+        job__cli_print(io, "builder:    binned, %u bins\n", spec->build.n_bins);
+    } else {
+        job__cli_print(io, "builder:    %s\n", bvh_builder_name(spec->build.builder));
+    }
+    job__cli_print(io, "leaves:     %s\n", policy);
+    job__cli_print(io, "tree:       %u nodes (%u inner, %u leaves), depth %u, largest leaf %u\n",
+                   st->n_nodes, st->n_inner, st->n_leaves, st->depth, st->max_leaf_size);
+    job__cli_print(io, "SAH cost:   %.6f (C_T = %g, C_I = %g, leaves: %s)\n", res->sah_cost,
+                   spec->cost.ct, spec->cost.ci, policy);
+    job__cli_print(io, "time:       import %.4f s, build %.4f s", res->import_seconds,
+                   res->build_seconds);
+    if (res->n_builds > 1) {
+        job__cli_print(io, " (median of %u)", res->n_builds);
+    }
+    if (spec->collapse) {
+        job__cli_print(io, ", collapse %.4f s", res->collapse_seconds);
+    }
+    job__cli_print(io, ", validate %.4f s\n", res->validate_seconds);
+}
+
+static bool put(json_t *obj, const char *key, json_t *value) {
+    return json_object_set_new(obj, key, value) == 0; /* also false for a NULL value */
+}
+
+static json_t *timings_array(const job__build_result *res) {
+    json_t *arr = json_array();
+    for (uint32_t i = 0; arr && i < res->n_builds; ++i) {
+        if (json_array_append_new(arr, json_real(res->build_seconds_all[i])) != 0) {
+            json_decref(arr);
+            return NULL;
+        }
+    }
+    return arr;
+}
+
+/* The --json report: one object, keys in a fixed order. NULL when out of memory. */
+static json_t *report_json(const job__build_spec *spec, const job__build_result *res) {
+    const bvh_stats *st = &res->stats;
+    json_t *o = json_object();
+    if (!o) {
+        return NULL;
+    }
+    json_t *file = json_string(spec->path); /* NULL for a path that is not UTF-8 */
+    bool ok = put(o, "file", file ? file : json_null());
+    ok = ok && put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
+    ok = ok && put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
+    ok = ok && put(o, "degenerate_triangles", json_integer(res->n_degenerate));
+    ok = ok && put(o, "builder", json_string(bvh_builder_name(spec->build.builder)));
+    if (spec->build.builder == BVH_BUILDER_BINNED) {
+        ok = ok && put(o, "bins", json_integer(spec->build.n_bins));
+    }
+    ok = ok && put(o, "leaf_policy", json_string(spec->collapse ? "sah_collapse" : "one_per_leaf"));
+    ok = ok && put(o, "max_leaf_size", json_integer(spec->max_leaf_size));
+    ok = ok && put(o, "largest_leaf", json_integer(st->max_leaf_size));
+    ok = ok && put(o, "nodes", json_integer(st->n_nodes));
+    ok = ok && put(o, "inner_nodes", json_integer(st->n_inner));
+    ok = ok && put(o, "leaves", json_integer(st->n_leaves));
+    ok = ok && put(o, "depth", json_integer(st->depth));
+    ok = ok && put(o, "sah_cost", json_real(res->sah_cost));
+    ok = ok && put(o, "ct", json_real(spec->cost.ct));
+    ok = ok && put(o, "ci", json_real(spec->cost.ci));
+    ok = ok && put(o, "repeat", json_integer(res->n_builds));
+    ok = ok && put(o, "build_seconds", json_real(res->build_seconds));
+    ok = ok && put(o, "build_seconds_all", timings_array(res));
+    ok = ok && put(o, "import_seconds", json_real(res->import_seconds));
+    ok = ok && put(o, "collapse_seconds", json_real(res->collapse_seconds));
+    ok = ok && put(o, "validate_seconds", json_real(res->validate_seconds));
+    if (!ok) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}
+
+static int print_json(const job_cli_io *io, const job__build_spec *spec,
+                      const job__build_result *res) {
+    json_t *o = report_json(spec, res);
+    if (!o) {
+        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot build the JSON report");
+    }
+    char *text = json_dumps(o, JSON_INDENT(2));
+    json_decref(o);
+    if (!text) {
+        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot encode the JSON report");
+    }
+    job__cli_print(io, "%s\n", text);
+    free(text);
+    return JOB_CLI_EXIT_OK;
+}
+
+int job__cli_build(int argc, char **argv, const job_cli_io *io) {
+    build_options o;
+    memset(&o, 0, sizeof o);
+    int rc = parse_build_options(argc, argv, io, &o);
+    if (rc >= 0) {
+        return rc;
+    }
+    job__build_result res;
+    job__build_result_init(&res);
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st = job__build_import(&o.spec, &res, &err);
+    if (st == BO_OK) {
+        st = job__build_tree(&o.spec, &res, &err);
+    }
+    if (st == BO_OK) {
+        st = job__build_collapse(&o.spec, &res, &err);
+    }
+    if (st != BO_OK) {
+        rc = job__cli_fail_error(io, &err);
+    } else {
+        job__build_measure(&o.spec, &res);
+        if (o.json) {
+            rc = print_json(io, &o.spec, &res);
+        } else {
+            job__cli_print_report(io, &o.spec, &res);
+            rc = JOB_CLI_EXIT_OK;
+        }
+    }
+    job__build_result_release(&res);
+    return rc;
+}

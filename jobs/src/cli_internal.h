@@ -1,0 +1,63 @@
+/* Shared pieces of the bvhopt subcommands: the command table entry, one-line
+ * diagnostics and option parsing. Private to the jobs module. */
+#ifndef JOBS_CLI_INTERNAL_H
+#define JOBS_CLI_INTERNAL_H
+
+#include "build_run.h"
+#include "core/status.h"
+#include "jobs/cli.h"
+
+#include <stdbool.h>
+#include <stdint.h>
+
+/* One subcommand. run gets argv[0] = the command name, and returns a JOB_CLI_EXIT_*. */
+typedef struct job__cli_command {
+    const char *name;
+    const char *synopsis; /* arguments after the name, for help */
+    const char *summary;  /* one line, for help */
+    int (*run)(int argc, char **argv, const job_cli_io *io);
+} job__cli_command;
+
+int job__cli_build(int argc, char **argv, const job_cli_io *io);
+int job__cli_main(int argc, char **argv, const job_cli_io *io);
+
+/* The text report of a finished build pipeline (scene, counts, builder, leaf policy,
+ * tree shape, SAH cost with its constants, timings). */
+void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
+                           const job__build_result *res);
+
+/* Prints "usage: bvhopt NAME SYNOPSIS" for the command `name`, from the command table. */
+void job__cli_print_usage(const job_cli_io *io, const char *name);
+
+/* printf to io->out. Write errors are not checked per call: job_cli_run checks the
+ * stream once, after the command, and turns a failed write into an error. */
+void job__cli_print(const job_cli_io *io, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* Writes "bvhopt: <message>\n" to io->err, with any control character in the message
+ * (a newline from a library's text) replaced by a space, and returns exit_code. */
+int job__cli_fail(const job_cli_io *io, int exit_code, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* job__cli_fail with err's message and the exit status for err's status:
+ * BO_ERR_INTERNAL (and unknown codes) -> JOB_CLI_EXIT_INTERNAL, the rest -> INPUT. */
+int job__cli_fail_error(const job_cli_io *io, const bo_error *err);
+
+/* Matches argv[*i] against the option `name` (e.g. "--bins") written as "--bins VALUE"
+ * or "--bins=VALUE". Returns false when argv[*i] is something else. On a match, *value
+ * is the value (NULL when it is missing) and *i points at the last word used. */
+bool job__cli_option(int argc, char **argv, int *i, const char *name, const char **value);
+
+/* Parses a whole decimal integer in [lo, hi]. */
+bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
+
+/* Parses a whole finite number > 0. */
+bool job__cli_parse_positive(const char *s, double *out);
+
+#endif
