@@ -2,6 +2,7 @@
  * primitives occupy a contiguous slot range: after reinsertion they do not. */
 #include "bvh_internal.h"
 #include "core/collapse.h"
+#include "collapse_internal.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -16,6 +17,124 @@ typedef struct emit_task {
     uint32_t new_parent;
     uint32_t which;
 } emit_task;
+
+/* Post-order pass: subtree primitive counts, collapsed area-weighted costs and the
+ * leaf decisions. order/stack/count/cost/make_leaf are caller scratch sized for the
+ * tree. Returns the root's area-weighted cost. */
+static double collapse_plan(const bvh_tree *tree, const bvh_collapse_config *cfg,
+                            uint32_t *order, uint32_t *stack, uint32_t *count, double *cost,
+                            uint8_t *make_leaf) {
+    uint32_t n_order = 0;
+    size_t sp = 0;
+    stack[sp++] = tree->root;
+    while (sp) {
+        uint32_t id = stack[--sp];
+        order[n_order++] = id;
+        const bvh_node *n = &tree->nodes[id];
+        if (!bvh__is_leaf(n)) {
+            stack[sp++] = n->child[1];
+            stack[sp++] = n->child[0];
+        }
+    }
+    const double ct = cfg->cost.ct, ci = cfg->cost.ci;
+    /* Preorder walked backwards visits children before parents. */
+    for (uint32_t k = n_order; k-- > 0;) {
+        uint32_t id = order[k];
+        const bvh_node *n = &tree->nodes[id];
+        double area = aabb_area(&n->box);
+        if (bvh__is_leaf(n)) {
+            count[id] = n->n_prims;
+            cost[id] = ci * area * (double)n->n_prims;
+            make_leaf[id] = 1;
+            continue;
+        }
+        uint32_t l = n->child[0], r = n->child[1];
+        count[id] = count[l] + count[r];
+        double split_cost = ct * area + cost[l] + cost[r];
+        double leaf_cost = ci * area * (double)count[id];
+        if (count[id] <= cfg->max_leaf_size && leaf_cost <= split_cost) {
+            make_leaf[id] = 1;
+            cost[id] = leaf_cost;
+        } else {
+            make_leaf[id] = 0;
+            cost[id] = split_cost;
+        }
+    }
+    return cost[tree->root];
+}
+
+struct bvh_collapse_scratch {
+    uint32_t *order, *stack, *count;
+    double *cost;
+    uint8_t *make_leaf;
+    uint32_t cap_nodes;
+};
+
+bo_status bvh__collapse_scratch_create(uint32_t n_nodes, bvh_collapse_scratch **out,
+                                       bo_error *err) {
+    bvh_collapse_scratch *s = calloc(1, sizeof *s);
+    if (s) {
+        s->cap_nodes = n_nodes;
+        s->order = malloc(sizeof(uint32_t) * ((size_t)n_nodes + 1));
+        s->stack = malloc(sizeof(uint32_t) * (2 * (size_t)n_nodes + 2));
+        s->count = malloc(sizeof(uint32_t) * ((size_t)n_nodes + 1));
+        s->cost = malloc(sizeof(double) * ((size_t)n_nodes + 1));
+        s->make_leaf = malloc((size_t)n_nodes + 1);
+    }
+    if (!s || !s->order || !s->stack || !s->count || !s->cost || !s->make_leaf) {
+        bvh__collapse_scratch_destroy(s);
+        *out = NULL;
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate collapse scratch");
+    }
+    *out = s;
+    return BO_OK;
+}
+
+void bvh__collapse_scratch_destroy(bvh_collapse_scratch *s) {
+    if (s) {
+        free(s->order);
+        free(s->stack);
+        free(s->count);
+        free(s->cost);
+        free(s->make_leaf);
+        free(s);
+    }
+}
+
+double bvh__collapse_cost(const bvh_tree *tree, const bvh_collapse_config *cfg,
+                          bvh_collapse_scratch *s) {
+    double root_area = aabb_area(&tree->nodes[tree->root].box);
+    double c = collapse_plan(tree, cfg, s->order, s->stack, s->count, s->cost, s->make_leaf);
+    if (!(root_area > 0.0)) {
+        /* All areas zero: count nodes as bvh_cost_sah does. */
+        uint32_t n_inner = 0;
+        for (uint32_t i = 0; i < tree->n_nodes; ++i) {
+            n_inner += !bvh__is_leaf(&tree->nodes[i]);
+        }
+        return cfg->cost.ct * (double)n_inner + cfg->cost.ci * (double)tree->n_prims;
+    }
+    return c / root_area;
+}
+
+bo_status bvh_collapse_cost(const bvh_tree *tree, const bvh_collapse_config *cfg,
+                            double *cost_out, bo_error *err) {
+    bvh_collapse_config defaults;
+    if (!cfg) {
+        bvh_collapse_config_defaults(&defaults);
+        cfg = &defaults;
+    }
+    if (cfg->max_leaf_size < 1) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "maximum leaf size must be at least 1");
+    }
+    bvh_collapse_scratch *s = NULL;
+    bo_status st = bvh__collapse_scratch_create(tree->n_nodes, &s, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    *cost_out = bvh__collapse_cost(tree, cfg, s);
+    bvh__collapse_scratch_destroy(s);
+    return BO_OK;
+}
 
 bo_status bvh_collapse(bvh_tree *tree, const bvh_collapse_config *cfg, bo_error *err) {
     bvh_collapse_config defaults;
@@ -40,42 +159,7 @@ bo_status bvh_collapse(bvh_tree *tree, const bvh_collapse_config *cfg, bo_error 
         st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the leaf collapse's state");
         goto done;
     }
-    /* Preorder; walked backwards it visits children before parents. */
-    uint32_t n_order = 0;
-    size_t sp = 0;
-    stack[sp++] = tree->root;
-    while (sp) {
-        uint32_t id = stack[--sp];
-        order[n_order++] = id;
-        const bvh_node *n = &tree->nodes[id];
-        if (!bvh__is_leaf(n)) {
-            stack[sp++] = n->child[1];
-            stack[sp++] = n->child[0];
-        }
-    }
-    const double ct = cfg->cost.ct, ci = cfg->cost.ci;
-    for (uint32_t k = n_order; k-- > 0;) {
-        uint32_t id = order[k];
-        const bvh_node *n = &tree->nodes[id];
-        double area = aabb_area(&n->box);
-        if (bvh__is_leaf(n)) {
-            count[id] = n->n_prims;
-            cost[id] = ci * area * (double)n->n_prims;
-            make_leaf[id] = 1;
-            continue;
-        }
-        uint32_t l = n->child[0], r = n->child[1];
-        count[id] = count[l] + count[r];
-        double split_cost = ct * area + cost[l] + cost[r];
-        double leaf_cost = ci * area * (double)count[id];
-        if (count[id] <= cfg->max_leaf_size && leaf_cost <= split_cost) {
-            make_leaf[id] = 1;
-            cost[id] = leaf_cost;
-        } else {
-            make_leaf[id] = 0;
-            cost[id] = split_cost;
-        }
-    }
+    collapse_plan(tree, cfg, order, stack, count, cost, make_leaf);
     /* Emit the new tree in preorder, parents before children. */
     uint32_t n_new = 0, n_slots = 0;
     size_t tp = 0;
@@ -98,7 +182,7 @@ bo_status bvh_collapse(bvh_tree *tree, const bvh_collapse_config *cfg, bo_error 
         dst->n_prims = count[t.old_id];
         dst->child[0] = n_slots;
         dst->child[1] = 0;
-        sp = 0;
+        size_t sp = 0;
         stack[sp++] = t.old_id;
         while (sp) {
             const bvh_node *g = &tree->nodes[stack[--sp]];

@@ -1,4 +1,5 @@
 /* bvh_optimize: the batch loop of the insertion optimizer and its stop rules. */
+#include "collapse_internal.h"
 #include "optimize_internal.h"
 
 #include <math.h>
@@ -67,6 +68,14 @@ typedef struct opt_state {
     uint32_t *batch;
     double leaf_area_sum, root_area, inner_sum;
     double t0;
+    double paused; /* seconds spent on diagnostics, left out of elapsed() */
+    bvh_collapse_scratch *collapse;
+    /* With track_collapsed: the tree with the lowest collapsed cost seen. The
+     * one-primitive-per-leaf cost keeps falling while the collapsed one can creep back
+     * up (seen on conference), so the best collapsed tree is the one returned. */
+    bvh_node *best_nodes;
+    uint32_t best_root;
+    double best_collapsed;
 } opt_state;
 
 static double cost_of(const opt_state *s) {
@@ -75,7 +84,31 @@ static double cost_of(const opt_state *s) {
 }
 
 static double elapsed(const opt_state *s) {
-    return s->cfg->clock(s->cfg->clock_user) - s->t0;
+    return s->cfg->clock(s->cfg->clock_user) - s->t0 - s->paused;
+}
+
+/* The collapsed cost for the trace, its time excluded from the optimizer's. */
+static double collapsed_now(opt_state *s) {
+    if (!s->collapse) {
+        return 0.0;
+    }
+    double t = s->cfg->clock(s->cfg->clock_user);
+    double c = bvh__collapse_cost(s->tree, s->cfg->track_collapsed, s->collapse);
+    if (c < s->best_collapsed) {
+        s->best_collapsed = c;
+        s->best_root = s->tree->root;
+        memcpy(s->best_nodes, s->tree->nodes, sizeof(bvh_node) * s->tree->n_nodes);
+    }
+    s->paused += s->cfg->clock(s->cfg->clock_user) - t;
+    return c;
+}
+
+/* Puts back the tree with the best collapsed cost, if the last one is worse. */
+static void restore_best_collapsed(opt_state *s, double last_collapsed) {
+    if (s->collapse && s->best_collapsed < last_collapsed) {
+        memcpy(s->tree->nodes, s->best_nodes, sizeof(bvh_node) * s->tree->n_nodes);
+        s->tree->root = s->best_root;
+    }
 }
 
 static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *cfg,
@@ -107,11 +140,11 @@ static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *c
 }
 
 static bo_status record(bvh_trace *trace, uint32_t batch, double seconds, double cost,
-                        double best, uint32_t moved, bo_error *err) {
+                        double best, uint32_t moved, double collapsed, bo_error *err) {
     if (!trace) {
         return BO_OK;
     }
-    bvh_trace_point p = {batch, seconds, cost, best, moved};
+    bvh_trace_point p = {batch, seconds, cost, best, moved, collapsed};
     return bvh_trace_append(trace, &p, err);
 }
 
@@ -145,6 +178,22 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     s.sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s.sel.cap = nn + 1;
     s.batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    if (cfg.track_collapsed) {
+        if (cfg.track_collapsed->max_leaf_size < 1) {
+            st = bo_error_set(err, BO_ERR_INVALID_ARG, "maximum leaf size must be at least 1");
+            goto done;
+        }
+        st = bvh__collapse_scratch_create(nn, &s.collapse, err);
+        if (st != BO_OK) {
+            goto done;
+        }
+        s.best_collapsed = INFINITY;
+        s.best_nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
+        if (!s.best_nodes) {
+            st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");
+            goto done;
+        }
+    }
     if (!s.mover.heap.items || !s.sel.measure || !s.sel.cand || !s.batch) {
         st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
                           "nodes", nn);
@@ -160,15 +209,19 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     const uint32_t n_inner = (nn - 1) / 2;
     if (!(s.root_area > 0.0) || tree->n_prims < 4) {
         res->cost_before = res->cost_after = bvh_cost_sah(tree, &cfg.cost);
+        res->collapsed_before = res->collapsed_after = collapsed_now(&s);
         res->stop_reason = BVH_STOP_NOTHING_TO_DO;
-        st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0, err);
+        st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0,
+                    res->collapsed_before, err);
         goto done;
     }
     double cost = cost_of(&s);
     double best = cost;           /* lowest cost seen */
     double best_for_stall = cost; /* last cost that counted as a new best */
     res->cost_before = cost;
-    st = record(trace, 0, 0.0, cost, cost, 0, err);
+    double collapsed = collapsed_now(&s);
+    res->collapsed_before = collapsed;
+    st = record(trace, 0, 0.0, cost, cost, 0, collapsed, err);
     if (st != BO_OK) {
         goto done;
     }
@@ -183,7 +236,7 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     uint32_t batch = 0;
     bool stopped = false;
     while (!stopped) {
-        if (cfg.target_cost > 0.0 && cost <= cfg.target_cost) {
+        if (cfg.target_cost > 0.0 && (s.collapse ? collapsed : cost) <= cfg.target_cost) {
             res->stop_reason = BVH_STOP_TARGET_COST;
             break;
         }
@@ -237,8 +290,9 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         if (cost < best) {
             best = cost;
         }
+        collapsed = collapsed_now(&s);
         double seconds = elapsed(&s);
-        st = record(trace, batch, seconds, cost, best, moved, err);
+        st = record(trace, batch, seconds, cost, best, moved, collapsed, err);
         if (st != BO_OK) {
             goto done;
         }
@@ -265,9 +319,18 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         }
     }
     res->batches = batch;
+    res->seconds = elapsed(&s);
+    if (s.collapse) {
+        restore_best_collapsed(&s, collapsed);
+        res->collapsed_after = s.best_collapsed < collapsed ? s.best_collapsed : collapsed;
+    }
     res->cost_after = bvh_cost_sah(tree, &cfg.cost);
 done:
-    res->seconds = elapsed(&s);
+    if (res->seconds == 0.0) {
+        res->seconds = elapsed(&s);
+    }
+    free(s.best_nodes);
+    bvh__collapse_scratch_destroy(s.collapse);
     free(s.batch);
     free(s.sel.cand);
     free(s.sel.measure);

@@ -27,6 +27,11 @@ void bvh_collapse_config_defaults(bvh_collapse_config *cfg);
  * whose subtrees no longer hold contiguous primitive ranges. cfg NULL means defaults. */
 bo_status bvh_collapse(bvh_tree *tree, const bvh_collapse_config *cfg, bo_error *err);
 
+/* The SAH cost the tree would have after bvh_collapse(tree, cfg), computed without
+ * changing it. cfg NULL means defaults. */
+bo_status bvh_collapse_cost(const bvh_tree *tree, const bvh_collapse_config *cfg,
+                            double *cost_out, bo_error *err);
+
 #ifdef __cplusplus
 }
 #endif

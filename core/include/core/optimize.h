@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "core/bvh.h"
+#include "core/collapse.h"
 #include "core/cost.h"
 #include "core/status.h"
 
@@ -31,7 +32,7 @@ typedef enum bvh_select_measure {
 
 typedef enum bvh_stop_reason {
     BVH_STOP_CONVERGED,    /* no new best cost for converge_batches batches */
-    BVH_STOP_TARGET_COST,  /* cost <= target_cost */
+    BVH_STOP_TARGET_COST,  /* cost <= target_cost (the collapsed cost when tracked) */
     BVH_STOP_TIME_LIMIT,   /* time_limit seconds elapsed */
     BVH_STOP_BATCH_LIMIT,  /* max_batches batches done */
     BVH_STOP_CANCELLED,    /* the progress callback returned false */
@@ -66,6 +67,11 @@ typedef struct bvh_optimize_config {
     bvh_clock_fn clock;          /* NULL = the C11 clock (timespec_get) */
     void *clock_user;
     bool validate_each_batch;    /* run bvh_validate after every batch (tests) */
+    /* When set, every trace point also holds the cost the tree would have after
+     * bvh_collapse with this config, and target_cost is compared with that collapsed
+     * cost (the one users see after the leaf collapse). The time this takes is left
+     * out of the optimizer's clock. Borrowed for the call. */
+    const bvh_collapse_config *track_collapsed;
 } bvh_optimize_config;
 
 void bvh_optimize_config_defaults(bvh_optimize_config *cfg);
@@ -83,6 +89,7 @@ typedef struct bvh_trace_point {
     double cost;          /* after this batch */
     double best_cost;     /* lowest so far (equals cost: moves never raise it) */
     uint32_t nodes_moved; /* moves kept in this batch */
+    double collapsed_cost; /* cost after a leaf collapse; 0 unless track_collapsed */
 } bvh_trace_point;
 
 /* A growing list of trace points, owned by the caller. */
@@ -103,6 +110,8 @@ uint32_t bvh_trace_decimate(const bvh_trace *trace, uint32_t max_points, bvh_tra
 typedef struct bvh_optimize_result {
     double cost_before;
     double cost_after;
+    double collapsed_before; /* with track_collapsed; else 0 */
+    double collapsed_after;
     uint32_t batches;
     double seconds;
     bvh_stop_reason stop_reason;
