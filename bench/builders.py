@@ -52,7 +52,7 @@ def main():
         f.write(f"Command: `python3 bench/builders.py` (Release build, one thread; build "
                 f"seconds are the median of {args.repeat} builds of `bvhopt build SCENE "
                 f"--builder B --collapse --max-leaf 8 --repeat {args.repeat} --json`, "
-                f"timing bvh_build only). SAH cost with C_T = 3, C_I = 2, normalised by the "
+                f"timing bvh_build_mesh: triangle boxes plus the build). SAH cost with C_T = 3, C_I = 2, normalised by the "
                 f"root's area, after the SAH leaf collapse (at most 8 triangles per leaf). "
                 f"Binned SAH uses 32 bins.\n\n")
         f.write("| scene | triangles | median s | sweep s | binned s | median cost | "

@@ -7,4 +7,5 @@ target_compile_definitions(bo_test_harness INTERFACE
 add_subdirectory(unit/core)
 add_subdirectory(unit/scenes)
 add_subdirectory(unit/jobs)
+add_subdirectory(unit/service)
 add_subdirectory(arch)

@@ -18,6 +18,17 @@ typedef struct bin {
     uint32_t count;
 } bin;
 
+/* Centroid bounds of a pending child range, computed while partitioning its parent. */
+typedef struct child_bounds {
+    uint32_t begin, end;
+    float cmin[3], cmax[3];
+} child_bounds;
+
+/* Pending children are consumed in the driver's depth-first order (left first), so a
+ * stack serves; an entry that is not on top when its range comes up is simply
+ * recomputed. */
+#define CHILD_STACK_MAX (2u * (BVH__BUILD_MAX_DEPTH + 64u))
+
 typedef struct binned_ctx {
     bvh__prim_ref *refs;
     float *centroids; /* scratch for the object-median fallback, by slot */
@@ -28,7 +39,24 @@ typedef struct binned_ctx {
     bin bins2[3][MAX_BINS]; /* odd records: two sets break store-to-load chains */
     double right_area[MAX_BINS];
     uint32_t right_count[MAX_BINS];
+    child_bounds pending[CHILD_STACK_MAX];
+    uint32_t n_pending;
 } binned_ctx;
+
+static void push_child(binned_ctx *ctx, uint32_t begin, uint32_t end, const float cmin[3],
+                       const float cmax[3]) {
+    /* Ranges of 1 or 2 primitives never ask for their bounds. */
+    if (end - begin < 3 || ctx->n_pending == CHILD_STACK_MAX) {
+        return;
+    }
+    child_bounds *c = &ctx->pending[ctx->n_pending++];
+    c->begin = begin;
+    c->end = end;
+    for (int k = 0; k < 3; ++k) {
+        c->cmin[k] = cmin[k];
+        c->cmax[k] = cmax[k];
+    }
+}
 
 static uint32_t bin_of(float c, float cmin, double scale, uint32_t n_bins) {
     double k = ((double)c - (double)cmin) * scale;
@@ -128,11 +156,20 @@ static uint32_t binned_split(void *vctx, uint32_t begin, uint32_t end, uint32_t 
         return begin + 1; /* the only split there is */
     }
     float cmin[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, cmax[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-    for (uint32_t i = begin; i < end; ++i) {
+    if (ctx->n_pending && ctx->pending[ctx->n_pending - 1].begin == begin &&
+        ctx->pending[ctx->n_pending - 1].end == end) {
+        const child_bounds *c = &ctx->pending[--ctx->n_pending];
         for (int k = 0; k < 3; ++k) {
-            float c = bvh__ref_centroid(&refs[i], k);
-            cmin[k] = c < cmin[k] ? c : cmin[k];
-            cmax[k] = c > cmax[k] ? c : cmax[k];
+            cmin[k] = c->cmin[k];
+            cmax[k] = c->cmax[k];
+        }
+    } else {
+        for (uint32_t i = begin; i < end; ++i) {
+            for (int k = 0; k < 3; ++k) {
+                float c = bvh__ref_centroid(&refs[i], k);
+                cmin[k] = c < cmin[k] ? c : cmin[k];
+                cmax[k] = c > cmax[k] ? c : cmax[k];
+            }
         }
     }
     int longest = 0;
@@ -238,12 +275,23 @@ static uint32_t binned_split(void *vctx, uint32_t begin, uint32_t end, uint32_t 
     if (best_axis < 0) {
         return refs_object_median(ctx, begin, end, longest);
     }
+    /* Partition, growing each side's centroid bounds on the way: every record is
+     * looked at exactly once before it settles. */
+    float lmin[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, lmax[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+    float rmin[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, rmax[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
     uint32_t i = begin, j = end;
     while (i < j) {
-        float c = bvh__ref_centroid(&refs[i], best_axis);
+        float cen[3];
+        for (int k = 0; k < 3; ++k) {
+            cen[k] = bvh__ref_centroid(&refs[i], k);
+        }
+        float c = cen[best_axis];
         uint32_t b = use_float ? bin_of_f(c, cmin[best_axis], scale_f[best_axis], nb)
                                : bin_of(c, cmin[best_axis], scale[best_axis], nb);
+        float *lo = rmin, *hi = rmax;
         if (b < best_bin) {
+            lo = lmin;
+            hi = lmax;
             ++i;
         } else {
             --j;
@@ -251,7 +299,14 @@ static uint32_t binned_split(void *vctx, uint32_t begin, uint32_t end, uint32_t 
             refs[i] = refs[j];
             refs[j] = t;
         }
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = cen[k] < lo[k] ? cen[k] : lo[k];
+            hi[k] = cen[k] > hi[k] ? cen[k] : hi[k];
+        }
     }
+    /* The driver takes the left child first: push it last. */
+    push_child(ctx, i, end, rmin, rmax);
+    push_child(ctx, begin, i, lmin, lmax);
     return i;
 }
 
@@ -272,6 +327,7 @@ bo_status bvh__build_binned(bvh_tree *tree, const bvh_build_config *cfg, bo_erro
     ctx->centroids = NULL;
     ctx->slot_idx = NULL;
     ctx->n_refs = n;
+    ctx->n_pending = 0;
     ctx->n_bins = cfg->n_bins;
     st = bvh__build_topdown(tree, binned_split, ctx, err);
     if (st == BO_OK) {

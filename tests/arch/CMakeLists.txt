@@ -8,3 +8,7 @@ add_test(NAME test_arch_layering_catches_violation
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_layering_selftest.sh
             ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_arch_layering_catches_violation PROPERTIES TIMEOUT 30 LABELS unit)
+
+add_test(NAME test_arch_dockerfile
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_dockerfile.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_arch_dockerfile PROPERTIES TIMEOUT 30 LABELS unit)

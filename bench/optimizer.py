@@ -1,0 +1,155 @@
+#!/usr/bin/env python3
+"""The paper's evaluation, as the original design asks for it: for every scene of
+../shared/scenes and from both the spatial-median and the full-sweep SAH start, runs
+`bvhopt optimize SCENE --builder B --collapse --trace T.csv --json` and writes
+bench/results/optimizer.md and .csv (scene, triangles, cost before and after the
+optimizer, reduction, build and optimisation seconds, time to 90% and 99% of the
+final reduction) and two plots per scene (collapsed cost over batches and over
+seconds, both starts) under bench/results/plots/.
+
+Costs: SAH with C_T = 3, C_I = 2, normalised by the root's area, after the SAH leaf
+collapse (at most 8 triangles per leaf), before and after. The optimizer runs with
+its defaults (batch 1%, combined measure, random selection after 5 batches without
+a new best, converged after 20) and a time limit (--time-limit, default 60 s).
+
+Usage: python3 bench/optimizer.py [--time-limit S] [--only NAME[,NAME...]]"""
+import argparse
+import csv
+import os
+import shutil
+import subprocess
+import sys
+
+from common import RESULTS, ROOT, machine, release_binary, run_json, scene_name, scenes, shared_dir
+
+STARTS = ["median", "sweep"]
+
+
+def read_trace(path):
+    with open(path) as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def time_to_fraction(trace, frac):
+    """Seconds until the collapsed cost first covers `frac` of the whole run's drop."""
+    c0, c1 = trace[0]["collapsed_cost"], min(p["collapsed_cost"] for p in trace)
+    if c0 <= c1:
+        return 0.0
+    level = c0 - frac * (c0 - c1)
+    for p in trace:
+        if p["collapsed_cost"] <= level:
+            return p["seconds"]
+    return trace[-1]["seconds"]
+
+
+def plot(name, traces, plots_dir):
+    """Two PNGs through gnuplot; skipped with a message when gnuplot is missing."""
+    gp = shutil.which("gnuplot")
+    if not gp:
+        print("bench/optimizer.py: gnuplot not found; plots skipped")
+        return []
+    out = []
+    for xcol, xlabel, suffix in (("batch", "batch", "batches"), ("seconds", "seconds", "seconds")):
+        png = os.path.join(plots_dir, f"{name}_{suffix}.png")
+        cmds = [
+            "set terminal pngcairo size 900,540",
+            f"set output '{png}'",
+            f"set title '{name}: SAH cost after leaf collapse (C_T=3, C_I=2, max 8 per leaf)'",
+            f"set xlabel '{xlabel}'",
+            "set ylabel 'SAH cost'",
+            "set grid",
+            "set datafile separator ','",
+            "set key top right",
+        ]
+        if xcol == "seconds":
+            cmds.append("set logscale x")
+        series = []
+        for start, path in traces:
+            col = 1 if xcol == "batch" else 2
+            xexpr = f"(${col} > 0 ? ${col} : 1e-4)" if xcol == "seconds" else f"${col}"
+            series.append(f"'{path}' using {xexpr}:5 every ::1 with lines lw 2 "
+                          f"title '{start} start'")
+        cmds.append("plot " + ", ".join(series))
+        subprocess.run([gp], input="\n".join(cmds) + "\n", text=True, check=True)
+        out.append(os.path.relpath(png, RESULTS))
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--only", default="")
+    args = ap.parse_args()
+    shared = shared_dir()
+    if not shared:
+        print("bench/optimizer.py: ../shared not found (set BVHOPT_SHARED); nothing measured")
+        return 0
+    exe = release_binary()
+    work = os.path.join(ROOT, "bench", "work")
+    plots_dir = os.path.join(RESULTS, "plots")
+    os.makedirs(work, exist_ok=True)
+    os.makedirs(plots_dir, exist_ok=True)
+    only = set(filter(None, args.only.split(",")))
+    rows = []
+    for path in scenes(shared):
+        name = scene_name(path)
+        if only and name not in only:
+            continue
+        traces = []
+        for start in STARTS:
+            trace_path = os.path.join(work, f"{name}_{start}.csv")
+            r = run_json([exe, "optimize", path, "--builder", start, "--collapse",
+                          "--max-leaf", "8", "--time-limit", str(args.time_limit),
+                          "--trace", trace_path, "--json"])
+            tr = read_trace(trace_path)
+            row = {
+                "scene": name, "triangles": r["triangles"], "start": start,
+                "cost_before": r["sah_cost_before"], "cost_after": r["sah_cost_after"],
+                "reduction_pct": r["reduction_pct"], "build_s": r["build_seconds"],
+                "optimize_s": r["optimize_seconds"], "batches": r["batches"],
+                "stop": r["stop_reason"], "t90_s": time_to_fraction(tr, 0.90),
+                "t99_s": time_to_fraction(tr, 0.99), "render_improvement_pct": "",
+            }
+            rows.append(row)
+            traces.append((start, trace_path))
+            print(f"{name:16s} {start:6s} {row['cost_before']:8.2f} -> {row['cost_after']:8.2f} "
+                  f"({row['reduction_pct']:.1f}%) in {row['optimize_s']:.2f} s, {row['stop']}, "
+                  f"90% at {row['t90_s']:.3f} s, 99% at {row['t99_s']:.3f} s", flush=True)
+        plot(name, traces, plots_dir)
+    fields = list(rows[0].keys()) if rows else []
+    with open(os.path.join(RESULTS, "optimizer.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(RESULTS, "optimizer.md"), "w") as f:
+        f.write("# Insertion-based optimizer\n\n")
+        f.write(f"Machine: {machine()}.\n\n")
+        f.write(f"Command: `python3 bench/optimizer.py --time-limit {args.time_limit:g}` "
+                "(Release build, one thread). Each row is one run of `bvhopt optimize SCENE "
+                "--builder START --collapse --max-leaf 8 --time-limit "
+                f"{args.time_limit:g} --trace T.csv --json` with the optimizer's defaults "
+                "(batch 1% of the inner nodes, combined measure, random selection after 5 "
+                "batches without a new best, converged after 20). Costs: SAH with C_T = 3, "
+                "C_I = 2, normalised by the root's area, after the SAH leaf collapse (at most "
+                "8 triangles per leaf), before and after optimizing. 90% / 99% at: seconds "
+                "until the collapsed cost covered that share of the run's whole drop "
+                "(the time spent computing the collapsed cost for the trace is not counted). "
+                "Render-time improvement: filled in once the raycaster lands.\n\n")
+        f.write("| scene | triangles | start | C before | C after | reduction % | build s | "
+                "optimize s | batches | stop | 90% at s | 99% at s | render-time improvement % |\n"
+                "|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n")
+        for r in rows:
+            f.write(f"| {r['scene']} | {r['triangles']} | {r['start']} | {r['cost_before']:.2f} | "
+                    f"{r['cost_after']:.2f} | {r['reduction_pct']:.1f} | {r['build_s']:.3f} | "
+                    f"{r['optimize_s']:.2f} | {r['batches']} | {r['stop']} | {r['t90_s']:.3f} | "
+                    f"{r['t99_s']:.3f} |  |\n")
+        f.write("\nPlots (collapsed cost, both starts): ")
+        f.write(", ".join(f"[{n}](plots/{n}_batches.png) / [s](plots/{n}_seconds.png)"
+                          for n in sorted({r['scene'] for r in rows})))
+        f.write("\n")
+    print(f"wrote {os.path.join(RESULTS, 'optimizer.md')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
