@@ -42,9 +42,22 @@ static bvh__heap_entry heap_pop(bvh__search_heap *h) {
     return top;
 }
 
+/* Half surface area of the union of two non-empty boxes, without building it. */
+static inline double union_half_area(const aabb *a, const aabb *b) {
+    double dx = (double)(a->max[0] > b->max[0] ? a->max[0] : b->max[0]) -
+                (double)(a->min[0] < b->min[0] ? a->min[0] : b->min[0]);
+    double dy = (double)(a->max[1] > b->max[1] ? a->max[1] : b->max[1]) -
+                (double)(a->min[1] < b->min[1] ? a->min[1] : b->min[1]);
+    double dz = (double)(a->max[2] > b->max[2] ? a->max[2] : b->max[2]) -
+                (double)(a->min[2] < b->min[2] ? a->min[2] : b->min[2]);
+    return dx * dy + dy * dz + dz * dx;
+}
+
 uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
                              double *cost) {
-    const double area_x = aabb_area(x);
+    /* The search runs on half areas (every node's box is non-empty here), and reports
+     * the growth in full-area units like the rest of the optimizer. */
+    const double area_x = aabb_half_area(x);
     double best = INFINITY;
     uint32_t best_node = tree->root;
     heap->n = 0;
@@ -57,20 +70,20 @@ uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_he
             break;
         }
         const bvh_node *y = &tree->nodes[e.node];
-        double total = e.induced + aabb_union_area(&y->box, x);
+        double total = e.induced + union_half_area(&y->box, x);
         if (total < best) {
             best = total;
             best_node = e.node;
         }
         if (!bvh__is_leaf(y)) {
-            double child_induced = total - bvh__node_area(y);
+            double child_induced = total - aabb_half_area(&y->box);
             if (child_induced + area_x < best) {
                 heap_push(heap, child_induced, y->child[0]);
                 heap_push(heap, child_induced, y->child[1]);
             }
         }
     }
-    *cost = best;
+    *cost = 2.0 * best;
     return best_node;
 }
 
