@@ -16,6 +16,11 @@ add_library(bvhopt_core STATIC
     src/optimize_select.c
     src/optimize_insert.c
     src/optimize_trace.c
+    src/mat4.c
+    src/camera.c
+    src/scene.c
+    src/scene_check.c
+    src/scene_flatten.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

@@ -8,6 +8,10 @@ add_library(bvhopt_jobs STATIC
     src/cli.c
     src/cli_build.c
     src/cli_main.c
+    src/cli_optimize.c
+    src/file_atomic.c
+    src/optimize_run.c
+    src/trace_file.c
 )
 set_target_properties(bvhopt_jobs PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF)

@@ -68,7 +68,7 @@ typedef struct opt_state {
     uint32_t *batch;
     double leaf_area_sum, root_area, inner_sum;
     double t0;
-    double paused; /* seconds spent on diagnostics, left out of elapsed() */
+    double paused; /* seconds spent on diagnostics, left out of optimizer_time() */
     bvh_collapse_scratch *collapse;
     /* With track_collapsed: the tree with the lowest collapsed cost seen. The
      * one-primitive-per-leaf cost keeps falling while the collapsed one can creep back
@@ -83,14 +83,32 @@ static double cost_of(const opt_state *s) {
            s->root_area;
 }
 
+/* Wall-clock seconds since the start: what the time limit applies to. */
 static double elapsed(const opt_state *s) {
-    return s->cfg->clock(s->cfg->clock_user) - s->t0 - s->paused;
+    return s->cfg->clock(s->cfg->clock_user) - s->t0;
 }
 
-/* The collapsed cost for the trace, its time excluded from the optimizer's. */
-static double collapsed_now(opt_state *s) {
+/* Seconds spent optimizing, without the collapsed-cost diagnostic: the time axis of the
+ * trace, so that cost-over-time curves show the optimizer alone. */
+static double optimizer_time(const opt_state *s) {
+    return elapsed(s) - s->paused;
+}
+
+/* The collapsed-cost diagnostic costs about as much as a batch, so after the first
+ * batches (where the cost falls fastest) it is taken every TRACK_STRIDE batches: about
+ * a fifth of the time. The schedule counts batches, not seconds, because the tree kept
+ * is the best one sampled and runs must not depend on timing. */
+#define TRACK_ALWAYS_FIRST 8u
+#define TRACK_STRIDE 5u
+
+/* The collapsed cost for the trace after `batch`, or NaN when this batch is not
+ * sampled. */
+static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
     if (!s->collapse) {
         return 0.0;
+    }
+    if (!force && batch > TRACK_ALWAYS_FIRST && batch % TRACK_STRIDE != 0) {
+        return NAN;
     }
     double t = s->cfg->clock(s->cfg->clock_user);
     double c = bvh__collapse_cost(s->tree, s->cfg->track_collapsed, s->collapse);
@@ -209,7 +227,7 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     const uint32_t n_inner = (nn - 1) / 2;
     if (!(s.root_area > 0.0) || tree->n_prims < 4) {
         res->cost_before = res->cost_after = bvh_cost_sah(tree, &cfg.cost);
-        res->collapsed_before = res->collapsed_after = collapsed_now(&s);
+        res->collapsed_before = res->collapsed_after = collapsed_now(&s, 0, true);
         res->stop_reason = BVH_STOP_NOTHING_TO_DO;
         st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0,
                     res->collapsed_before, err);
@@ -219,8 +237,12 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     double best = cost;           /* lowest cost seen */
     double best_for_stall = cost; /* last cost that counted as a new best */
     res->cost_before = cost;
-    double collapsed = collapsed_now(&s);
+    double collapsed = collapsed_now(&s, 0, true);
     res->collapsed_before = collapsed;
+    /* The target is judged on the collapsed cost when it is tracked, so then that cost
+     * is needed after every batch. */
+    const bool track_every_batch = cfg.target_cost > 0.0;
+    double last_collapsed = collapsed;
     st = record(trace, 0, 0.0, cost, cost, 0, collapsed, err);
     if (st != BO_OK) {
         goto done;
@@ -236,7 +258,7 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     uint32_t batch = 0;
     bool stopped = false;
     while (!stopped) {
-        if (cfg.target_cost > 0.0 && (s.collapse ? collapsed : cost) <= cfg.target_cost) {
+        if (cfg.target_cost > 0.0 && (s.collapse ? last_collapsed : cost) <= cfg.target_cost) {
             res->stop_reason = BVH_STOP_TARGET_COST;
             break;
         }
@@ -290,8 +312,11 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         if (cost < best) {
             best = cost;
         }
-        collapsed = collapsed_now(&s);
-        double seconds = elapsed(&s);
+        collapsed = collapsed_now(&s, batch, track_every_batch);
+        if (!isnan(collapsed)) {
+            last_collapsed = collapsed;
+        }
+        double seconds = optimizer_time(&s);
         st = record(trace, batch, seconds, cost, best, moved, collapsed, err);
         if (st != BO_OK) {
             goto done;
@@ -319,15 +344,20 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         }
     }
     res->batches = batch;
-    res->seconds = elapsed(&s);
+    res->seconds = optimizer_time(&s);
     if (s.collapse) {
-        restore_best_collapsed(&s, collapsed);
-        res->collapsed_after = s.best_collapsed < collapsed ? s.best_collapsed : collapsed;
+        /* The final tree is always costed, so the best-tree choice sees it. */
+        double final_collapsed = isnan(collapsed) ? collapsed_now(&s, batch, true) : collapsed;
+        restore_best_collapsed(&s, final_collapsed);
+        res->collapsed_after =
+            s.best_collapsed < final_collapsed ? s.best_collapsed : final_collapsed;
     }
     res->cost_after = bvh_cost_sah(tree, &cfg.cost);
+    res->wall_seconds = elapsed(&s);
 done:
     if (res->seconds == 0.0) {
-        res->seconds = elapsed(&s);
+        res->seconds = optimizer_time(&s);
+        res->wall_seconds = elapsed(&s);
     }
     free(s.best_nodes);
     bvh__collapse_scratch_destroy(s.collapse);

@@ -8,7 +8,7 @@
 #include <string.h>
 #include <time.h>
 
-static double now_seconds(void) {
+double job__build_now_seconds(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
@@ -38,9 +38,9 @@ void job__build_result_release(job__build_result *res) {
 }
 
 bo_status job__build_import(const job__build_spec *spec, job__build_result *res, bo_error *err) {
-    double t0 = now_seconds();
+    double t0 = job__build_now_seconds();
     bo_status st = scene_mesh_import_file(spec->path, NULL, &res->mesh, err);
-    res->import_seconds = now_seconds() - t0;
+    res->import_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK) {
         res->n_degenerate = mesh_count_degenerate(res->mesh);
     }
@@ -58,13 +58,12 @@ static double median(const double *values, uint32_t n, double *scratch) {
     return n % 2 ? scratch[n / 2] : 0.5 * (scratch[n / 2 - 1] + scratch[n / 2]);
 }
 
-/* bvh_validate_mesh, timed; any failure is a bug, hence BO_ERR_INTERNAL. */
-static bo_status validate(job__build_result *res, const char *after, bo_error *err) {
-    double t0 = now_seconds();
+bo_status job__build_validate(job__build_result *res, const char *after, bo_error *err) {
+    double t0 = job__build_now_seconds();
     bo_error local;
     bo_error_clear(&local);
     bo_status st = bvh_validate_mesh(res->tree, res->mesh, &local);
-    res->validate_seconds += now_seconds() - t0;
+    res->validate_seconds += job__build_now_seconds() - t0;
     if (st == BO_OK) {
         return BO_OK;
     }
@@ -85,9 +84,9 @@ bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, b
     for (uint32_t i = 0; i < n; ++i) {
         bvh_destroy(res->tree); /* each build starts from scratch */
         res->tree = NULL;
-        double t0 = now_seconds();
+        double t0 = job__build_now_seconds();
         st = bvh_build_mesh(res->mesh, &spec->build, &res->tree, err);
-        res->build_seconds_all[i] = now_seconds() - t0;
+        res->build_seconds_all[i] = job__build_now_seconds() - t0;
         if (st != BO_OK) {
             bo_error_prefix(err, "%s: %s build: ", spec->path,
                             bvh_builder_name(spec->build.builder));
@@ -96,7 +95,7 @@ bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, b
         res->n_builds = i + 1;
     }
     res->build_seconds = median(res->build_seconds_all, n, scratch);
-    st = validate(res, "building", err);
+    st = job__build_validate(res, "building", err);
 done:
     free(scratch);
     return st;
@@ -111,14 +110,14 @@ bo_status job__build_collapse(const job__build_spec *spec, job__build_result *re
     bvh_collapse_config_defaults(&cfg);
     cfg.max_leaf_size = spec->max_leaf_size;
     cfg.cost = spec->cost;
-    double t0 = now_seconds();
+    double t0 = job__build_now_seconds();
     bo_status st = bvh_collapse(res->tree, &cfg, err);
-    res->collapse_seconds = now_seconds() - t0;
+    res->collapse_seconds = job__build_now_seconds() - t0;
     if (st != BO_OK) {
         bo_error_prefix(err, "%s: leaf collapse: ", spec->path);
         return st;
     }
-    return validate(res, "the leaf collapse", err);
+    return job__build_validate(res, "the leaf collapse", err);
 }
 
 void job__build_measure(const job__build_spec *spec, job__build_result *res) {

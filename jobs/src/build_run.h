@@ -57,6 +57,13 @@ bo_status job__build_import(const job__build_spec *spec, job__build_result *res,
  * validation is BO_ERR_INTERNAL. */
 bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, bo_error *err);
 
+/* bvh_validate_mesh(res->tree, res->mesh), timed into res->validate_seconds; a failure
+ * is a bug, hence BO_ERR_INTERNAL "the tree after <after> fails bvh_validate: ...". */
+bo_status job__build_validate(job__build_result *res, const char *after, bo_error *err);
+
+/* Seconds on CLOCK_MONOTONIC, for the stage timings. */
+double job__build_now_seconds(void);
+
 /* Stage 3: when spec->collapse, SAH-collapses res->tree (cap spec->max_leaf_size, costs
  * spec->cost) and validates it again; otherwise does nothing. */
 bo_status job__build_collapse(const job__build_spec *spec, job__build_result *res, bo_error *err);

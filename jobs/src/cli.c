@@ -18,8 +18,16 @@ static const job__cli_command commands[] = {
      "FILE [--builder median|sweep|binned] [--bins N] [--collapse [--max-leaf N]] [--ct X] "
      "[--ci Y] [--repeat N] [--json]",
      "import a mesh, build a BVH and report its SAH cost", job__cli_build},
+    {"optimize",
+     "FILE [--builder median|sweep|binned] [--bins N] [--select combined|area|random] "
+     "[--batch F] [--time-limit S] [--max-batches N] [--target-cost C] [--converge N] "
+     "[--random-after N] [--seed N] [--collapse [--max-leaf N]] [--ct X] [--ci Y] "
+     "[--trace FILE.csv|FILE.json] [--json]",
+     "build a BVH, improve it with the insertion optimizer, report the SAH cost",
+     job__cli_optimize},
     {"main", "[--scene FILE]",
-     "the main job: the bundled scene, sweep SAH, leaf collapse (max 8), report", job__cli_main},
+     "the main job: bundled scene, sweep SAH, optimize (max 10 s), collapse (max 8)",
+     job__cli_main},
     {"help", "", "show this help", cli_help},
     {"version", "", "show the version", cli_version},
 };
@@ -37,6 +45,27 @@ static const char *const help_details =
     "  --ct X, --ci Y   SAH traversal and intersection costs (default 3 and 2)\n"
     "  --repeat N       build N times from scratch and report the median build time\n"
     "  --json           print one JSON object instead of the text report\n"
+    "\n"
+    "optimize options (and --builder, --bins, --ct, --ci, --json as for build):\n"
+    "  --select NAME    how batches are picked: combined (default; M_sum * M_min * M_area),\n"
+    "                   area (largest surface area) or random\n"
+    "  --batch F        share of the inner nodes per batch, in (0, 1] (default 0.01)\n"
+    "  --converge N     stop after N batches without a new best cost; 0 = off, which needs\n"
+    "                   --time-limit or --max-batches (default 20)\n"
+    "  --random-after N switch to random selection after N batches without a new best;\n"
+    "                   0 = never (default 5)\n"
+    "  --time-limit S   stop after S seconds; 0 = no limit (default)\n"
+    "  --max-batches N  stop after N batches; 0 = no limit (default)\n"
+    "  --target-cost C  stop once the SAH cost is at or below C\n"
+    "  --seed N         seed of the random selection (default 1); same seed, same tree\n"
+    "  --collapse       SAH-collapse the optimized tree (cap --max-leaf, default 8). The\n"
+    "                   optimizer then also tracks the collapsed cost of every batch,\n"
+    "                   --target-cost is compared with that collapsed cost, the tree with\n"
+    "                   the best collapsed cost is the one kept, and the reported costs are\n"
+    "                   collapsed costs (before = the built tree, collapsed)\n"
+    "  --trace FILE     write every batch (batch,seconds,cost,best_cost,collapsed_cost,\n"
+    "                   nodes_moved) as CSV, or as a JSON array for a .json name\n"
+    "  --json           the report as one JSON object, with a trace of at most 300 points\n"
     "\n"
     "Scene files: OBJ, PLY, glTF and the other formats assimp reads, optionally gzipped\n"
     "(NAME.obj.gz). Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
@@ -160,9 +189,9 @@ bool job__cli_option(int argc, char **argv, int *i, const char *name, const char
     return true;
 }
 
-bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out) {
+bool job__cli_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out) {
     if (!s || !isdigit((unsigned char)s[0])) {
-        return false; /* strtoul would take "-1" and " 1" */
+        return false; /* strtoull would take "-1" and " 1" */
     }
     errno = 0;
     char *end = NULL;
@@ -170,18 +199,46 @@ bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out) 
     if (errno != 0 || *end != '\0' || v < lo || v > hi) {
         return false;
     }
+    *out = (uint64_t)v;
+    return true;
+}
+
+bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out) {
+    uint64_t v = 0;
+    if (!job__cli_parse_u64(s, lo, hi, &v)) {
+        return false;
+    }
     *out = (uint32_t)v;
     return true;
 }
 
-bool job__cli_parse_positive(const char *s, double *out) {
+/* strtod over the whole string, finite; leading blanks are refused. */
+static bool parse_finite(const char *s, double *out) {
     if (!s || !*s || isspace((unsigned char)s[0])) {
         return false;
     }
     errno = 0;
     char *end = NULL;
     double v = strtod(s, &end);
-    if (errno != 0 || *end != '\0' || !isfinite(v) || !(v > 0.0)) {
+    if (errno != 0 || *end != '\0' || !isfinite(v)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+bool job__cli_parse_non_negative(const char *s, double *out) {
+    double v = 0.0;
+    if (!parse_finite(s, &v) || !(v >= 0.0)) {
+        return false;
+    }
+    *out = v == 0.0 ? 0.0 : v; /* "-0" is 0 */
+    return true;
+}
+
+bool job__cli_parse_positive(const char *s, double *out) {
+    double v = 0.0;
+    if (!parse_finite(s, &v) || !(v > 0.0)) {
         return false;
     }
     *out = v;

@@ -11,78 +11,103 @@
 
 typedef struct build_options {
     job__build_spec spec;
+    job__cli_build_flags flags;
     bool json;
-    bool bins_set;
-    bool max_leaf_set;
 } build_options;
 
-static int usage_fail(const job_cli_io *io, const char *msg, const char *arg) {
+static int usage_fail(const job_cli_io *io, const char *cmd, const char *msg, const char *arg) {
     if (arg) {
-        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s, got '%s'", msg, arg);
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: %s, got '%s'", cmd, msg, arg);
     }
-    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s", msg);
+    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: %s", cmd, msg);
 }
 
-static int missing_value(const job_cli_io *io, const char *option) {
-    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: %s needs a value", option);
+static int missing_value(const job_cli_io *io, const char *cmd, const char *option) {
+    return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: %s needs a value", cmd, option);
 }
 
-/* Handles one option that takes a value; returns -1 when argv[*i] is not one of them,
- * 0 when it was parsed, else an exit status. */
-static int parse_valued_option(int argc, char **argv, int *i, const job_cli_io *io,
-                               build_options *o) {
+int job__cli_build_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
+                          job__build_spec *s, job__cli_build_flags *flags) {
     const char *v = NULL;
-    job__build_spec *s = &o->spec;
     if (job__cli_option(argc, argv, i, "--builder", &v)) {
         if (!v) {
-            return missing_value(io, "--builder");
+            return missing_value(io, cmd, "--builder");
         }
         if (!bvh_builder_parse(v, &s->build.builder)) {
             return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
-                                 "build: unknown builder '%s' (expected median, sweep or binned)",
+                                 "%s: unknown builder '%s' (expected median, sweep or binned)", cmd,
                                  v);
         }
     } else if (job__cli_option(argc, argv, i, "--bins", &v)) {
         if (!v) {
-            return missing_value(io, "--bins");
+            return missing_value(io, cmd, "--bins");
         }
         if (!job__cli_parse_u32(v, 2, 256, &s->build.n_bins)) {
-            return usage_fail(io, "--bins must be an integer in 2..256", v);
+            return usage_fail(io, cmd, "--bins must be an integer in 2..256", v);
         }
-        o->bins_set = true;
+        flags->bins_set = true;
     } else if (job__cli_option(argc, argv, i, "--max-leaf", &v)) {
         if (!v) {
-            return missing_value(io, "--max-leaf");
+            return missing_value(io, cmd, "--max-leaf");
         }
         if (!job__cli_parse_u32(v, 1, MAX_LEAF_LIMIT, &s->max_leaf_size)) {
-            return usage_fail(io, "--max-leaf must be an integer in 1..65536", v);
+            return usage_fail(io, cmd, "--max-leaf must be an integer in 1..65536", v);
         }
-        o->max_leaf_set = true;
+        flags->max_leaf_set = true;
     } else if (job__cli_option(argc, argv, i, "--ct", &v)) {
         if (!v) {
-            return missing_value(io, "--ct");
+            return missing_value(io, cmd, "--ct");
         }
         if (!job__cli_parse_positive(v, &s->cost.ct)) {
-            return usage_fail(io, "--ct must be a positive number", v);
+            return usage_fail(io, cmd, "--ct must be a positive number", v);
         }
     } else if (job__cli_option(argc, argv, i, "--ci", &v)) {
         if (!v) {
-            return missing_value(io, "--ci");
+            return missing_value(io, cmd, "--ci");
         }
         if (!job__cli_parse_positive(v, &s->cost.ci)) {
-            return usage_fail(io, "--ci must be a positive number", v);
+            return usage_fail(io, cmd, "--ci must be a positive number", v);
         }
-    } else if (job__cli_option(argc, argv, i, "--repeat", &v)) {
-        if (!v) {
-            return missing_value(io, "--repeat");
-        }
-        if (!job__cli_parse_u32(v, 1, JOB_BUILD_MAX_REPEAT, &s->repeat)) {
-            return usage_fail(io, "--repeat must be an integer in 1..10000", v);
-        }
+    } else if (strcmp(argv[*i], "--collapse") == 0) {
+        s->collapse = true;
     } else {
         return -1;
     }
     return 0;
+}
+
+int job__cli_build_options_check(const char *cmd, const job_cli_io *io, job__build_spec *spec,
+                                 const job__cli_build_flags *flags) {
+    if (!spec->path) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             "%s: missing FILE (usage: bvhopt %s FILE [options])", cmd, cmd);
+    }
+    if (flags->bins_set && spec->build.builder != BVH_BUILDER_BINNED) {
+        return usage_fail(io, cmd, "--bins applies only to --builder binned", NULL);
+    }
+    if (flags->max_leaf_set && !spec->collapse) {
+        return usage_fail(io, cmd, "--max-leaf applies only with --collapse", NULL);
+    }
+    if (spec->collapse && !flags->max_leaf_set) {
+        bvh_collapse_config defaults;
+        bvh_collapse_config_defaults(&defaults);
+        spec->max_leaf_size = defaults.max_leaf_size;
+    }
+    return -1;
+}
+
+int job__cli_file_argument(const char *cmd, const job_cli_io *io, const char *arg,
+                           const char **path) {
+    if (arg[0] == '-' && arg[1] != '\0') {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             "%s: unknown option '%s' (try 'bvhopt --help')", cmd, arg);
+    }
+    if (*path) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: more than one FILE ('%s', '%s')", cmd,
+                             *path, arg);
+    }
+    *path = arg;
+    return -1;
 }
 
 /* Returns -1 when the options are fine, else the exit status (help included). */
@@ -90,43 +115,30 @@ static int parse_build_options(int argc, char **argv, const job_cli_io *io, buil
     job__build_spec_defaults(&o->spec);
     for (int i = 1; i < argc; ++i) {
         const char *arg = argv[i];
-        int rc = parse_valued_option(argc, argv, &i, io, o);
+        const char *v = NULL;
+        int rc = job__cli_build_option("build", argc, argv, &i, io, &o->spec, &o->flags);
+        if (rc < 0 && job__cli_option(argc, argv, &i, "--repeat", &v)) {
+            if (!v) {
+                return missing_value(io, "build", "--repeat");
+            }
+            rc = job__cli_parse_u32(v, 1, JOB_BUILD_MAX_REPEAT, &o->spec.repeat)
+                     ? 0
+                     : usage_fail(io, "build", "--repeat must be an integer in 1..10000", v);
+        }
         if (rc >= 0) {
             if (rc != 0) {
                 return rc;
             }
         } else if (strcmp(arg, "--json") == 0) {
             o->json = true;
-        } else if (strcmp(arg, "--collapse") == 0) {
-            o->spec.collapse = true;
         } else if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
             job__cli_print_usage(io, "build");
             return JOB_CLI_EXIT_OK;
-        } else if (arg[0] == '-' && arg[1] != '\0') {
-            return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
-                                 "build: unknown option '%s' (try 'bvhopt --help')", arg);
-        } else if (o->spec.path) {
-            return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "build: more than one FILE ('%s', '%s')",
-                                 o->spec.path, arg);
-        } else {
-            o->spec.path = arg;
+        } else if ((rc = job__cli_file_argument("build", io, arg, &o->spec.path)) >= 0) {
+            return rc;
         }
     }
-    if (!o->spec.path) {
-        return usage_fail(io, "missing FILE (usage: bvhopt build FILE [options])", NULL);
-    }
-    if (o->bins_set && o->spec.build.builder != BVH_BUILDER_BINNED) {
-        return usage_fail(io, "--bins applies only to --builder binned", NULL);
-    }
-    if (o->max_leaf_set && !o->spec.collapse) {
-        return usage_fail(io, "--max-leaf applies only with --collapse", NULL);
-    }
-    if (o->spec.collapse && !o->max_leaf_set) {
-        bvh_collapse_config defaults;
-        bvh_collapse_config_defaults(&defaults);
-        o->spec.max_leaf_size = defaults.max_leaf_size;
-    }
-    return -1;
+    return job__cli_build_options_check("build", io, &o->spec, &o->flags);
 }
 
 void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,

@@ -6,6 +6,7 @@
 #include "build_run.h"
 #include "core/status.h"
 #include "jobs/cli.h"
+#include "optimize_run.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -19,12 +20,42 @@ typedef struct job__cli_command {
 } job__cli_command;
 
 int job__cli_build(int argc, char **argv, const job_cli_io *io);
+int job__cli_optimize(int argc, char **argv, const job_cli_io *io);
 int job__cli_main(int argc, char **argv, const job_cli_io *io);
+
+/* The tree options `build` and `optimize` share. Which were given, for the checks. */
+typedef struct job__cli_build_flags {
+    bool bins_set;
+    bool max_leaf_set;
+} job__cli_build_flags;
+
+/* Parses argv[*i] when it is --builder, --bins, --max-leaf, --ct, --ci or --collapse into
+ * spec. Returns -1 when it is none of them, 0 when it was parsed, else the exit status
+ * of the usage error it printed ("CMD: ..."). */
+int job__cli_build_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
+                          job__build_spec *spec, job__cli_build_flags *flags);
+
+/* After parsing: FILE given, --bins only with binned, --max-leaf only with --collapse;
+ * sets the default collapse cap. Returns -1 when fine, else the exit status. */
+int job__cli_build_options_check(const char *cmd, const job_cli_io *io, job__build_spec *spec,
+                                 const job__cli_build_flags *flags);
+
+/* A word that is no known option: an unknown "-x" is a usage error, else it is FILE,
+ * stored in *path unless one was given already. Returns -1 when fine, else the exit
+ * status. */
+int job__cli_file_argument(const char *cmd, const job_cli_io *io, const char *arg,
+                           const char **path);
 
 /* The text report of a finished build pipeline (scene, counts, builder, leaf policy,
  * tree shape, SAH cost with its constants, timings). */
 void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
                            const job__build_result *res);
+
+/* The optimizer's lines of a text report: SAH cost before -> after in the spec's leaf
+ * policy with the reduction and the cost constants, then the stop reason, batches,
+ * optimizer time and moves. */
+void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec *spec,
+                                     const job__optimize_run *run);
 
 /* Prints "usage: bvhopt NAME SYNOPSIS" for the command `name`, from the command table. */
 void job__cli_print_usage(const job_cli_io *io, const char *name);
@@ -56,6 +87,12 @@ bool job__cli_option(int argc, char **argv, int *i, const char *name, const char
 
 /* Parses a whole decimal integer in [lo, hi]. */
 bool job__cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
+
+/* Parses a whole decimal integer in [lo, hi], 64-bit. */
+bool job__cli_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out);
+
+/* Parses a whole finite number >= 0. */
+bool job__cli_parse_non_negative(const char *s, double *out);
 
 /* Parses a whole finite number > 0. */
 bool job__cli_parse_positive(const char *s, double *out);

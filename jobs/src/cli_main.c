@@ -1,8 +1,9 @@
 /* `bvhopt main [--scene FILE]`: the main job on the embedded defaults. It runs a fixed
  * list of steps over one job state, then prints a short report. The steps are a table so
- * that optimize and render steps slot in between collapse and report later. */
+ * that more (render) slot in before the report later. */
 #include "build_run.h"
 #include "cli_internal.h"
+#include "optimize_run.h"
 
 #include <string.h>
 
@@ -10,10 +11,14 @@
 #error "BO_BUNDLED_SCENE (the default scene of the main job) must be defined by the build"
 #endif
 
+/* The optimizer's time limit in the main job, in seconds. */
+#define MAIN_OPTIMIZE_SECONDS 10.0
+
 /* The main job's state, shared by its steps. */
 typedef struct main_job {
     job__build_spec spec;
     job__build_result res;
+    job__optimize_run opt;
 } main_job;
 
 typedef struct main_step {
@@ -29,22 +34,30 @@ static bo_status step_build(main_job *job, bo_error *err) {
     return job__build_tree(&job->spec, &job->res, err);
 }
 
+/* Optimizes the one-triangle-per-leaf tree, tracking the cost after the collapse that
+ * follows (the spec collapses), so the tree kept is the best collapsed one. */
+static bo_status step_optimize(main_job *job, bo_error *err) {
+    return job__optimize_tree(&job->spec, &job->res, &job->opt, err);
+}
+
 static bo_status step_collapse(main_job *job, bo_error *err) {
     bo_status st = job__build_collapse(&job->spec, &job->res, err);
     if (st == BO_OK) {
-        job__build_measure(&job->spec, &job->res);
+        job__optimize_measure(&job->spec, &job->res, &job->opt);
     }
     return st;
 }
 
-/* In order. Later: {"optimize", step_optimize}, {"render", step_render}. */
+/* In order. Later: {"render", step_render}. */
 static const main_step main_steps[] = {
     {"import", step_import},
     {"build", step_build},
+    {"optimize", step_optimize},
     {"collapse", step_collapse},
 };
 
-/* The embedded defaults: sweep SAH, default costs, SAH collapse with leaves up to 8. */
+/* The embedded defaults: sweep SAH, default costs, the optimizer's defaults with a
+ * 10 s time limit, SAH collapse with leaves up to 8. */
 static void main_job_defaults(main_job *job) {
     job__build_spec_defaults(&job->spec);
     job->spec.path = BO_BUNDLED_SCENE;
@@ -55,6 +68,8 @@ static void main_job_defaults(main_job *job) {
     job->spec.max_leaf_size = collapse.max_leaf_size;
     job->spec.cost = collapse.cost;
     job__build_result_init(&job->res);
+    job__optimize_run_init(&job->opt);
+    job->opt.cfg.time_limit = MAIN_OPTIMIZE_SECONDS;
 }
 
 /* Returns -1 when the options are fine, else the exit status. */
@@ -101,8 +116,10 @@ int job__cli_main(int argc, char **argv, const job_cli_io *io) {
     } else {
         job__cli_print(io, "bvhopt main job\n");
         job__cli_print_report(io, &job.spec, &job.res);
+        job__cli_print_optimize_summary(io, &job.spec, &job.opt);
         rc = JOB_CLI_EXIT_OK;
     }
+    job__optimize_run_release(&job.opt);
     job__build_result_release(&job.res);
     return rc;
 }

@@ -58,7 +58,7 @@ typedef struct bvh_optimize_config {
                                     (counted from the selection switch); 0 = off; 20 */
     double converge_rel;         /* a "new best" must beat the old by this share; 1e-5 */
     double target_cost;          /* stop at or below this cost; <= 0 = off */
-    double time_limit;           /* seconds; <= 0 = off */
+    double time_limit;           /* wall-clock seconds, diagnostics included; <= 0 = off */
     uint32_t max_batches;        /* 0 = off */
     uint64_t seed;               /* random selection and tie order; 1 */
     bvh_cost_params cost;        /* C_T, C_I */
@@ -67,10 +67,13 @@ typedef struct bvh_optimize_config {
     bvh_clock_fn clock;          /* NULL = the C11 clock (timespec_get) */
     void *clock_user;
     bool validate_each_batch;    /* run bvh_validate after every batch (tests) */
-    /* When set, every trace point also holds the cost the tree would have after
-     * bvh_collapse with this config, and target_cost is compared with that collapsed
-     * cost (the one users see after the leaf collapse). The time this takes is left
-     * out of the optimizer's clock. Borrowed for the call. */
+    /* When set, trace points also hold the cost the tree would have after bvh_collapse
+     * with this config, the optimizer returns the tree whose collapsed cost was lowest,
+     * and target_cost is compared with the collapsed cost (the one users see after the
+     * leaf collapse). Computing it costs about a batch, so after the first 8 batches it
+     * is taken every 5th batch (every batch when a target cost is set), a schedule of
+     * batch counts so that runs stay deterministic; unsampled points hold NaN. Its time counts against time_limit but not in
+     * the trace's seconds. Borrowed for the call. */
     const bvh_collapse_config *track_collapsed;
 } bvh_optimize_config;
 
@@ -85,11 +88,13 @@ const char *bvh_stop_reason_name(bvh_stop_reason r);
 /* One point of the optimizer's run: the "error against run time" series. */
 typedef struct bvh_trace_point {
     uint32_t batch;       /* 0 = before the first batch */
-    double seconds;       /* since the optimizer started */
+    double seconds;       /* optimizing time since the start (diagnostics left out) */
     double cost;          /* after this batch */
-    double best_cost;     /* lowest so far (equals cost: moves never raise it) */
+    double best_cost;     /* lowest so far; moves never raise the cost, so this equals
+                             cost up to the rounding of the periodic re-summation */
     uint32_t nodes_moved; /* moves kept in this batch */
-    double collapsed_cost; /* cost after a leaf collapse; 0 unless track_collapsed */
+    double collapsed_cost; /* cost after a leaf collapse: 0 unless track_collapsed, NaN
+                              where it was not sampled */
 } bvh_trace_point;
 
 /* A growing list of trace points, owned by the caller. */
@@ -113,7 +118,8 @@ typedef struct bvh_optimize_result {
     double collapsed_before; /* with track_collapsed; else 0 */
     double collapsed_after;
     uint32_t batches;
-    double seconds;
+    double seconds;      /* optimizing time, diagnostics left out */
+    double wall_seconds; /* the whole call */
     bvh_stop_reason stop_reason;
     uint64_t moves_tried;
     uint64_t moves_kept;

@@ -2,6 +2,11 @@
  *
  *   bvhopt build FILE [--builder median|sweep|binned] [--bins N] [--collapse
  *                     [--max-leaf N]] [--ct X] [--ci Y] [--repeat N] [--json]
+ *   bvhopt optimize FILE [--builder ...] [--select combined|area|random] [--batch F]
+ *                        [--time-limit S] [--max-batches N] [--target-cost C]
+ *                        [--converge N] [--random-after N] [--seed N]
+ *                        [--collapse [--max-leaf N]] [--ct X] [--ci Y]
+ *                        [--trace FILE.csv|FILE.json] [--json]
  *   bvhopt main [--scene FILE]
  *   bvhopt help | --help | -h,  bvhopt --version
  *

@@ -577,6 +577,40 @@ static void test_collapsed_tracking(void) {
     mesh_destroy(m);
 }
 
+static void test_collapsed_sampling_schedule(void) {
+    mesh *m = soup_random(3000, 18, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    bvh_optimize_config c = test_config();
+    c.track_collapsed = &cc;
+    c.max_batches = 23;
+    c.converge_batches = 0;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, NULL), (bo_error *)NULL);
+    const bvh_trace_point *p = bvh_trace_points(tr);
+    CHECK_EQ(bvh_trace_count(tr), 24);
+    for (uint32_t i = 0; i < bvh_trace_count(tr); ++i) {
+        bool sampled = i <= 8 || i % 5 == 0;
+        CHECK_EQ(!isnan(p[i].collapsed_cost), sampled);
+    }
+    /* The returned tree is the best sampled one, and the final state was costed too. */
+    double best = INFINITY;
+    for (uint32_t i = 0; i < bvh_trace_count(tr); ++i) {
+        if (!isnan(p[i].collapsed_cost) && p[i].collapsed_cost < best) {
+            best = p[i].collapsed_cost;
+        }
+    }
+    CHECK_DBL_LE(r.collapsed_after, best);
+    CHECK_OK(bvh_collapse(t, &cc, NULL), (bo_error *)NULL);
+    CHECK_NEAR(bvh_cost_sah(t, NULL), r.collapsed_after, 1e-12);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
 static void test_trace_decimate(void) {
     bvh_trace *tr = NULL;
     CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
@@ -612,6 +646,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_rejects_collapsed_tree),
         BO_TEST(test_rays_match_brute_force),
         BO_TEST(test_collapsed_tracking),
+        BO_TEST(test_collapsed_sampling_schedule),
         BO_TEST(test_trace_decimate)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
