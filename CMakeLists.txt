@@ -2,6 +2,7 @@ cmake_minimum_required(VERSION 3.20)
 project(bvhopt VERSION 0.1.0 LANGUAGES C CXX)
 
 option(BO_WERROR "Treat warnings as errors" OFF)
+option(BO_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 set(BO_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
 set(BO_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Team data folder (scenes, docs); tests that need it skip when it is absent")

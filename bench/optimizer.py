@@ -26,8 +26,18 @@ STARTS = ["median", "sweep"]
 
 
 def read_trace(path):
+    """The trace rows where the collapsed cost was sampled (the optimizer takes it every
+    batch at first, then every 5th)."""
     with open(path) as f:
-        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        rows = [{k: (float(v) if v != "" else None) for k, v in row.items()}
+                for row in csv.DictReader(f)]
+    return [r for r in rows if r["collapsed_cost"] is not None]
+
+
+def write_plot_data(trace, path):
+    with open(path, "w") as f:
+        for p in trace:
+            f.write(f"{int(p['batch'])},{p['seconds']:.9f},{p['collapsed_cost']:.17g}\n")
 
 
 def time_to_fraction(trace, frac):
@@ -52,7 +62,7 @@ def plot(name, traces, plots_dir):
     for xcol, xlabel, suffix in (("batch", "batch", "batches"), ("seconds", "seconds", "seconds")):
         png = os.path.join(plots_dir, f"{name}_{suffix}.png")
         cmds = [
-            "set terminal pngcairo size 900,540",
+            "set terminal pngcairo size 900,540 noenhanced",
             f"set output '{png}'",
             f"set title '{name}: SAH cost after leaf collapse (C_T=3, C_I=2, max 8 per leaf)'",
             f"set xlabel '{xlabel}'",
@@ -66,8 +76,8 @@ def plot(name, traces, plots_dir):
         series = []
         for start, path in traces:
             col = 1 if xcol == "batch" else 2
-            xexpr = f"(${col} > 0 ? ${col} : 1e-4)" if xcol == "seconds" else f"${col}"
-            series.append(f"'{path}' using {xexpr}:5 every ::1 with lines lw 2 "
+            xexpr = f"(${col} > 0 ? ${col} : 1e-4)" if xcol == "seconds" else f"{col}"
+            series.append(f"'{path}' using {xexpr}:3 with lines lw 2 "
                           f"title '{start} start'")
         cmds.append("plot " + ", ".join(series))
         subprocess.run([gp], input="\n".join(cmds) + "\n", text=True, check=True)
@@ -111,7 +121,9 @@ def main():
                 "t99_s": time_to_fraction(tr, 0.99), "render_improvement_pct": "",
             }
             rows.append(row)
-            traces.append((start, trace_path))
+            plot_path = os.path.join(work, f"{name}_{start}.plot.csv")
+            write_plot_data(tr, plot_path)
+            traces.append((start, plot_path))
             print(f"{name:16s} {start:6s} {row['cost_before']:8.2f} -> {row['cost_after']:8.2f} "
                   f"({row['reduction_pct']:.1f}%) in {row['optimize_s']:.2f} s, {row['stop']}, "
                   f"90% at {row['t90_s']:.3f} s, 99% at {row['t99_s']:.3f} s", flush=True)
