@@ -7,6 +7,7 @@ set(BO_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefine
 set(BO_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Team data folder (scenes, docs); tests that need it skip when it is absent")
 
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)

@@ -166,6 +166,199 @@ static bo_status record(bvh_trace *trace, uint32_t batch, double seconds, double
     return bvh_trace_append(trace, &p, err);
 }
 
+/* Scratch and sums for a run; on failure the caller still calls state_free. */
+static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_config *cfg,
+                            bo_error *err) {
+    memset(s, 0, sizeof *s);
+    s->tree = tree;
+    s->cfg = cfg;
+    s->t0 = cfg->clock(cfg->clock_user);
+    const uint32_t nn = tree->n_nodes;
+    s->mover.heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)nn + 1));
+    s->mover.heap.cap = nn + 1;
+    s->sel.measure = malloc(sizeof(double) * ((size_t)nn + 1));
+    s->sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    s->sel.cap = nn + 1;
+    s->batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch) {
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
+                            "nodes", nn);
+    }
+    if (cfg->track_collapsed) {
+        if (cfg->track_collapsed->max_leaf_size < 1) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG, "maximum leaf size must be at least 1");
+        }
+        bo_status st = bvh__collapse_scratch_create(nn, &s->collapse, err);
+        if (st != BO_OK) {
+            return st;
+        }
+        s->best_collapsed = INFINITY;
+        s->best_nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
+        if (!s->best_nodes) {
+            return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");
+        }
+    }
+    for (uint32_t i = 0; i < nn; ++i) {
+        if (bvh__is_leaf(&tree->nodes[i])) {
+            s->leaf_area_sum += bvh__node_area(&tree->nodes[i]);
+        }
+    }
+    s->inner_sum = bvh__inner_area_sum(tree);
+    s->root_area = bvh__node_area(&tree->nodes[tree->root]);
+    return BO_OK;
+}
+
+static void state_free(opt_state *s) {
+    free(s->best_nodes);
+    bvh__collapse_scratch_destroy(s->collapse);
+    free(s->batch);
+    free(s->sel.cand);
+    free(s->sel.measure);
+    free(s->mover.heap.items);
+}
+
+/* Where a run stands between batches. */
+typedef struct run_progress {
+    double cost;           /* current */
+    double best;           /* lowest seen */
+    double best_for_stall; /* last cost that counted as a new best */
+    double collapsed;      /* collapsed cost after the last batch (NaN if not sampled) */
+    double last_collapsed; /* the last sampled one */
+    uint32_t since_best;
+    uint32_t batch;
+    bvh_select_measure mode;
+    uint64_t rng;
+} run_progress;
+
+/* The stop rules checked before a batch; true (and the reason set) to stop. */
+static bool stop_before_batch(const opt_state *s, const run_progress *p,
+                              bvh_optimize_result *res) {
+    const bvh_optimize_config *cfg = s->cfg;
+    if (cfg->target_cost > 0.0 &&
+        (s->collapse ? p->last_collapsed : p->cost) <= cfg->target_cost) {
+        res->stop_reason = BVH_STOP_TARGET_COST;
+        return true;
+    }
+    if (cfg->max_batches && p->batch >= cfg->max_batches) {
+        res->stop_reason = BVH_STOP_BATCH_LIMIT;
+        return true;
+    }
+    if (cfg->time_limit > 0.0 && elapsed(s) >= cfg->time_limit) {
+        res->stop_reason = BVH_STOP_TIME_LIMIT;
+        return true;
+    }
+    return false;
+}
+
+/* One batch of moves on s->batch[0, n_sel). Returns false when the time limit struck
+ * inside it (the moves done so far stand). */
+static bool run_moves(opt_state *s, uint32_t n_sel, uint32_t *moved, bvh_optimize_result *res) {
+    const bvh_optimize_config *cfg = s->cfg;
+    *moved = 0;
+    for (uint32_t i = 0; i < n_sel; ++i) {
+        if (cfg->time_limit > 0.0 && i % TIME_CHECK_MOVES == TIME_CHECK_MOVES - 1 &&
+            elapsed(s) >= cfg->time_limit) {
+            res->stop_reason = BVH_STOP_TIME_LIMIT;
+            return false;
+        }
+        bool applied, kept;
+        double d = bvh__move_node(s->tree, &s->mover, s->batch[i], &applied, &kept);
+        res->moves_tried += applied;
+        if (kept) {
+            s->inner_sum += d;
+            ++*moved;
+        }
+    }
+    return true;
+}
+
+/* The test-build check after a batch: a valid tree and an exact running sum. */
+static bo_status validate_batch(const opt_state *s, uint32_t batch, bo_error *err) {
+    bo_status st = bvh_validate(s->tree, err);
+    double exact = bvh__inner_area_sum(s->tree);
+    if (st == BO_OK && !(fabs(exact - s->inner_sum) <= 1e-9 * exact)) {
+        st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs from the "
+                          "recomputed %.17g after batch %u", s->inner_sum, exact, batch);
+    }
+    return st;
+}
+
+/* Convergence bookkeeping after a batch; true (and the reason set) to stop. */
+static bool update_stall(const bvh_optimize_config *cfg, run_progress *p,
+                         bvh_optimize_result *res) {
+    if (p->cost < p->best_for_stall * (1.0 - cfg->converge_rel)) {
+        p->best_for_stall = p->cost;
+        p->since_best = 0;
+    } else {
+        ++p->since_best;
+    }
+    if (cfg->random_after && p->mode != BVH_SELECT_RANDOM && p->since_best >= cfg->random_after) {
+        /* The measure has reached its fixed point; random picks find what it cannot.
+         * The stall count restarts so convergence is judged afresh. */
+        p->mode = BVH_SELECT_RANDOM;
+        p->since_best = 0;
+        res->switched_to_random = true;
+        res->switch_batch = p->batch;
+        return false;
+    }
+    if (cfg->converge_batches && p->since_best >= cfg->converge_batches) {
+        res->stop_reason = BVH_STOP_CONVERGED;
+        return true;
+    }
+    return false;
+}
+
+/* Batches until a stop rule fires. */
+static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result *res,
+                             bvh_trace *trace, bo_error *err) {
+    const bvh_optimize_config *cfg = s->cfg;
+    const uint32_t n_inner = (s->tree->n_nodes - 1) / 2;
+    double k_real = ceil(cfg->batch_fraction * (double)n_inner);
+    uint32_t k = k_real > (double)UINT32_MAX ? UINT32_MAX : (uint32_t)k_real;
+    k = k < cfg->min_batch ? cfg->min_batch : k;
+    /* The target is judged on the collapsed cost when it is tracked, so then that cost
+     * is needed after every batch. */
+    const bool track_every_batch = cfg->target_cost > 0.0;
+    bool stopped = false;
+    while (!stopped && !stop_before_batch(s, p, res)) {
+        uint32_t n_sel = bvh__select_batch(s->tree, &s->sel, p->mode, k, &p->rng, s->batch);
+        if (n_sel == 0) {
+            res->stop_reason = BVH_STOP_NOTHING_TO_DO;
+            break;
+        }
+        uint32_t moved;
+        stopped = !run_moves(s, n_sel, &moved, res);
+        res->moves_kept += moved;
+        ++p->batch;
+        if (p->batch % RESYNC_BATCHES == 0) {
+            s->inner_sum = bvh__inner_area_sum(s->tree);
+        }
+        if (cfg->validate_each_batch) {
+            bo_status st = validate_batch(s, p->batch, err);
+            if (st != BO_OK) {
+                return st;
+            }
+        }
+        p->cost = cost_of(s);
+        p->best = p->cost < p->best ? p->cost : p->best;
+        p->collapsed = collapsed_now(s, p->batch, track_every_batch);
+        if (!isnan(p->collapsed)) {
+            p->last_collapsed = p->collapsed;
+        }
+        double seconds = optimizer_time(s);
+        bo_status st = record(trace, p->batch, seconds, p->cost, p->best, moved, p->collapsed, err);
+        if (st != BO_OK) {
+            return st;
+        }
+        stopped |= update_stall(cfg, p, res);
+        if (cfg->progress && !cfg->progress(cfg->progress_user, p->batch, seconds, p->cost)) {
+            res->stop_reason = BVH_STOP_CANCELLED;
+            stopped = true;
+        }
+    }
+    return BO_OK;
+}
+
 bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
                        bvh_optimize_result *result, bvh_trace *trace, bo_error *err) {
     bvh_optimize_config cfg;
@@ -185,46 +378,10 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         return st;
     }
     opt_state s;
-    memset(&s, 0, sizeof s);
-    s.tree = tree;
-    s.cfg = &cfg;
-    s.t0 = cfg.clock(cfg.clock_user);
-    const uint32_t nn = tree->n_nodes;
-    s.mover.heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)nn + 1));
-    s.mover.heap.cap = nn + 1;
-    s.sel.measure = malloc(sizeof(double) * ((size_t)nn + 1));
-    s.sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
-    s.sel.cap = nn + 1;
-    s.batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
-    if (cfg.track_collapsed) {
-        if (cfg.track_collapsed->max_leaf_size < 1) {
-            st = bo_error_set(err, BO_ERR_INVALID_ARG, "maximum leaf size must be at least 1");
-            goto done;
-        }
-        st = bvh__collapse_scratch_create(nn, &s.collapse, err);
-        if (st != BO_OK) {
-            goto done;
-        }
-        s.best_collapsed = INFINITY;
-        s.best_nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
-        if (!s.best_nodes) {
-            st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");
-            goto done;
-        }
-    }
-    if (!s.mover.heap.items || !s.sel.measure || !s.sel.cand || !s.batch) {
-        st = bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
-                          "nodes", nn);
+    st = state_init(&s, tree, &cfg, err);
+    if (st != BO_OK) {
         goto done;
     }
-    for (uint32_t i = 0; i < nn; ++i) {
-        if (bvh__is_leaf(&tree->nodes[i])) {
-            s.leaf_area_sum += bvh__node_area(&tree->nodes[i]);
-        }
-    }
-    s.inner_sum = bvh__inner_area_sum(tree);
-    s.root_area = bvh__node_area(&tree->nodes[tree->root]);
-    const uint32_t n_inner = (nn - 1) / 2;
     if (!(s.root_area > 0.0) || tree->n_prims < 4) {
         res->cost_before = res->cost_after = bvh_cost_sah(tree, &cfg.cost);
         res->collapsed_before = res->collapsed_after = collapsed_now(&s, 0, true);
@@ -233,121 +390,25 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
                     res->collapsed_before, err);
         goto done;
     }
-    double cost = cost_of(&s);
-    double best = cost;           /* lowest cost seen */
-    double best_for_stall = cost; /* last cost that counted as a new best */
-    res->cost_before = cost;
-    double collapsed = collapsed_now(&s, 0, true);
-    res->collapsed_before = collapsed;
-    /* The target is judged on the collapsed cost when it is tracked, so then that cost
-     * is needed after every batch. */
-    const bool track_every_batch = cfg.target_cost > 0.0;
-    double last_collapsed = collapsed;
-    st = record(trace, 0, 0.0, cost, cost, 0, collapsed, err);
+    run_progress p;
+    memset(&p, 0, sizeof p);
+    p.cost = p.best = p.best_for_stall = res->cost_before = cost_of(&s);
+    p.collapsed = p.last_collapsed = res->collapsed_before = collapsed_now(&s, 0, true);
+    p.mode = cfg.select;
+    p.rng = cfg.seed;
+    st = record(trace, 0, 0.0, p.cost, p.cost, 0, p.collapsed, err);
+    if (st == BO_OK) {
+        st = run_batches(&s, &p, res, trace, err);
+    }
     if (st != BO_OK) {
         goto done;
     }
-    double k_real = ceil(cfg.batch_fraction * (double)n_inner);
-    uint32_t k = k_real > (double)UINT32_MAX ? UINT32_MAX : (uint32_t)k_real;
-    if (k < cfg.min_batch) {
-        k = cfg.min_batch;
-    }
-    bvh_select_measure mode = cfg.select;
-    uint64_t rng = cfg.seed;
-    uint32_t since_best = 0;
-    uint32_t batch = 0;
-    bool stopped = false;
-    while (!stopped) {
-        if (cfg.target_cost > 0.0 && (s.collapse ? last_collapsed : cost) <= cfg.target_cost) {
-            res->stop_reason = BVH_STOP_TARGET_COST;
-            break;
-        }
-        if (cfg.max_batches && batch >= cfg.max_batches) {
-            res->stop_reason = BVH_STOP_BATCH_LIMIT;
-            break;
-        }
-        if (cfg.time_limit > 0.0 && elapsed(&s) >= cfg.time_limit) {
-            res->stop_reason = BVH_STOP_TIME_LIMIT;
-            break;
-        }
-        uint32_t n_sel = bvh__select_batch(tree, &s.sel, mode, k, &rng, s.batch);
-        if (n_sel == 0) {
-            res->stop_reason = BVH_STOP_NOTHING_TO_DO;
-            break;
-        }
-        uint32_t moved = 0;
-        for (uint32_t i = 0; i < n_sel; ++i) {
-            if (cfg.time_limit > 0.0 && i % TIME_CHECK_MOVES == TIME_CHECK_MOVES - 1 &&
-                elapsed(&s) >= cfg.time_limit) {
-                res->stop_reason = BVH_STOP_TIME_LIMIT;
-                stopped = true;
-                break;
-            }
-            bool applied, kept;
-            double d = bvh__move_node(tree, &s.mover, s.batch[i], &applied, &kept);
-            res->moves_tried += applied;
-            if (kept) {
-                s.inner_sum += d;
-                ++moved;
-            }
-        }
-        res->moves_kept += moved;
-        ++batch;
-        if (batch % RESYNC_BATCHES == 0) {
-            s.inner_sum = bvh__inner_area_sum(tree);
-        }
-        if (cfg.validate_each_batch) {
-            st = bvh_validate(tree, err);
-            double exact = bvh__inner_area_sum(tree);
-            if (st == BO_OK && !(fabs(exact - s.inner_sum) <= 1e-9 * exact)) {
-                st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs "
-                                  "from the recomputed %.17g after batch %u",
-                                  s.inner_sum, exact, batch);
-            }
-            if (st != BO_OK) {
-                goto done;
-            }
-        }
-        cost = cost_of(&s);
-        if (cost < best) {
-            best = cost;
-        }
-        collapsed = collapsed_now(&s, batch, track_every_batch);
-        if (!isnan(collapsed)) {
-            last_collapsed = collapsed;
-        }
-        double seconds = optimizer_time(&s);
-        st = record(trace, batch, seconds, cost, best, moved, collapsed, err);
-        if (st != BO_OK) {
-            goto done;
-        }
-        if (cost < best_for_stall * (1.0 - cfg.converge_rel)) {
-            best_for_stall = cost;
-            since_best = 0;
-        } else {
-            ++since_best;
-        }
-        if (cfg.random_after && mode != BVH_SELECT_RANDOM && since_best >= cfg.random_after) {
-            /* The measure has reached its fixed point; random picks find what it
-             * cannot. The stall count restarts so convergence is judged afresh. */
-            mode = BVH_SELECT_RANDOM;
-            since_best = 0;
-            res->switched_to_random = true;
-            res->switch_batch = batch;
-        } else if (cfg.converge_batches && since_best >= cfg.converge_batches) {
-            res->stop_reason = BVH_STOP_CONVERGED;
-            stopped = true;
-        }
-        if (cfg.progress && !cfg.progress(cfg.progress_user, batch, seconds, cost)) {
-            res->stop_reason = BVH_STOP_CANCELLED;
-            stopped = true;
-        }
-    }
-    res->batches = batch;
+    res->batches = p.batch;
     res->seconds = optimizer_time(&s);
     if (s.collapse) {
         /* The final tree is always costed, so the best-tree choice sees it. */
-        double final_collapsed = isnan(collapsed) ? collapsed_now(&s, batch, true) : collapsed;
+        double final_collapsed =
+            isnan(p.collapsed) ? collapsed_now(&s, p.batch, true) : p.collapsed;
         restore_best_collapsed(&s, final_collapsed);
         res->collapsed_after =
             s.best_collapsed < final_collapsed ? s.best_collapsed : final_collapsed;
@@ -359,11 +420,6 @@ done:
         res->seconds = optimizer_time(&s);
         res->wall_seconds = elapsed(&s);
     }
-    free(s.best_nodes);
-    bvh__collapse_scratch_destroy(s.collapse);
-    free(s.batch);
-    free(s.sel.cand);
-    free(s.sel.measure);
-    free(s.mover.heap.items);
+    state_free(&s);
     return st;
 }
