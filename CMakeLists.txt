@@ -19,6 +19,11 @@ endif()
 
 include(cmake/warnings.cmake)
 include(cmake/sanitizers.cmake)
+# libFuzzer only steers by coverage of code built with -fsanitize=fuzzer-no-link: without
+# this, only the fuzz target's own file is instrumented and the libraries look flat.
+if(BO_FUZZ)
+    add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Threads REQUIRED)
 

@@ -1,1 +1,25 @@
 # Benchmarks are scripts driving the bvhopt CLI; see bench/README.md.
+
+# raycast_bench (driven by bench/raycaster.py): bvhopt's raycaster against Embree 3 on the
+# same rays. Built only when Embree 3 is installed (Debian 12: libembree-dev); Embree is
+# used nowhere else.
+find_package(embree 3 QUIET)
+if(TARGET embree)
+    set(_bo_embree embree)
+else()
+    find_package(PkgConfig QUIET)
+    if(PkgConfig_FOUND)
+        pkg_check_modules(BO_EMBREE QUIET IMPORTED_TARGET embree3)
+    endif()
+    if(TARGET PkgConfig::BO_EMBREE)
+        set(_bo_embree PkgConfig::BO_EMBREE)
+    endif()
+endif()
+if(_bo_embree)
+    add_executable(raycast_bench raycast/raycast_bench.c raycast/bench_rays.c
+        raycast/bench_embree.c)
+    target_link_libraries(raycast_bench PRIVATE bvhopt_scenes bvhopt_core ${_bo_embree}
+        Threads::Threads bo_warnings)
+else()
+    message(STATUS "Embree 3 not found: bench/raycast (raycast_bench) is not built")
+endif()

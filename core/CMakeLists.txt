@@ -21,6 +21,11 @@ add_library(bvhopt_core STATIC
     src/scene.c
     src/scene_check.c
     src/scene_flatten.c
+    src/raycast.c
+    src/raycast_traverse.c
+    src/raycast_traverse4.c
+    src/raycast_batch.c
+    src/tri_watertight.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

@@ -14,6 +14,19 @@ find_package(ZLIB REQUIRED)
 add_library(bvhopt_scenes STATIC
     src/gz_read.c
     src/mesh_import.c
+    src/lexer.c
+    src/parser.c
+    src/parse_directive.c
+    src/parse_include.c
+    src/parse_symbols.c
+    src/parse_expr.c
+    src/parse_texture.c
+    src/parse_camera.c
+    src/parse_object.c
+    src/parse_mesh.c
+    src/parse_mesh2.c
+    src/colors_inc.c
+    src/scene_warnings.c
 )
 set_target_properties(bvhopt_scenes PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF)

@@ -37,7 +37,7 @@ static bo_status check_mesh(const scene *s, uint32_t mi, bo_error *err) {
     }
     for (uint32_t n = 0; n < m->n_normals; ++n) {
         const float *f = m->normals + 3 * (size_t)n;
-        if (!unit_f(f[0], f[1], f[2])) {
+        if (!unit_f((double)f[0], (double)f[1], (double)f[2])) {
             return bo_error_set(err, BO_ERR_INVALID_ARG, "mesh %u: normal %u not unit", mi, n);
         }
     }

@@ -20,3 +20,4 @@ function(bo_add_fuzz_target name)
 endfunction()
 
 bo_add_fuzz_target(bvh SOURCES fuzz_bvh.c LIBS bvhopt_core)
+bo_add_fuzz_target(scene_parse SOURCES fuzz_scene_parse.c LIBS bvhopt_scenes)

@@ -9,3 +9,13 @@ bo_add_test(test_scenes_mesh_import_shared SOURCES test_mesh_import_shared.c
     LIBS bvhopt_scenes LABELS unit needs_shared TIMEOUT 120)
 # mkdtemp is POSIX; the library itself stays ISO C.
 target_compile_definitions(test_scenes_mesh_import PRIVATE _POSIX_C_SOURCE=200809L)
+
+# The scene parser. test_lexer is white-box (scenes/src/lexer.h).
+bo_add_test(test_scenes_lexer SOURCES test_lexer.c LIBS bvhopt_scenes LABELS unit TIMEOUT 60)
+target_include_directories(test_scenes_lexer PRIVATE ${CMAKE_SOURCE_DIR}/scenes/src)
+foreach(t parse_expr parse_mesh parse_include parse_bundled)
+    bo_add_test(test_scenes_${t} SOURCES test_${t}.c LIBS bvhopt_scenes LABELS unit TIMEOUT 60)
+endforeach()
+# mkdtemp and symlink are POSIX.
+target_compile_definitions(test_scenes_parse_include PRIVATE _POSIX_C_SOURCE=200809L)
+target_compile_definitions(test_scenes_parse_bundled PRIVATE _POSIX_C_SOURCE=200809L)

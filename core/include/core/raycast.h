@@ -1,0 +1,160 @@
+/* Ray casting against triangle meshes on a compact, read-only copy of a BVH.
+ *
+ * ray_bvh_create flattens any valid bvh_tree (built, optimized, collapsed: leaves need
+ * not hold contiguous primitive ranges) in one preorder pass into nodes that carry their
+ * children's boxes (4-wide by default, or binary; the first child right after its
+ * parent) and a triangle array holding each leaf's corners in place, so that a leaf is
+ * one contiguous read. The copy does not reference the tree or the mesh afterwards.
+ *
+ * Queries, for a ray org + t * dir with t in the closed window [tmin, tmax]:
+ * - ray_bvh_intersect: the closest hit (ordered traversal, nearer child first);
+ * - ray_bvh_occluded: whether any hit exists (early exit), for shadow rays.
+ *
+ * Guarantees:
+ * - Triangle test: watertight (Woop, Benthin, Wald 2013), evaluated in double precision
+ *   from the float vertices, relative to the ray origin. Points on an edge or a vertex
+ *   count as inside, so a ray through a shared edge or vertex of a closed mesh never
+ *   slips through. Both faces are hit (nothing is culled). Triangles whose cross product
+ *   is exactly zero (computed in double) are never hit.
+ * - The reported t is the double-precision t rounded to float, and tmin <= t <= tmax.
+ *   Hits whose t overflows float are misses.
+ * - The closest hit is the one with the smallest t; on an exact tie, the lowest
+ *   triangle id. So the result depends only on the ray and the mesh, never on the
+ *   tree's shape or the traversal order: the sweep and the optimized tree give bit-for-bit
+ *   identical hits, and so does a brute-force loop over ray_triangle_intersect.
+ * - Box tests are conservative (Ize 2013: the far distance is widened by 4 gamma_3) and
+ *   NaN-free by construction: 1/dir uses signed infinities and the slab bounds are
+ *   folded with a max/min that ignores the NaN of 0 * inf (a ray lying in a box's face
+ *   plane counts as inside). Axis-parallel rays, rays starting on a box face, and
+ *   coordinates from 1e-30 to 1e30 are supported.
+ * - Any depth of tree is safe: the traversal stack is sized from the tree depth at
+ *   flatten time (a 128-entry stack on the C stack covers depth <= 42 at width 4 and
+ *   <= 126 at width 2; deeper trees use a heap stack, one per call for the single-ray
+ *   functions, one per thread for batches; a single-ray call falls back to a loop over
+ *   all triangles, with the same result, if that allocation fails).
+ *
+ * Rays are float: the box and triangle tests see exactly the same ray. A ray with a
+ * non-finite origin or direction, a zero direction, or a NaN window never hits.
+ * tmin < 0 is treated as 0.
+ *
+ * Thread safety: a ray_bvh is immutable after creation; any number of threads may query
+ * it at once. */
+#ifndef CORE_RAYCAST_H
+#define CORE_RAYCAST_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/bvh.h"
+#include "core/mesh.h"
+#include "core/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* prim_idx of a miss. */
+#define RAY_NO_HIT UINT32_MAX
+
+typedef struct ray {
+    float org[3];
+    float tmin; /* hits at t < tmin are rejected */
+    float dir[3];
+    float tmax; /* hits at t > tmax are rejected; INFINITY for none */
+} ray;
+
+typedef struct ray_hit {
+    float t;           /* INFINITY on a miss */
+    float u, v;        /* barycentric weights of the 2nd and 3rd corner: the hit point is
+                          (1-u-v)*v0 + u*v1 + v*v2; 0 on a miss */
+    uint32_t prim_idx; /* the mesh's triangle id; RAY_NO_HIT on a miss */
+} ray_hit;
+
+/* Work counters, added to (never reset) by the calls that take them. */
+typedef struct ray_counters {
+    uint64_t node_visits; /* inner nodes fetched (each tests all its children's boxes) */
+    uint64_t tri_tests;   /* ray/triangle tests */
+} ray_counters;
+
+typedef struct ray_bvh ray_bvh;
+
+typedef struct ray_bvh_config {
+    /* Children per flattened node: 4 (SSE box tests of four children at once, about 1.4x
+     * faster on the benchmark scenes, bench/results/raycaster.md) or 2 (one node per
+     * inner node of the tree, as it is). Both give the same hits. Default 4. */
+    uint32_t width;
+} ray_bvh_config;
+
+void ray_bvh_config_defaults(ray_bvh_config *cfg);
+
+/* Flattens `tree`, whose primitive i is triangle i of `m`, into a new ray_bvh (*out,
+ * owned by the caller, released with ray_bvh_destroy). With width 4, each flattened node
+ * takes the children of a tree node and, while there is room, replaces its largest inner
+ * child by that child's children (the leaves stay the tree's leaves). cfg NULL means
+ * defaults. Borrows tree and m for the call only. Fails with BO_ERR_INVALID_ARG for a
+ * width other than 2 or 4, when the tree has no root, when its primitive count differs
+ * from the mesh's triangle count, or when a triangle lies outside the box of the leaf
+ * holding it (a tree built over another mesh); BO_ERR_NOMEM. */
+bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_config *cfg,
+                         ray_bvh **out /* out */, bo_error *err);
+/* NULL-safe. */
+void ray_bvh_destroy(ray_bvh *rb);
+
+typedef struct ray_bvh_info {
+    uint32_t width;   /* children per node: 2 or 4 */
+    uint32_t n_nodes; /* flattened inner nodes (a root leaf gets one) */
+    uint32_t n_leaves;
+    uint32_t n_tris;  /* triangles stored: the mesh's minus the degenerate ones */
+    uint32_t depth;   /* edges on the longest root-to-leaf path of the flattened tree */
+    size_t bytes;     /* memory held by the flattened copy */
+} ray_bvh_info;
+
+void ray_bvh_get_info(const ray_bvh *rb, ray_bvh_info *out /* out */);
+
+/* The closest hit of r in [tmin, tmax] (see above); returns whether there is one.
+ * *hit is always written. cnt may be NULL. */
+bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit /* out */,
+                       ray_counters *cnt);
+
+/* Whether r has any hit in [tmin, tmax]; stops at the first one found. cnt may be NULL. */
+bool ray_bvh_occluded(const ray_bvh *rb, const ray *r, ray_counters *cnt);
+
+/* The watertight test on one triangle, with the same arithmetic as the BVH queries
+ * (degenerate triangles never hit). On a hit, fills t, u, v and sets prim_idx to 0;
+ * on a miss, *hit is the miss record. */
+bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3],
+                            const float v2[3], ray_hit *hit /* out */);
+
+/* Batches of rays on several threads. */
+typedef struct ray_batch_config {
+    uint32_t n_threads;  /* >= 1; threads are started per call (the caller's thread is
+                            one of them), none when 1; default 1 */
+    uint32_t chunk_rays; /* rays per work item handed out through an atomic counter;
+                            >= 1; default 256 */
+} ray_batch_config;
+
+void ray_batch_config_defaults(ray_batch_config *cfg);
+
+/* Traces rays[0..n_rays) like ray_bvh_intersect into hits[0..n_rays). cfg NULL means
+ * defaults. per_ray (NULL, or n_rays entries) receives each ray's counters (overwritten);
+ * total (NULL allowed) has the batch's sums added. The results do not depend on the
+ * thread count or the chunk size. Fails with BO_ERR_INVALID_ARG for a bad config or
+ * NULL arrays with n_rays > 0, BO_ERR_LIMIT for more than 1024 threads, BO_ERR_NOMEM.
+ * If the system refuses to start a thread, the threads that did start do all the work. */
+bo_status ray_bvh_intersect_batch(const ray_bvh *rb, const ray *rays, size_t n_rays,
+                                  const ray_batch_config *cfg, ray_hit *hits /* out */,
+                                  ray_counters *per_ray /* out */, ray_counters *total,
+                                  bo_error *err);
+
+/* Like ray_bvh_intersect_batch, for ray_bvh_occluded: occluded[i] = 1 or 0. */
+bo_status ray_bvh_occluded_batch(const ray_bvh *rb, const ray *rays, size_t n_rays,
+                                 const ray_batch_config *cfg, uint8_t *occluded /* out */,
+                                 ray_counters *per_ray /* out */, ray_counters *total,
+                                 bo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

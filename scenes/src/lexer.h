@@ -1,0 +1,104 @@
+/* The scene-language lexer: turns one source buffer into tokens on demand.
+ *
+ * Tokens point into the buffer (no allocation per token) and carry their line and
+ * column (1-based, columns count bytes). Numbers are scanned by hand and converted
+ * exactly: the common short decimals through Clinger's fast path, the rest through
+ * strtod, so every value is the correctly rounded double (POV-Ray's own conversion).
+ * Private to the scenes module. */
+#ifndef SCENES_LEXER_H
+#define SCENES_LEXER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/status.h"
+#include "keywords.h"
+
+typedef enum tok_kind {
+    TOK_EOF,
+    TOK_NUMBER,
+    TOK_STRING,    /* text/len: the characters between the quotes, escapes untouched */
+    TOK_IDENT,     /* a name that is not a keyword */
+    TOK_KEYWORD,   /* id: kw_id */
+    TOK_DIRECTIVE, /* id: dir_id; text/len: the word after '#' */
+    TOK_LBRACE,
+    TOK_RBRACE,
+    TOK_LT,
+    TOK_GT,
+    TOK_LPAREN,
+    TOK_RPAREN,
+    TOK_LBRACKET,
+    TOK_RBRACKET,
+    TOK_COMMA,
+    TOK_SEMI,
+    TOK_PLUS,
+    TOK_MINUS,
+    TOK_STAR,
+    TOK_SLASH,
+    TOK_EQUALS,
+    TOK_DOT,
+    TOK_QUESTION,
+    TOK_COLON,
+    TOK_BANG,
+    TOK_AMP,
+    TOK_BAR
+} tok_kind;
+
+typedef enum kw_category {
+    KWC_SUPPORTED,    /* the parser handles it */
+    KWC_UNSUP_OBJECT, /* a POV-Ray object (or atmosphere) we do not read */
+    KWC_UNSUPPORTED   /* another POV-Ray keyword we do not read */
+} kw_category;
+
+typedef enum kw_id {
+    KW_NONE = 0,
+#define KW_ENUM(e, s, c) KW_##e,
+    SCENE_KEYWORDS(KW_ENUM)
+#undef KW_ENUM
+        KW_COUNT
+} kw_id;
+
+typedef enum dir_id {
+    DIR_VERSION,
+    DIR_INCLUDE,
+    DIR_DECLARE,
+    DIR_LOCAL,
+    DIR_UNSUPPORTED /* a POV-Ray directive we do not read (#macro, #while, ...) */
+} dir_id;
+
+typedef struct token {
+    tok_kind kind;
+    int id;           /* kw_id for TOK_KEYWORD, dir_id for TOK_DIRECTIVE */
+    const char *text; /* into the source buffer */
+    uint32_t len;
+    uint32_t line, col;
+    uint32_t file; /* the parser's index of the source file */
+    double num;    /* TOK_NUMBER */
+} token;
+
+typedef struct lexer {
+    const char *p, *end;
+    const char *line_start;
+    uint32_t line;
+    uint32_t file;
+    const char *file_name; /* for error messages; borrowed */
+} lexer;
+
+/* `src` (not NUL-terminated, may hold NUL bytes) must outlive the lexer and its tokens. */
+void scene__lexer_init(lexer *lx, const char *src, size_t len, uint32_t file,
+                       const char *file_name);
+
+/* The next token. At the end of the buffer, TOK_EOF (again on every later call).
+ * Fails with BO_ERR_PARSE, err holding file:line:col, for an unterminated comment or
+ * string, a character that starts no token, a malformed or out-of-range number
+ * (1e400), an unknown directive. */
+bo_status scene__lexer_next(lexer *lx, token *tok /* out */, bo_error *err);
+
+/* KW_NONE when `s` is no keyword. */
+kw_id scene__keyword_lookup(const char *s, size_t len);
+const char *scene__keyword_name(kw_id kw);
+kw_category scene__keyword_category(kw_id kw);
+/* For tests: true when the keyword table is strictly sorted. */
+int scene__keywords_sorted(void);
+
+#endif

@@ -1,0 +1,158 @@
+/* camera, light_source, background and global_settings. */
+#include "parse_internal.h"
+
+#include <string.h>
+
+bo_status scene__parse_camera(parser *p) {
+    token kw = p->tok;
+    if (p->sc->has_camera) {
+        return scene__error_at(p, &kw, BO_ERR_PARSE,
+                               "a second camera (the first is at %u:%u): POV-Ray would modify "
+                               "the first one in place; write one camera",
+                               p->camera_line, p->camera_col);
+    }
+    TRY(scene__next(p));
+    TRY(scene__open_block(p, &kw));
+    scene_camera *c = &p->sc->camera;
+    scene_camera_defaults(c);
+    token look_at_tok = kw;
+    for (;;) {
+        token item = p->tok;
+        double *vec = NULL;
+        if (item.kind == TOK_KEYWORD) {
+            switch ((kw_id)item.id) {
+                case KW_PERSPECTIVE: TRY(scene__next(p)); continue;
+                case KW_LOCATION: vec = c->location; break;
+                case KW_DIRECTION: vec = c->direction; break;
+                case KW_UP: vec = c->up; break;
+                case KW_RIGHT: vec = c->right; break;
+                case KW_SKY: vec = c->sky; break;
+                case KW_LOOK_AT:
+                    vec = c->look_at;
+                    c->has_look_at = true;
+                    look_at_tok = item;
+                    break;
+                case KW_ANGLE: {
+                    TRY(scene__next(p));
+                    token at = p->tok;
+                    TRY(scene__parse_float(p, &c->angle));
+                    if (!(c->angle > 0.0 && c->angle < 180.0)) {
+                        return scene__error_at(p, &at, BO_ERR_PARSE,
+                                               "camera angle must be greater than 0 and less "
+                                               "than 180 degrees, found %g",
+                                               c->angle);
+                    }
+                    c->has_angle = true;
+                    continue;
+                }
+                default: break;
+            }
+        }
+        if (vec) {
+            TRY(scene__next(p));
+            TRY(scene__parse_vector3(p, vec));
+            continue;
+        }
+        mat4 t;
+        bool found;
+        TRY(scene__parse_transform(p, &t, &found));
+        if (!found) {
+            break;
+        }
+        c->transform = mat4_mul(&c->transform, &t);
+    }
+    TRY(scene__close_block(p, &kw));
+    scene_camera_view view;
+    bo_error e;
+    bo_error_clear(&e);
+    if (scene_camera_resolve(c, &view, &e) != BO_OK) {
+        return scene__error_at(p, &kw, BO_ERR_PARSE, "%s", e.message);
+    }
+    if (view.sky_parallel) {
+        scene__warn_at(p, look_at_tok.file, look_at_tok.line, look_at_tok.col,
+                       "camera: sky is parallel to the viewing direction; the right vector is "
+                       "kept as given");
+    }
+    p->sc->has_camera = true;
+    p->camera_line = kw.line;
+    p->camera_col = kw.col;
+    return BO_OK;
+}
+
+bo_status scene__parse_light(parser *p) {
+    token kw = p->tok;
+    TRY(scene__next(p));
+    TRY(scene__open_block(p, &kw));
+    scene_light l;
+    memset(&l, 0, sizeof l); /* no colour given: black, as in POV-Ray */
+    TRY(scene__parse_vector3(p, l.position));
+    bool comma;
+    TRY(scene__accept(p, TOK_COMMA, &comma));
+    for (;;) {
+        if (scene__starts_colour(p)) {
+            TRY(scene__parse_colour(p, l.colour));
+            continue;
+        }
+        if (scene__is_kw(p, KW_SHADOWLESS)) {
+            l.shadowless = true;
+            TRY(scene__next(p));
+            continue;
+        }
+        if (scene__is_kw(p, KW_FADE_DISTANCE) || scene__is_kw(p, KW_FADE_POWER)) {
+            double *target = scene__is_kw(p, KW_FADE_DISTANCE) ? &l.fade_distance : &l.fade_power;
+            TRY(scene__next(p));
+            TRY(scene__parse_float(p, target));
+            continue;
+        }
+        mat4 t;
+        bool found;
+        TRY(scene__parse_transform(p, &t, &found));
+        if (!found) {
+            break;
+        }
+        mat4_apply_point(&t, l.position, l.position);
+    }
+    TRY(scene__close_block(p, &kw));
+    return scene_add_light(p->sc, &l, p->err);
+}
+
+bo_status scene__parse_background(parser *p) {
+    token kw = p->tok;
+    TRY(scene__next(p));
+    TRY(scene__open_block(p, &kw));
+    TRY(scene__parse_colour(p, p->sc->background));
+    p->sc->has_background = true;
+    return scene__close_block(p, &kw);
+}
+
+bo_status scene__parse_global_settings(parser *p) {
+    token kw = p->tok;
+    TRY(scene__next(p));
+    TRY(scene__open_block(p, &kw));
+    scene *s = p->sc;
+    for (;;) {
+        token item = p->tok;
+        if (scene__is_kw(p, KW_ASSUMED_GAMMA)) {
+            double g;
+            TRY(scene__next(p));
+            TRY(scene__parse_float(p, &g));
+            if (s->has_assumed_gamma) {
+                scene__warn_at(p, item.file, item.line, item.col,
+                               "assumed_gamma given twice; the second one is ignored");
+            } else {
+                s->assumed_gamma = g;
+                s->has_assumed_gamma = true;
+            }
+        } else if (scene__is_kw(p, KW_AMBIENT_LIGHT)) {
+            TRY(scene__next(p));
+            if (scene__starts_colour(p)) {
+                TRY(scene__parse_colour(p, s->ambient_light));
+            } else {
+                TRY(scene__parse_vector3(p, s->ambient_light));
+            }
+        } else {
+            break;
+        }
+    }
+    return scene__close_block(p, &kw);
+}

@@ -1,0 +1,1 @@
+mesh2 { vertex_vectors { 4000000000, <0,0,0> } }

@@ -1,0 +1,2 @@
+// b includes the scene again
+#include "scene.pov"

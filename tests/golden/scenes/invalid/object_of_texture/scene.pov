@@ -1,0 +1,4 @@
+#version 3.7;
+global_settings { assumed_gamma 1.0 }
+#declare T = texture { pigment { rgb 1 } }
+object { T }

@@ -1,0 +1,3 @@
+#version 3.7;
+global_settings { assumed_gamma 1.0 }
+#declare A = 1e300 * 1e300;

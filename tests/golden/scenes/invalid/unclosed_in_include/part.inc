@@ -1,0 +1,4 @@
+// opens a mesh2 and never closes it
+mesh2 {
+  vertex_vectors { 3, <0,0,0>, <1,0,0>, <0,1,0> }
+  face_indices { 1, <0,1,2> }
