@@ -7,10 +7,19 @@ add_library(bvhopt_jobs STATIC
     src/build_run.c
     src/cli.c
     src/cli_build.c
+    src/cli_check.c
+    src/cli_convert.c
+    src/cli_generate.c
     src/cli_main.c
     src/cli_optimize.c
     src/file_atomic.c
+    src/mesh_weld.c
     src/optimize_run.c
+    src/pov_convert.c
+    src/pov_gen_mesh.c
+    src/pov_generate.c
+    src/pov_write.c
+    src/scene_load.c
     src/trace_file.c
 )
 set_target_properties(bvhopt_jobs PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON

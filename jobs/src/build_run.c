@@ -1,8 +1,6 @@
 /* The build pipeline: import, timed builds, validation, leaf collapse, measurement. */
 #include "build_run.h"
 
-#include "scenes/mesh_import.h"
-
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -39,7 +37,7 @@ void job__build_result_release(job__build_result *res) {
 
 bo_status job__build_import(const job__build_spec *spec, job__build_result *res, bo_error *err) {
     double t0 = job__build_now_seconds();
-    bo_status st = scene_mesh_import_file(spec->path, NULL, &res->mesh, err);
+    bo_status st = job__scene_load_mesh(spec->path, &spec->lib, &res->mesh, err);
     res->import_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK) {
         res->n_degenerate = mesh_count_degenerate(res->mesh);

@@ -1,4 +1,4 @@
-/* The build pipeline shared by `bvhopt build` and `bvhopt main`: import a mesh, build a
+/* The build pipeline shared by `bvhopt build` and `bvhopt main`: import a scene, build a
  * BVH (optionally several times, for timing), validate it, optionally SAH-collapse its
  * leaves, and measure it. Each stage is its own call so that callers can run them as
  * steps and insert more (optimize, render) between them. Private to the jobs module. */
@@ -11,6 +11,7 @@
 #include "core/cost.h"
 #include "core/mesh.h"
 #include "core/status.h"
+#include "scene_load.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -19,7 +20,8 @@
 #define JOB_BUILD_MAX_REPEAT 10000u
 
 typedef struct job__build_spec {
-    const char *path;       /* the scene file (borrowed) */
+    const char *path;       /* the scene file (borrowed): a mesh file or a .pov scene */
+    job__library_paths lib; /* -L: #include folders of a .pov scene */
     bvh_build_config build; /* builder and bins */
     bvh_cost_params cost;   /* C_T, C_I: for the collapse and for the reported cost */
     bool collapse;          /* SAH-collapse the leaves after building */
@@ -49,7 +51,9 @@ void job__build_result_init(job__build_result *res);
 /* Frees what res owns and zeroes it. NULL-safe. */
 void job__build_result_release(job__build_result *res);
 
-/* Stage 1: imports spec->path into res->mesh and counts its degenerate triangles. */
+/* Stage 1: reads spec->path into res->mesh (job__scene_load_mesh: a .pov scene is
+ * parsed with spec->lib and flattened to world space, any other file imported as a
+ * mesh) and counts its degenerate triangles. */
 bo_status job__build_import(const job__build_spec *spec, job__build_result *res, bo_error *err);
 
 /* Stage 2: builds spec->repeat fresh trees over res->mesh, timing bvh_build_mesh alone

@@ -14,20 +14,26 @@ static int cli_version(int argc, char **argv, const job_cli_io *io);
 
 /* Every subcommand, in help order. A new one is a row here and a run function. */
 static const job__cli_command commands[] = {
+    {"check", "SCENE.pov [-L DIR]... [--json]",
+     "parse a POV-Ray scene and summarise it, or print its first error", job__cli_check},
     {"build",
      "FILE [--builder median|sweep|binned] [--bins N] [--collapse [--max-leaf N]] [--ct X] "
-     "[--ci Y] [--repeat N] [--json]",
-     "import a mesh, build a BVH and report its SAH cost", job__cli_build},
+     "[--ci Y] [--repeat N] [--json] [-L DIR]...",
+     "read a mesh or .pov scene, build a BVH and report its SAH cost", job__cli_build},
     {"optimize",
      "FILE [--builder median|sweep|binned] [--bins N] [--select combined|area|random] "
      "[--batch F] [--time-limit S] [--max-batches N] [--target-cost C] [--converge N] "
      "[--random-after N] [--seed N] [--collapse [--max-leaf N]] [--ct X] [--ci Y] "
-     "[--trace FILE.csv|FILE.json] [--json]",
+     "[--trace FILE.csv|FILE.json] [--json] [-L DIR]...",
      "build a BVH, improve it with the insertion optimizer, report the SAH cost",
      job__cli_optimize},
-    {"main", "[--scene FILE]",
+    {"main", "[--scene FILE] [-L DIR]...",
      "the main job: bundled scene, sweep SAH, optimize (max 10 s), collapse (max 8)",
      job__cli_main},
+    {"convert", "MESH -o SCENE.pov [--normals] [--width W] [--height H] [-L DIR]...",
+     "write a mesh as a POV-Ray scene (mesh2, camera framing it, one light)", job__cli_convert},
+    {"generate", "KIND -o SCENE.pov [--seed N] [--size N]",
+     "write a stiff test scene: room, far, slivers, coplanar, hairball or axis", job__cli_generate},
     {"help", "", "show this help", cli_help},
     {"version", "", "show the version", cli_version},
 };
@@ -35,6 +41,12 @@ static const job__cli_command commands[] = {
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
 static const char *const help_details =
+    "\n"
+    "check options:\n"
+    "  -L DIR           also search DIR for #include files (after the scene's folder;\n"
+    "                   repeatable, in order). build, optimize, main and convert take it too\n"
+    "  --json           print one JSON object: counts, the resolved camera, warnings\n"
+    "  A scene error is one line on stderr, \"bvhopt: file:line:column: message\", exit 1.\n"
     "\n"
     "build options:\n"
     "  --builder NAME   median (spatial median), sweep (full-sweep SAH, default) or\n"
@@ -67,8 +79,20 @@ static const char *const help_details =
     "                   nodes_moved) as CSV, or as a JSON array for a .json name\n"
     "  --json           the report as one JSON object, with a trace of at most 300 points\n"
     "\n"
-    "Scene files: OBJ, PLY, glTF and the other formats assimp reads, optionally gzipped\n"
-    "(NAME.obj.gz). Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
+    "convert options:\n"
+    "  -o SCENE.pov     the scene to write (written to SCENE.pov.tmp, then renamed)\n"
+    "  --normals        add area-weighted vertex normals (smooth shading)\n"
+    "  --width W, --height H  the image the camera is framed for (default 640 x 480)\n"
+    "\n"
+    "generate options (kinds: room, far, slivers, coplanar, hairball, axis):\n"
+    "  -o SCENE.pov     the scene to write\n"
+    "  --seed N         seed of the random placement (default 1); same seed, same file\n"
+    "  --size N         detail: sphere segments (room), grid cells (far), triangles\n"
+    "                   (slivers, coplanar, hairball), corridor segments (axis)\n"
+    "\n"
+    "Scene files: a POV-Ray 3.7 scene (NAME.pov: its triangles in world space), or OBJ,\n"
+    "PLY, glTF and the other formats assimp reads, optionally gzipped (NAME.obj.gz).\n"
+    "Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
     "error. Errors are one line on stderr, starting with \"bvhopt: \".\n";
 
 static int cli_help(int argc, char **argv, const job_cli_io *io) {
@@ -76,7 +100,7 @@ static int cli_help(int argc, char **argv, const job_cli_io *io) {
     (void)argv;
     job__cli_print(io, "usage: bvhopt COMMAND [ARGS]\n\ncommands:\n");
     for (size_t c = 0; c < N_COMMANDS; ++c) {
-        job__cli_print(io, "  %-8s %s\n", commands[c].name, commands[c].summary);
+        job__cli_print(io, "  %-9s %s\n", commands[c].name, commands[c].summary);
     }
     job__cli_print(io, "\n");
     for (size_t c = 0; c < N_COMMANDS; ++c) {
@@ -165,6 +189,31 @@ int job__cli_fail_error(const job_cli_io *io, const bo_error *err) {
     }
     return job__cli_fail(io, code, "%s",
                          err->message[0] ? err->message : bo_status_text(err->status));
+}
+
+int job__cli_library_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
+                            job__library_paths *lib) {
+    const char *arg = argv[*i];
+    if (strncmp(arg, "-L", 2) != 0) {
+        return -1;
+    }
+    const char *dir = arg + 2; /* -LDIR */
+    if (*dir == '\0') {
+        if (*i + 1 >= argc) {
+            return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: -L needs a folder", cmd);
+        }
+        *i += 1;
+        dir = argv[*i];
+    }
+    if (*dir == '\0') {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: -L needs a folder, got ''", cmd);
+    }
+    if (lib->n >= JOB_MAX_LIBRARY_PATHS) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "%s: at most %d -L folders, got more", cmd,
+                             JOB_MAX_LIBRARY_PATHS);
+    }
+    lib->dirs[lib->n++] = dir;
+    return 0;
 }
 
 bool job__cli_option(int argc, char **argv, int *i, const char *name, const char **value) {

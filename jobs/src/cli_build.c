@@ -71,7 +71,7 @@ int job__cli_build_option(const char *cmd, int argc, char **argv, int *i, const 
     } else if (strcmp(argv[*i], "--collapse") == 0) {
         s->collapse = true;
     } else {
-        return -1;
+        return job__cli_library_option(cmd, argc, argv, i, io, &s->lib);
     }
     return 0;
 }
@@ -87,6 +87,9 @@ int job__cli_build_options_check(const char *cmd, const job_cli_io *io, job__bui
     }
     if (flags->max_leaf_set && !spec->collapse) {
         return usage_fail(io, cmd, "--max-leaf applies only with --collapse", NULL);
+    }
+    if (spec->lib.n > 0 && !job__path_is_pov(spec->path)) {
+        return usage_fail(io, cmd, "-L applies only to a .pov scene", spec->path);
     }
     if (spec->collapse && !flags->max_leaf_set) {
         bvh_collapse_config defaults;

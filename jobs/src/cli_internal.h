@@ -22,6 +22,9 @@ typedef struct job__cli_command {
 int job__cli_build(int argc, char **argv, const job_cli_io *io);
 int job__cli_optimize(int argc, char **argv, const job_cli_io *io);
 int job__cli_main(int argc, char **argv, const job_cli_io *io);
+int job__cli_check(int argc, char **argv, const job_cli_io *io);
+int job__cli_convert(int argc, char **argv, const job_cli_io *io);
+int job__cli_generate(int argc, char **argv, const job_cli_io *io);
 
 /* The tree options `build` and `optimize` share. Which were given, for the checks. */
 typedef struct job__cli_build_flags {
@@ -29,16 +32,24 @@ typedef struct job__cli_build_flags {
     bool max_leaf_set;
 } job__cli_build_flags;
 
-/* Parses argv[*i] when it is --builder, --bins, --max-leaf, --ct, --ci or --collapse into
- * spec. Returns -1 when it is none of them, 0 when it was parsed, else the exit status
+/* Parses argv[*i] when it is --builder, --bins, --max-leaf, --ct, --ci, --collapse or -L
+ * into spec. Returns -1 when it is none of them, 0 when it was parsed, else the exit status
  * of the usage error it printed ("CMD: ..."). */
 int job__cli_build_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
                           job__build_spec *spec, job__cli_build_flags *flags);
 
-/* After parsing: FILE given, --bins only with binned, --max-leaf only with --collapse;
- * sets the default collapse cap. Returns -1 when fine, else the exit status. */
+/* After parsing: FILE given, --bins only with binned, --max-leaf only with --collapse,
+ * -L only with a .pov FILE; sets the default collapse cap. Returns -1 when fine, else the exit
+ * status. */
 int job__cli_build_options_check(const char *cmd, const job_cli_io *io, job__build_spec *spec,
                                  const job__cli_build_flags *flags);
+
+/* Parses argv[*i] when it is "-L DIR" or "-LDIR" (a folder searched for the #include
+ * files of a .pov scene) and appends DIR to lib. Returns -1 when argv[*i] is something
+ * else, 0 when it was parsed, else the exit status of the usage error it printed
+ * ("CMD: ..."): no DIR, an empty one, more than JOB_MAX_LIBRARY_PATHS. */
+int job__cli_library_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
+                            job__library_paths *lib);
 
 /* A word that is no known option: an unknown "-x" is a usage error, else it is FILE,
  * stored in *path unless one was given already. Returns -1 when fine, else the exit

@@ -1,6 +1,7 @@
-/* `bvhopt main [--scene FILE]`: the main job on the embedded defaults. It runs a fixed
- * list of steps over one job state, then prints a short report. The steps are a table so
- * that more (render) slot in before the report later. */
+/* `bvhopt main [--scene FILE] [-L DIR]...`: the main job on the embedded defaults. It runs
+ * a fixed list of steps over one job state, then prints a short report. The steps are a
+ * table so that more (render) slot in before the report later. FILE may be a mesh or a
+ * .pov scene (build_run.h); -L gives the scene's #include folders. */
 #include "build_run.h"
 #include "cli_internal.h"
 #include "optimize_run.h"
@@ -74,6 +75,7 @@ static void main_job_defaults(main_job *job) {
 
 /* Returns -1 when the options are fine, else the exit status. */
 static int parse_main_options(int argc, char **argv, const job_cli_io *io, main_job *job) {
+    int rc = -1;
     for (int i = 1; i < argc; ++i) {
         const char *v = NULL;
         if (job__cli_option(argc, argv, &i, "--scene", &v)) {
@@ -81,6 +83,11 @@ static int parse_main_options(int argc, char **argv, const job_cli_io *io, main_
                 return job__cli_fail(io, JOB_CLI_EXIT_USAGE, "main: --scene needs a value");
             }
             job->spec.path = v;
+        } else if ((rc = job__cli_library_option("main", argc, argv, &i, io, &job->spec.lib)) >=
+                   0) {
+            if (rc != 0) {
+                return rc;
+            }
         } else if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
             job__cli_print_usage(io, "main");
             job__cli_print(io, "  default scene: %s\n", BO_BUNDLED_SCENE);
@@ -88,9 +95,13 @@ static int parse_main_options(int argc, char **argv, const job_cli_io *io, main_
         } else {
             return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
                                  "main: unexpected argument '%s' (usage: bvhopt main "
-                                 "[--scene FILE])",
+                                 "[--scene FILE] [-L DIR]...)",
                                  argv[i]);
         }
+    }
+    if (job->spec.lib.n > 0 && !job__path_is_pov(job->spec.path)) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             "main: -L applies only to a .pov scene, got '%s'", job->spec.path);
     }
     return -1;
 }
@@ -107,7 +118,9 @@ int job__cli_main(int argc, char **argv, const job_cli_io *io) {
     bo_status st = BO_OK;
     for (size_t s = 0; s < sizeof main_steps / sizeof main_steps[0] && st == BO_OK; ++s) {
         st = main_steps[s].run(&job, &err);
-        if (st != BO_OK) {
+        /* A scene error with a position already reads "file:line:column: message", the
+         * form editors jump to; it stays at the start of the line. */
+        if (st != BO_OK && !(err.file[0] != '\0' && err.line > 0)) {
             bo_error_prefix(&err, "main job, %s step: ", main_steps[s].name);
         }
     }

@@ -2,12 +2,12 @@
  * t, barycentrics and id) on many scenes, trees and ray kinds; the triangle test against
  * an independent double-precision Moller-Trumbore; watertightness on closed meshes;
  * any-hit against closest-hit; batches identical for any thread count; deep trees. */
+#include "bvh_internal.h"
 #include "check.h"
 #include "core/build.h"
 #include "core/collapse.h"
 #include "core/optimize.h"
 #include "core/raycast.h"
-#include "bvh_internal.h"
 #include "soup.h"
 
 #include <float.h>
@@ -141,7 +141,8 @@ static ray gen_ray(const mesh *m, const bvh_tree *t, const aabb *b, uint64_t *s,
             aabb nb = bvh_node_box(t, n);
             int a = (int)(bo_test_rand_u64(s) % 3);
             for (int k = 0; k < 3; ++k) {
-                o[k] = (double)nb.min[k] + bo_test_rand01(s) * ((double)nb.max[k] - (double)nb.min[k]);
+                o[k] =
+                    (double)nb.min[k] + bo_test_rand01(s) * ((double)nb.max[k] - (double)nb.min[k]);
             }
             o[a] = (bo_test_rand_u64(s) & 1) ? nb.min[a] : nb.max[a];
             if (bo_test_rand_u64(s) & 1) {
@@ -688,8 +689,7 @@ static void test_batch_threads(void) {
              BO_ERR_INVALID_ARG);
     bo_error_clear(&err);
     CHECK_EQ(ray_bvh_occluded_batch(rb, rays, n, &many, occ[0], NULL, NULL, &err), BO_ERR_LIMIT);
-    CHECK_OK(ray_bvh_intersect_batch(rb, rays, 0, NULL, NULL, NULL, NULL, NULL),
-             (bo_error *)NULL);
+    CHECK_OK(ray_bvh_intersect_batch(rb, rays, 0, NULL, NULL, NULL, NULL, NULL), (bo_error *)NULL);
     for (int k = 0; k < 3; ++k) {
         free(h[k]);
         free(occ[k]);
@@ -835,8 +835,8 @@ static void test_degenerate_and_args(void) {
     rb = flatten(t, one);
     float a[3], b[3], c[3];
     mesh_triangle(one, 0, a, b, c);
-    ray q = {{(a[0] + b[0] + c[0]) / 3, (a[1] + b[1] + c[1]) / 3, 10.0f},
-             0.0f, {0, 0, -1}, INFINITY};
+    ray q = {
+        {(a[0] + b[0] + c[0]) / 3, (a[1] + b[1] + c[1]) / 3, 10.0f}, 0.0f, {0, 0, -1}, INFINITY};
     CHECK(ray_bvh_intersect(rb, &q, &h, NULL));
     CHECK_EQ(h.prim_idx, 0);
     ray_bvh_destroy(rb);
@@ -849,9 +849,8 @@ int main(int argc, char **argv) {
         BO_TEST(test_random_soups),    BO_TEST(test_grids_and_flat),
         BO_TEST(test_extreme_scales),  BO_TEST(test_triangle_vs_moller),
         BO_TEST(test_watertight),      BO_TEST(test_axis_aligned_room),
-        BO_TEST(test_any_hit_windows),
-        BO_TEST(test_batch_threads),   BO_TEST(test_deep_tree),
-        BO_TEST(test_degenerate_and_args),
+        BO_TEST(test_any_hit_windows), BO_TEST(test_batch_threads),
+        BO_TEST(test_deep_tree),       BO_TEST(test_degenerate_and_args),
     };
     int rc = 0;
     for (uint32_t w = 4; w >= 2; w -= 2) {

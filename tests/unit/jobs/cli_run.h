@@ -111,6 +111,23 @@ static inline void expect_failure(const char *const *args, int want, const char 
     run_free(&r);
 }
 
+/* Runs args, expecting exit status `want`, nothing on stdout and stderr exactly
+ * `line` plus a newline (the whole diagnostic, pinned). */
+static inline void expect_error_line(const char *const *args, int want, const char *line) {
+    run_result r = run_bvhopt(args);
+    CHECK_EQ(r.status, want);
+    if (r.out && r.err) {
+        CHECK_STR_EQ(r.out, "");
+        size_t n = strlen(r.err);
+        CHECK(n > 0 && r.err[n - 1] == '\n');
+        if (n > 0) {
+            r.err[n - 1] = '\0';
+        }
+        CHECK_STR_EQ(r.err, line);
+    }
+    run_free(&r);
+}
+
 /* Runs args, expecting exit 0, empty stderr and one JSON object on stdout. */
 static inline json_t *run_json(const char *const *args) {
     run_result r = run_bvhopt(args);
