@@ -30,7 +30,7 @@ static void set_child(ray_bvh *rb, uint32_t dst, uint32_t c, const aabb *b, uint
                       uint32_t count) {
     if (rb->width == 4) {
         ray__node4 *n = &rb->nodes4[dst];
-        for (int k = 0; k < 3; ++k) {
+        for (size_t k = 0; k < 3; ++k) {
             n->bounds[2 * k][c] = b->min[k];
             n->bounds[2 * k + 1][c] = b->max[k];
         }
@@ -58,8 +58,7 @@ static void set_ref(ray_bvh *rb, uint32_t dst, uint32_t c, uint32_t ref) {
 /* The children of a flattened node: the source node's two children, then, while there
  * is room, the inner child with the largest area replaced by its own two children
  * (the usual collapse of a binary tree into a wider one; the leaves stay the same). */
-static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width,
-                                uint32_t out[4]) {
+static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width, uint32_t out[4]) {
     const bvh_node *sn = &t->nodes[src];
     uint32_t n = 2;
     out[0] = sn->child[0];
@@ -88,12 +87,13 @@ static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width,
 static bo_status emit_leaf(flat_ctx *cx, const bvh_node *leaf, uint32_t *ref, uint32_t *count) {
     ray_bvh *rb = cx->rb;
     *ref = rb->n_tris;
+    *count = 0;
     for (uint32_t i = 0; i < leaf->n_prims; ++i) {
         uint32_t p = cx->tree->prim_idx[leaf->child[0] + i];
         ray__tri *slot = &rb->tris[rb->n_tris];
         mesh_triangle(cx->m, p, slot->v, slot->v + 3, slot->v + 6);
         aabb tb = aabb_empty();
-        for (int c = 0; c < 3; ++c) {
+        for (size_t c = 0; c < 3; ++c) {
             aabb_grow_point(&tb, slot->v + 3 * c);
         }
         if (!aabb_contains(&leaf->box, &tb)) {
@@ -157,13 +157,16 @@ static bo_status emit_root_leaf(flat_ctx *cx) {
     uint32_t dst = rb->n_nodes++;
     uint32_t ref, count;
     bo_status st = emit_leaf(cx, sn, &ref, &count);
+    if (st != BO_OK) {
+        return st;
+    }
     set_child(rb, dst, 0, &sn->box, ref, count);
     aabb empty = aabb_empty();
     for (uint32_t c = 1; c < rb->width; ++c) {
         set_child(rb, dst, c, &empty, 0, 0);
     }
     rb->depth = 1;
-    return st;
+    return BO_OK;
 }
 
 static bo_status flatten(flat_ctx *cx) {

@@ -2,7 +2,6 @@
  * out through one atomic counter; every ray's result goes to its own slot, so the output
  * is the same for any thread count and chunk size. The caller's thread works too. */
 #include "core/raycast.h"
-
 #include "raycast_internal.h"
 
 #include <pthread.h>
@@ -82,8 +81,8 @@ static bo_status run_batch(batch *b, const ray_batch_config *cfg, ray_counters *
                             cfg->n_threads, cfg->chunk_rays);
     }
     if (cfg->n_threads > MAX_THREADS) {
-        return bo_error_set(err, BO_ERR_LIMIT, "ray batch: %u threads (at most %u)",
-                            cfg->n_threads, MAX_THREADS);
+        return bo_error_set(err, BO_ERR_LIMIT, "ray batch: %u threads (at most %u)", cfg->n_threads,
+                            MAX_THREADS);
     }
     if (b->n_rays == 0) {
         return BO_OK;
@@ -94,13 +93,14 @@ static bo_status run_batch(batch *b, const ray_batch_config *cfg, ray_counters *
     size_t n_items = (b->n_rays + cfg->chunk_rays - 1) / cfg->chunk_rays;
     uint32_t n_threads = cfg->n_threads;
     if ((size_t)n_threads > n_items) {
-        n_threads = (uint32_t)n_items;
+        n_threads = (uint32_t)n_items; /* >= 1: n_rays > 0 */
     }
     b->chunk = cfg->chunk_rays;
     atomic_init(&b->next, 0);
-    size_t need = b->rb->stack_need;
-    worker *w = calloc(n_threads, sizeof *w);
-    ray__entry *stacks = malloc(sizeof *stacks * need * n_threads);
+    size_t need = b->rb->stack_need > 0 ? b->rb->stack_need : 1; /* >= 2 by construction */
+    worker *w = n_threads > 0 ? calloc(n_threads, sizeof *w) : NULL;
+    size_t n_entries = need * n_threads;
+    ray__entry *stacks = malloc(sizeof *stacks * (n_entries > 0 ? n_entries : 1));
     if (!w || !stacks) {
         free(w);
         free(stacks);
@@ -133,8 +133,8 @@ static bo_status run_batch(batch *b, const ray_batch_config *cfg, ray_counters *
 }
 
 bo_status ray_bvh_intersect_batch(const ray_bvh *rb, const ray *rays, size_t n_rays,
-                                  const ray_batch_config *cfg, ray_hit *hits,
-                                  ray_counters *per_ray, ray_counters *total, bo_error *err) {
+                                  const ray_batch_config *cfg, ray_hit *hits, ray_counters *per_ray,
+                                  ray_counters *total, bo_error *err) {
     batch b;
     memset(&b, 0, sizeof b);
     b.rb = rb;

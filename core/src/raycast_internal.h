@@ -3,12 +3,12 @@
 #ifndef CORE_RAYCAST_INTERNAL_H
 #define CORE_RAYCAST_INTERNAL_H
 
+#include "core/raycast.h"
+
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
-
-#include "core/raycast.h"
 
 /* count of a child reference that is an inner node (ref is then a node index). */
 #define RAY__INNER UINT32_MAX
@@ -43,9 +43,9 @@ typedef struct ray__tri {
 } ray__tri;
 
 struct ray_bvh {
-    uint32_t width;      /* 2: nodes; 4: nodes4 */
-    ray__node *nodes;    /* nodes[0] is the root (always an inner node) */
-    ray__node4 *nodes4;  /* likewise */
+    uint32_t width;     /* 2: nodes; 4: nodes4 */
+    ray__node *nodes;   /* nodes[0] is the root (always an inner node) */
+    ray__node4 *nodes4; /* likewise */
     ray__tri *tris;
     uint32_t n_nodes;
     uint32_t n_leaves;
@@ -78,8 +78,7 @@ bool ray__tri_closest(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, 
                       ray_hit *best);
 
 /* Whether some triangle of tris[0..n) has a hit with t in [tmin, tmax]. */
-bool ray__tri_any(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, float tmin,
-                  float tmax);
+bool ray__tri_any(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, float tmin, float tmax);
 
 /* The single-triangle test on raw corners (no degenerate check). */
 bool ray__tri_one(const ray__tri_ray *tr, const float *v, float tmin, float tmax, double *t,

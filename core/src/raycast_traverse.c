@@ -1,5 +1,7 @@
-/* Traversal of the flattened BVH: closest hit and any hit, with the two-box slab test of
- * each node done four lanes at a time (SSE2, the x86-64 baseline) or in plain C.
+/* The single-ray entry points (stack choice, brute-force fallback), ray checks, and the
+ * traversal of the binary flattened BVH (width 2): closest hit and any hit, with the
+ * two-box slab test of each node done four lanes at a time (SSE2, the x86-64 baseline)
+ * or in plain C. The 4-wide kernels are in raycast_traverse4.c.
  *
  * Slab test, per axis k and child c: the entry and exit distances are
  * (near plane - org) * inv and (far plane - org) * inv, where the near plane is the min
@@ -12,14 +14,14 @@
  * per distance cannot make the test miss a box the exact ray meets, nor lose a triangle
  * whose rounded t ties with the best one. */
 #include "core/raycast.h"
-
 #include "raycast_internal.h"
 
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
 
-#if defined(__SSE2__)
+/* RAY_NO_SSE forces the plain C path (to test it on x86-64). */
+#if defined(__SSE2__) && !defined(RAY_NO_SSE)
 #include <emmintrin.h>
 #define RAY_SSE 1
 #else
@@ -71,8 +73,7 @@ static void box_setup(const ray *r, box_ray *br) {
 
 /* Tests both children of n against [tmin, tmax]: bit c of the result is set when child c
  * is entered, and tn[c] is its entry distance. */
-static inline int box2(const box_ray *br, const ray__node *n, float tmin, float tmax,
-                       float tn[4]) {
+static inline int box2(const box_ray *br, const ray__node *n, float tmin, float tmax, float tn[4]) {
 #if RAY_SSE
     __m128 near = _mm_set1_ps(tmin), far = _mm_set1_ps(tmax);
     for (int k = 0; k < 3; ++k) {

@@ -9,13 +9,13 @@
  * is widened by RAY__PAD. An unused slot's empty box (min +FLT_MAX, max -FLT_MAX) gives
  * near > far on every axis, whatever the ray. */
 #include "core/raycast.h"
-
 #include "raycast_internal.h"
 
 #include <float.h>
 #include <math.h>
 
-#if defined(__SSE2__)
+/* RAY_NO_SSE forces the plain C path (to test it on x86-64). */
+#if defined(__SSE2__) && !defined(RAY_NO_SSE)
 #include <emmintrin.h>
 #define RAY_SSE 1
 #else
@@ -53,10 +53,10 @@ static inline int box4(const box_ray4 *br, const ray__node4 *n, float tmin, floa
 #if RAY_SSE
     __m128 near = _mm_set1_ps(tmin), far = _mm_set1_ps(tmax);
     for (int k = 0; k < 3; ++k) {
-        __m128 lo = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->near_row[k]]), br->org[k]),
-                               br->inv[k]);
-        __m128 hi = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->far_row[k]]), br->org[k]),
-                               br->inv[k]);
+        __m128 lo =
+            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->near_row[k]]), br->org[k]), br->inv[k]);
+        __m128 hi =
+            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->far_row[k]]), br->org[k]), br->inv[k]);
         near = _mm_max_ps(lo, near); /* NaN in lo: keeps near */
         far = _mm_min_ps(hi, far);
     }
@@ -86,20 +86,52 @@ static inline int lowest_bit(int mask) {
     return first[mask & 15];
 }
 
-static inline void push(ray__entry *stack, size_t *sp, const ray__node4 *nodes,
-                        const ray__node4 *n, int c, const float tn[4]) {
-#if RAY_SSE
-    if (n->count[c] == RAY__INNER) { /* it will be popped later: start loading it */
-        _mm_prefetch((const char *)&nodes[n->ref[c]], _MM_HINT_T0);
-        _mm_prefetch((const char *)&nodes[n->ref[c]] + 64, _MM_HINT_T0);
-    }
-#else
-    (void)nodes;
-#endif
+static inline void push(ray__entry *stack, size_t *sp, const ray__node4 *n, int c,
+                        const float tn[4]) {
     stack[*sp].ref = n->ref[c];
     stack[*sp].count = n->count[c];
     stack[*sp].tnear = tn[c];
     ++*sp;
+}
+
+/* Pushes the children in mask (non-zero) except the nearest, farthest first so that the
+ * next nearest is on top; returns the nearest. */
+static inline int push_all_but_nearest(ray__entry *stack, size_t *sp, const ray__node4 *n, int mask,
+                                       const float tn[4]) {
+    int c0 = lowest_bit(mask);
+    mask &= mask - 1;
+    if (mask == 0) {
+        return c0;
+    }
+    int c1 = lowest_bit(mask);
+    mask &= mask - 1;
+    if (mask == 0) { /* two: the common case */
+        if (tn[c1] < tn[c0]) {
+            int c = c0;
+            c0 = c1;
+            c1 = c;
+        }
+        push(stack, sp, n, c1, tn);
+        return c0;
+    }
+    int c[4] = {c0, c1, lowest_bit(mask), 0}; /* three or four: insertion sort, descending */
+    mask &= mask - 1;
+    int k = 3;
+    if (mask != 0) {
+        c[k++] = lowest_bit(mask);
+    }
+    for (int i = 1; i < k; ++i) {
+        int x = c[i], j = i;
+        while (j > 0 && tn[c[j - 1]] < tn[x]) {
+            c[j] = c[j - 1];
+            --j;
+        }
+        c[j] = x;
+    }
+    for (int i = 0; i + 1 < k; ++i) {
+        push(stack, sp, n, c[i], tn);
+    }
+    return c[k - 1];
 }
 
 bool ray__intersect4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit *hit,
@@ -124,46 +156,9 @@ bool ray__intersect4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit
             ++visits;
             int mask = box4(&br, n, tmin, best.t, tn);
             if (mask != 0) {
-                int c0 = lowest_bit(mask);
-                mask &= mask - 1;
-                if (mask == 0) {
-                    ref = n->ref[c0];
-                    count = n->count[c0];
-                    continue;
-                }
-                int c1 = lowest_bit(mask);
-                mask &= mask - 1;
-                if (mask == 0) { /* two: push the farther */
-                    if (tn[c1] < tn[c0]) {
-                        int c = c0;
-                        c0 = c1;
-                        c1 = c;
-                    }
-                    push(stack, &sp, rb->nodes4, n, c1, tn);
-                    ref = n->ref[c0];
-                    count = n->count[c0];
-                    continue;
-                }
-                /* three or four: sort by distance, push all but the nearest, far first */
-                int c[4] = {c0, c1, lowest_bit(mask), 0};
-                mask &= mask - 1;
-                int k = 3;
-                if (mask != 0) {
-                    c[k++] = lowest_bit(mask);
-                }
-                for (int i = 1; i < k; ++i) { /* insertion sort, descending tn */
-                    int x = c[i], j = i;
-                    while (j > 0 && tn[c[j - 1]] < tn[x]) {
-                        c[j] = c[j - 1];
-                        --j;
-                    }
-                    c[j] = x;
-                }
-                for (int i = 0; i + 1 < k; ++i) {
-                    push(stack, &sp, rb->nodes4, n, c[i], tn);
-                }
-                ref = n->ref[c[k - 1]];
-                count = n->count[c[k - 1]];
+                int c = push_all_but_nearest(stack, &sp, n, mask, tn);
+                ref = n->ref[c];
+                count = n->count[c];
                 continue;
             }
         } else if (count > 0) {
@@ -217,7 +212,7 @@ bool ray__occluded4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_coun
                 int c0 = lowest_bit(mask);
                 mask &= mask - 1;
                 while (mask != 0) {
-                    push(stack, &sp, rb->nodes4, n, lowest_bit(mask), tn);
+                    push(stack, &sp, n, lowest_bit(mask), tn);
                     mask &= mask - 1;
                 }
                 ref = n->ref[c0];

@@ -8,9 +8,9 @@
  * share an edge compute exactly negated values: a ray through the edge is inside one of
  * them or on the edge of both (a zero counts as inside). Double precision keeps the
  * products of 1e30 (and 1e-30) coordinates in range, so no fallback path is needed. */
-#include <math.h>
-
 #include "raycast_internal.h"
+
+#include <math.h>
 
 void ray__tri_setup(const float org[3], const float dir[3], ray__tri_ray *tr) {
     double d[3] = {(double)dir[0], (double)dir[1], (double)dir[2]};
@@ -40,9 +40,9 @@ void ray__tri_setup(const float org[3], const float dir[3], ray__tri_ray *tr) {
 }
 
 /* The edge functions and the scaled distance: hit when it returns true, with
- * t = T / det and barycentrics (U, V, W) / det for the corners (v0, v1, v2). */
-static inline bool edge_test(const ray__tri_ray *r, const float *p, double *T_out,
-                             double *det_out, double *V_out, double *W_out) {
+ * t = t_num / det and barycentrics (eu, ev, ew) / det for the corners (v0, v1, v2). */
+static inline bool edge_test(const ray__tri_ray *r, const float *p, double *t_num_out,
+                             double *det_out, double *ev_out, double *ew_out) {
     const int kx = r->kx, ky = r->ky, kz = r->kz;
     const double ax0 = (double)p[kx] - r->org[kx], ay0 = (double)p[ky] - r->org[ky];
     const double az0 = (double)p[kz] - r->org[kz];
@@ -53,37 +53,37 @@ static inline bool edge_test(const ray__tri_ray *r, const float *p, double *T_ou
     const double ax = ax0 - r->sx * az0, ay = ay0 - r->sy * az0;
     const double bx = bx0 - r->sx * bz0, by = by0 - r->sy * bz0;
     const double cx = cx0 - r->sx * cz0, cy = cy0 - r->sy * cz0;
-    const double U = cx * by - cy * bx;
-    const double V = ax * cy - ay * cx;
-    const double W = bx * ay - by * ax;
-    if ((U < 0.0 || V < 0.0 || W < 0.0) && (U > 0.0 || V > 0.0 || W > 0.0)) {
+    const double eu = cx * by - cy * bx;
+    const double ev = ax * cy - ay * cx;
+    const double ew = bx * ay - by * ax;
+    if ((eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0)) {
         return false;
     }
-    const double det = U + V + W;
+    const double det = eu + ev + ew;
     if (det == 0.0) { /* the ray lies in the triangle's plane, or a degenerate triangle */
         return false;
     }
-    *T_out = r->sz * (U * az0 + V * bz0 + W * cz0);
+    *t_num_out = r->sz * (eu * az0 + ev * bz0 + ew * cz0);
     *det_out = det;
-    *V_out = V;
-    *W_out = W;
+    *ev_out = ev;
+    *ew_out = ew;
     return true;
 }
 
 bool ray__tri_one(const ray__tri_ray *tr, const float *v, float tmin, float tmax, double *t,
                   double *u, double *v_out) {
-    double T, det, V, W;
-    if (!edge_test(tr, v, &T, &det, &V, &W)) {
+    double t_num, det, ev, ew;
+    if (!edge_test(tr, v, &t_num, &det, &ev, &ew)) {
         return false;
     }
-    const double td = T / det;
+    const double td = t_num / det + 0.0; /* + 0: t = -0 (origin in the plane) becomes +0 */
     const float tf = (float)td;
     if (!(tf >= tmin && tf <= tmax)) {
         return false;
     }
     *t = td;
-    *u = V / det;
-    *v_out = W / det;
+    *u = ev / det;
+    *v_out = ew / det;
     return true;
 }
 
@@ -91,11 +91,11 @@ bool ray__tri_closest(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, 
                       ray_hit *best) {
     bool changed = false;
     for (uint32_t i = 0; i < n; ++i) {
-        double T, det, V, W;
-        if (!edge_test(tr, tris[i].v, &T, &det, &V, &W)) {
+        double t_num, det, ev, ew;
+        if (!edge_test(tr, tris[i].v, &t_num, &det, &ev, &ew)) {
             continue;
         }
-        const float tf = (float)(T / det);
+        const float tf = (float)(t_num / det) + 0.0f; /* -0 becomes +0 */
         if (!(tf >= tmin && tf <= best->t)) {
             continue;
         }
@@ -103,8 +103,8 @@ bool ray__tri_closest(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, 
             continue; /* exact tie: the lower id wins, whatever the visiting order */
         }
         best->t = tf;
-        best->u = (float)(V / det);
-        best->v = (float)(W / det);
+        best->u = (float)(ev / det);
+        best->v = (float)(ew / det);
         best->prim_idx = tris[i].prim_idx;
         changed = true;
     }
@@ -114,11 +114,11 @@ bool ray__tri_closest(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, 
 bool ray__tri_any(const ray__tri_ray *tr, const ray__tri *tris, uint32_t n, float tmin,
                   float tmax) {
     for (uint32_t i = 0; i < n; ++i) {
-        double T, det, V, W;
-        if (!edge_test(tr, tris[i].v, &T, &det, &V, &W)) {
+        double t_num, det, ev, ew;
+        if (!edge_test(tr, tris[i].v, &t_num, &det, &ev, &ew)) {
             continue;
         }
-        const float tf = (float)(T / det);
+        const float tf = (float)(t_num / det);
         if (tf >= tmin && tf <= tmax) {
             return true;
         }
@@ -138,8 +138,8 @@ bool ray__tri_degenerate(const float *v) {
     return cx == 0.0 && cy == 0.0 && cz == 0.0;
 }
 
-bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3],
-                            const float v2[3], ray_hit *hit) {
+bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], const float v2[3],
+                            ray_hit *hit) {
     ray__hit_miss(hit);
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {

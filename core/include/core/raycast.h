@@ -38,17 +38,23 @@
  * tmin < 0 is treated as 0.
  *
  * Thread safety: a ray_bvh is immutable after creation; any number of threads may query
- * it at once. */
+ * it at once.
+ *
+ * For POV-Ray's rules (povray-reference.md sections 4, 5, 7): pass tmin = 1e-4
+ * (MIN_ISECT_DEPTH) for camera rays; POV-Ray's open shadow window (1e-3, dist - 1e-3)
+ * is [nextafterf(1e-3f, INFINITY), nextafterf(dist - 1e-3f, 0)] here. A ray lying in a
+ * triangle's plane misses it (POV-Ray: |N.D| < EPS). On an exact tie POV-Ray keeps the
+ * first hit its own tree finds; we keep the lowest id, which no tree can change. */
 #ifndef CORE_RAYCAST_H
 #define CORE_RAYCAST_H
-
-#include <stdbool.h>
-#include <stddef.h>
-#include <stdint.h>
 
 #include "core/bvh.h"
 #include "core/mesh.h"
 #include "core/status.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -80,9 +86,10 @@ typedef struct ray_counters {
 typedef struct ray_bvh ray_bvh;
 
 typedef struct ray_bvh_config {
-    /* Children per flattened node: 4 (SSE box tests of four children at once, about 1.4x
-     * faster on the benchmark scenes, bench/results/raycaster.md) or 2 (one node per
-     * inner node of the tree, as it is). Both give the same hits. Default 4. */
+    /* Children per flattened node: 4 (SSE box tests of four children at once; 1.6x to
+     * 2.4x the rays per second of width 2 on the benchmark scenes,
+     * bench/results/raycaster.md) or 2 (one node per inner node of the tree, as it
+     * is). Both give the same hits. Default 4. */
     uint32_t width;
 } ray_bvh_config;
 
@@ -105,17 +112,16 @@ typedef struct ray_bvh_info {
     uint32_t width;   /* children per node: 2 or 4 */
     uint32_t n_nodes; /* flattened inner nodes (a root leaf gets one) */
     uint32_t n_leaves;
-    uint32_t n_tris;  /* triangles stored: the mesh's minus the degenerate ones */
-    uint32_t depth;   /* edges on the longest root-to-leaf path of the flattened tree */
-    size_t bytes;     /* memory held by the flattened copy */
+    uint32_t n_tris; /* triangles stored: the mesh's minus the degenerate ones */
+    uint32_t depth;  /* edges on the longest root-to-leaf path of the flattened tree */
+    size_t bytes;    /* memory held by the flattened copy */
 } ray_bvh_info;
 
 void ray_bvh_get_info(const ray_bvh *rb, ray_bvh_info *out /* out */);
 
 /* The closest hit of r in [tmin, tmax] (see above); returns whether there is one.
  * *hit is always written. cnt may be NULL. */
-bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit /* out */,
-                       ray_counters *cnt);
+bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit /* out */, ray_counters *cnt);
 
 /* Whether r has any hit in [tmin, tmax]; stops at the first one found. cnt may be NULL. */
 bool ray_bvh_occluded(const ray_bvh *rb, const ray *r, ray_counters *cnt);
@@ -123,8 +129,8 @@ bool ray_bvh_occluded(const ray_bvh *rb, const ray *r, ray_counters *cnt);
 /* The watertight test on one triangle, with the same arithmetic as the BVH queries
  * (degenerate triangles never hit). On a hit, fills t, u, v and sets prim_idx to 0;
  * on a miss, *hit is the miss record. */
-bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3],
-                            const float v2[3], ray_hit *hit /* out */);
+bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], const float v2[3],
+                            ray_hit *hit /* out */);
 
 /* Batches of rays on several threads. */
 typedef struct ray_batch_config {
