@@ -25,6 +25,25 @@ from common import RESULTS, ROOT, machine, release_binary, run_json, scene_name,
 STARTS = ["median", "sweep"]
 
 
+def render_improvements():
+    """Render-time improvement % of the optimized over the sweep-SAH tree, per scene,
+    from bench/results/raycaster.json (bench/raycaster.py: the same primary and shadow
+    rays through both trees, 2 threads, medians of 5), when that file exists."""
+    path = os.path.join(RESULTS, "raycaster.json")
+    if not os.path.isfile(path):
+        return {}
+    import json
+    out = {}
+    with open(path) as f:
+        for r in json.load(f):
+            m = r["mrays"]
+            n_p, n_s = r["primary_rays"], r["shadow_rays"]
+            def frame(kind):
+                return n_p / m[kind]["2"]["primary"] + n_s / m[kind]["2"]["shadow"]
+            out[r["scene"]] = 100.0 * (frame("ours_sweep") / frame("ours_optimized") - 1.0)
+    return out
+
+
 def read_trace(path):
     """The trace rows where the collapsed cost was sampled (the optimizer takes it every
     batch at first, then every 5th)."""
@@ -89,7 +108,12 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--only", default="")
+    ap.add_argument("--from-csv", action="store_true",
+                    help="rewrite optimizer.md from optimizer.csv (and raycaster.json) "
+                         "without running anything; plots are left as they are")
     args = ap.parse_args()
+    if args.from_csv:
+        return rewrite_from_csv(args)
     shared = shared_dir()
     if not shared:
         print("bench/optimizer.py: ../shared not found (set BVHOPT_SHARED); nothing measured")
@@ -101,6 +125,7 @@ def main():
     os.makedirs(plots_dir, exist_ok=True)
     only = set(filter(None, args.only.split(",")))
     rows = []
+    render = render_improvements()
     for path in scenes(shared):
         name = scene_name(path)
         if only and name not in only:
@@ -118,7 +143,9 @@ def main():
                 "reduction_pct": r["reduction_pct"], "build_s": r["build_seconds"],
                 "optimize_s": r["optimize_seconds"], "batches": r["batches"],
                 "stop": r["stop_reason"], "t90_s": time_to_fraction(tr, 0.90),
-                "t99_s": time_to_fraction(tr, 0.99), "render_improvement_pct": "",
+                "t99_s": time_to_fraction(tr, 0.99),
+                "render_improvement_pct": (f"{render[name]:.1f}" if start == "sweep" and name in render
+                                           else ""),
             }
             rows.append(row)
             plot_path = os.path.join(work, f"{name}_{start}.plot.csv")
@@ -133,9 +160,35 @@ def main():
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         w.writerows(rows)
+    write_md(rows, args, machine())
+    return 0
+
+
+def rewrite_from_csv(args):
+    with open(os.path.join(RESULTS, "optimizer.csv")) as f:
+        rows = list(csv.DictReader(f))
+    num = ["cost_before", "cost_after", "reduction_pct", "build_s", "optimize_s", "t90_s", "t99_s"]
+    for r in rows:
+        for k in num:
+            r[k] = float(r[k])
+        r["triangles"] = int(r["triangles"])
+        r["batches"] = int(r["batches"])
+    render = render_improvements()
+    for r in rows:
+        r["render_improvement_pct"] = (f"{render[r['scene']]:.1f}"
+                                       if r["start"] == "sweep" and r["scene"] in render else "")
+    with open(os.path.join(RESULTS, "optimizer.md")) as f:
+        old_machine = next((l[len("Machine: "):].strip().rstrip(".") for l in f
+                            if l.startswith("Machine: ")), "unknown")
+    write_md(rows, args, old_machine)
+    print(f"rewrote {os.path.join(RESULTS, 'optimizer.md')} from optimizer.csv")
+    return 0
+
+
+def write_md(rows, args, machine_text):
     with open(os.path.join(RESULTS, "optimizer.md"), "w") as f:
         f.write("# Insertion-based optimizer\n\n")
-        f.write(f"Machine: {machine()}.\n\n")
+        f.write(f"Machine: {machine_text}.\n\n")
         f.write(f"Command: `python3 bench/optimizer.py --time-limit {args.time_limit:g}` "
                 "(Release build, one thread). Each row is one run of `bvhopt optimize SCENE "
                 "--builder START --collapse --max-leaf 8 --time-limit "
@@ -146,7 +199,12 @@ def main():
                 "8 triangles per leaf), before and after optimizing. 90% / 99% at: seconds "
                 "until the collapsed cost covered that share of the run's whole drop "
                 "(the time spent computing the collapsed cost for the trace is not counted). "
-                "Render-time improvement: filled in once the raycaster lands.\n\n")
+                "Render-time improvement: how much faster the optimized tree traces the same "
+                "1024x768 primary rays plus one shadow ray per hit than the sweep-SAH tree "
+                "(2 threads, medians of 5), from bench/results/raycaster.json "
+                "(`python3 bench/raycaster.py`; its optimizer run may stop at another point "
+                "than this table's); measured for the sweep start on the three scenes that "
+                "benchmark covers.\n\n")
         f.write("| scene | triangles | start | C before | C after | reduction % | build s | "
                 "optimize s | batches | stop | 90% at s | 99% at s | render-time improvement % |\n"
                 "|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n")
@@ -154,13 +212,12 @@ def main():
             f.write(f"| {r['scene']} | {r['triangles']} | {r['start']} | {r['cost_before']:.2f} | "
                     f"{r['cost_after']:.2f} | {r['reduction_pct']:.1f} | {r['build_s']:.3f} | "
                     f"{r['optimize_s']:.2f} | {r['batches']} | {r['stop']} | {r['t90_s']:.3f} | "
-                    f"{r['t99_s']:.3f} |  |\n")
+                    f"{r['t99_s']:.3f} | {r['render_improvement_pct']} |\n")
         f.write("\nPlots (collapsed cost, both starts): ")
         f.write(", ".join(f"[{n}](plots/{n}_batches.png) / [s](plots/{n}_seconds.png)"
                           for n in sorted({r['scene'] for r in rows})))
         f.write("\n")
     print(f"wrote {os.path.join(RESULTS, 'optimizer.md')}")
-    return 0
 
 
 if __name__ == "__main__":
