@@ -4,7 +4,9 @@
 #   sh .ci/setup.sh main        Release build, then the main job on the bundled scene
 #   sh .ci/setup.sh test        build with -Werror, then the whole CTest suite
 #   sh .ci/setup.sh test-asan   the same under AddressSanitizer + UndefinedBehaviorSanitizer
-# Build folders: build/release, build/test, build/asan (BVHOPT_BUILD_ROOT overrides "build").
+#   sh .ci/setup.sh test-tsan   the multithreaded tests (label "threads") under ThreadSanitizer
+# Build folders: build/release, build/test, build/asan, build/tsan (BVHOPT_BUILD_ROOT
+# overrides "build").
 set -eu
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -60,8 +62,15 @@ case "$what" in
             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
             exec ctest --output-on-failure -j "$jobs" -LE slow
         ;;
+    test-tsan)
+        configure_and_build "$build_root/tsan" -DCMAKE_BUILD_TYPE=Debug -DBO_WERROR=ON \
+            -DBO_SANITIZE=thread
+        cd "$build_root/tsan"
+        TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+            exec ctest --output-on-failure -j "$jobs" -L threads
+        ;;
     *)
-        echo "usage: sh .ci/setup.sh main|test|test-asan" >&2
+        echo "usage: sh .ci/setup.sh main|test|test-asan|test-tsan" >&2
         exit 2
         ;;
 esac
