@@ -3,6 +3,17 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BO_JANSSON REQUIRED IMPORTED_TARGET GLOBAL jansson)
 
+# The OpenImageIO shim: the only C++ file, its own static target, linked PRIVATE into jobs.
+# pkg-config, not OIIO's CMake config: Debian 12's names /usr/include/opencv4, which exists
+# only with libopencv-dev installed.
+pkg_check_modules(BO_OIIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
+add_library(bvhopt_imageio STATIC src/img_oiio.cpp)
+set_target_properties(bvhopt_imageio PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+    CXX_EXTENSIONS OFF POSITION_INDEPENDENT_CODE ON)
+target_include_directories(bvhopt_imageio PUBLIC include)
+target_link_libraries(bvhopt_imageio PUBLIC bvhopt_core PRIVATE PkgConfig::BO_OIIO
+    bo_warnings)
+
 add_library(bvhopt_jobs STATIC
     src/build_run.c
     src/cli.c
@@ -12,6 +23,8 @@ add_library(bvhopt_jobs STATIC
     src/cli_generate.c
     src/cli_main.c
     src/cli_optimize.c
+    src/cli_render.c
+    src/compare.c
     src/file_atomic.c
     src/mesh_weld.c
     src/optimize_run.c
@@ -19,6 +32,7 @@ add_library(bvhopt_jobs STATIC
     src/pov_gen_mesh.c
     src/pov_generate.c
     src/pov_write.c
+    src/povray_ref.c
     src/scene_load.c
     src/trace_file.c
 )
@@ -32,10 +46,13 @@ target_compile_definitions(bvhopt_jobs PRIVATE
     BO_BUNDLED_SCENE="${CMAKE_SOURCE_DIR}/scenes/files/bunny_npm.obj.gz")
 target_link_libraries(bvhopt_jobs
     PUBLIC bvhopt_scenes
-    PRIVATE PkgConfig::BO_JANSSON bo_warnings)
+    PRIVATE PkgConfig::BO_JANSSON bvhopt_imageio bo_warnings)
 
 # The bvhopt program: a thin main() over job_cli_run, at the top of the build folder.
 add_executable(bvhopt tools/bvhopt_main.c)
 set_target_properties(bvhopt PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
     RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
 target_link_libraries(bvhopt PRIVATE bvhopt_jobs bo_warnings)
+
+# The durable job store (SQLite).
+include(store.cmake)

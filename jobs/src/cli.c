@@ -34,6 +34,11 @@ static const job__cli_command commands[] = {
      "write a mesh as a POV-Ray scene (mesh2, camera framing it, one light)", job__cli_convert},
     {"generate", "KIND -o SCENE.pov [--seed N] [--size N]",
      "write a stiff test scene: room, far, slivers, coplanar, hairball or axis", job__cli_generate},
+    {"render",
+     "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] [build and optimize "
+     "options] [--reference povray|REF.exr] [--report FILE.json] [-L DIR]...",
+     "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference",
+     job__cli_render},
     {"help", "", "show this help", cli_help},
     {"version", "", "show the version", cli_version},
 };
@@ -89,6 +94,17 @@ static const char *const help_details =
     "  --seed N         seed of the random placement (default 1); same seed, same file\n"
     "  --size N         detail: sphere segments (room), grid cells (far), triangles\n"
     "                   (slivers, coplanar, hairball), corridor segments (axis)\n"
+    "\n"
+    "render options (and the build and optimize options; optimizing only when an optimizer\n"
+    "option is given, and then the initial tree renders too, for an identical image):\n"
+    "  -o OUT.exr       the image: half RGB, ZIP, linear; OUT.png next to it is an sRGB\n"
+    "                   preview\n"
+    "  --width W, --height H  image size (default 320 x 240; the camera sets the aspect)\n"
+    "  --threads N      render threads (default: all cores); the image never depends on N\n"
+    "  --reference R    compare with POV-Ray (R = povray: rendered to OUT_povray.exr with\n"
+    "                   the reference command) or an image file; writes diff.exr next to\n"
+    "                   OUT and exits 1 when the comparison FAILs\n"
+    "  --report FILE    timings, ray counts, tree and comparison as JSON\n"
     "\n"
     "Scene files: a POV-Ray 3.7 scene (NAME.pov: its triangles in world space), or OBJ,\n"
     "PLY, glTF and the other formats assimp reads, optionally gzipped (NAME.obj.gz).\n"

@@ -25,6 +25,14 @@ int job__cli_main(int argc, char **argv, const job_cli_io *io);
 int job__cli_check(int argc, char **argv, const job_cli_io *io);
 int job__cli_convert(int argc, char **argv, const job_cli_io *io);
 int job__cli_generate(int argc, char **argv, const job_cli_io *io);
+int job__cli_render(int argc, char **argv, const job_cli_io *io);
+
+/* Parses argv[*i] when it is one of `bvhopt optimize`'s optimizer options (--select,
+ * --batch, --time-limit, --max-batches, --target-cost, --converge, --random-after, --seed,
+ * --trace) into cfg / *trace_path. Returns -1 when it is none of them, 0 when it was
+ * parsed, else the exit status of the usage error it printed ("optimize: ..."). */
+int job__cli_optimizer_option(int argc, char **argv, int *i, const job_cli_io *io,
+                              bvh_optimize_config *cfg, const char **trace_path);
 
 /* The tree options `build` and `optimize` share. Which were given, for the checks. */
 typedef struct job__cli_build_flags {

@@ -403,3 +403,17 @@ int job__cli_optimize(int argc, char **argv, const job_cli_io *io) {
     job__build_result_release(&res);
     return rc;
 }
+
+int job__cli_optimizer_option(int argc, char **argv, int *i, const job_cli_io *io,
+                              bvh_optimize_config *cfg, const char **trace_path) {
+    optimize_options o;
+    memset(&o, 0, sizeof o);
+    o.cfg = *cfg;
+    o.trace_path = *trace_path;
+    int rc = parse_optimizer_option(argc, argv, i, io, &o);
+    if (rc == 0) {
+        *cfg = o.cfg;
+        *trace_path = o.trace_path;
+    }
+    return rc;
+}

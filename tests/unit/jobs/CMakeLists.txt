@@ -16,3 +16,63 @@ bo_add_test(test_jobs_cli_convert_povray SOURCES test_cli_convert_povray.c
 target_compile_definitions(test_jobs_cli_convert_povray PRIVATE _POSIX_C_SOURCE=200809L
     BO_BVHOPT_PATH="$<TARGET_FILE:bvhopt>")
 add_dependencies(test_jobs_cli_convert_povray bvhopt)
+
+# The section 9 image metric and the half rounding: white-box, on synthetic images.
+bo_add_test(test_jobs_compare SOURCES test_compare.c LIBS bvhopt_jobs LABELS unit TIMEOUT 60)
+target_include_directories(test_jobs_compare PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+
+# bvhopt render against POV-Ray references rendered during the run (section 9 metric),
+# thread counts 1 and 2 and the optimized tree giving the same image. One executable,
+# one test per scene; each exits 77 (skipped) without povray.
+bo_add_test(test_jobs_cli_render SOURCES test_cli_render.c LIBS bvhopt_core
+    PkgConfig::BO_JANSSON LABELS integration needs_povray TIMEOUT 120
+    ARGS file ${CMAKE_SOURCE_DIR}/scenes/files/a_flat_mesh2_shadows.pov)
+target_compile_definitions(test_jobs_cli_render PRIVATE _POSIX_C_SOURCE=200809L
+    BO_BVHOPT_PATH="$<TARGET_FILE:bvhopt>")
+add_dependencies(test_jobs_cli_render bvhopt)
+set(bo_render_cases
+    "b_smooth_triangles|file|${CMAKE_SOURCE_DIR}/scenes/files/b_smooth_triangles.pov"
+    "c_two_lights_transforms|file|${CMAKE_SOURCE_DIR}/scenes/files/c_two_lights_transforms.pov"
+    "demo_gem_trio|file|${CMAKE_SOURCE_DIR}/scenes/files/demo_gem_trio.pov"
+    "demo_smooth_torus|file|${CMAKE_SOURCE_DIR}/scenes/files/demo_smooth_torus.pov"
+    "demo_spiral_stairs|file|${CMAKE_SOURCE_DIR}/scenes/files/demo_spiral_stairs.pov"
+    "render_no_shadow_lights|file|${CMAKE_SOURCE_DIR}/scenes/files/render_no_shadow_lights.pov"
+    "gen_room|generate|room"
+    "gen_hairball|generate|hairball"
+    "gen_coplanar|generate|coplanar"
+    "gen_axis|generate|axis"
+    "lucy_100k|convert|${BO_SHARED_DIR}/scenes/lucy_100k.obj.gz")
+add_test(NAME test_jobs_cli_render_usage COMMAND test_jobs_cli_render usage)
+set_tests_properties(test_jobs_cli_render_usage PROPERTIES TIMEOUT 60 LABELS integration)
+foreach(c ${bo_render_cases})
+    string(REPLACE "|" ";" parts "${c}")
+    list(GET parts 0 case_name)
+    list(GET parts 1 case_kind)
+    list(GET parts 2 case_arg)
+    add_test(NAME test_jobs_cli_render_${case_name}
+        COMMAND test_jobs_cli_render ${case_kind} ${case_arg})
+    set(case_labels integration needs_povray)
+    if(case_kind STREQUAL "convert")
+        list(APPEND case_labels needs_shared)
+    endif()
+    set_tests_properties(test_jobs_cli_render_${case_name} PROPERTIES TIMEOUT 180
+        SKIP_RETURN_CODE 77 LABELS "${case_labels}")
+endforeach()
+
+# POV-Ray as a child process: parse-error extraction, missing program, timeout, and (with
+# povray installed) the working directory and a reported parse error. White-box.
+bo_add_test(test_jobs_povray_ref SOURCES test_povray_ref.c LIBS bvhopt_jobs
+    LABELS integration needs_povray TIMEOUT 60)
+target_include_directories(test_jobs_povray_ref PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_compile_definitions(test_jobs_povray_ref PRIVATE _POSIX_C_SOURCE=200809L)
+
+# The durable job store (SQLite, WAL): state machine, claim order, two-connection claims,
+# idempotency, limits, id validation, pagination, and recovery after SIGKILL of a child.
+find_package(SQLite3 REQUIRED)
+bo_add_test(test_job_store SOURCES test_job_store.c LIBS bvhopt_jobs SQLite::SQLite3
+    LABELS unit threads TIMEOUT 60)
+target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L)
+# Recovery after SIGKILL of a child holding claims or inside a write transaction.
+bo_add_test(test_job_store_crash SOURCES test_job_store_crash.c LIBS bvhopt_jobs
+    SQLite::SQLite3 LABELS unit TIMEOUT 120)
+target_compile_definitions(test_job_store_crash PRIVATE _POSIX_C_SOURCE=200809L)

@@ -19,3 +19,8 @@ endforeach()
 # mkdtemp and symlink are POSIX.
 target_compile_definitions(test_scenes_parse_include PRIVATE _POSIX_C_SOURCE=200809L)
 target_compile_definitions(test_scenes_parse_bundled PRIVATE _POSIX_C_SOURCE=200809L)
+
+# The renderer (core/render.h) on the three POV-Ray test scenes: thread count and tree
+# never change the image.
+bo_add_test(test_scenes_render SOURCES test_render.c LIBS bvhopt_scenes LABELS unit threads
+    TIMEOUT 120)

@@ -1,0 +1,119 @@
+/* Rendering a triangle scene with primary and shadow rays, the way POV-Ray 3.7 does
+ * (povray-reference.md sections 3 to 7). No I/O: the image goes to a caller buffer.
+ *
+ * render_scene_create takes a parsed scene, the world mesh scene_flatten made of it and
+ * a BVH over that mesh (built, optimized or collapsed: any valid tree), and prepares:
+ * - the flattened ray_bvh of the tree (camera rays, and shadow rays when no object is
+ *   no_shadow);
+ * - a second BVH over the shadow-casting triangles when some object is no_shadow;
+ * - per-triangle data (instance, local triangle, object) and, per instance, the inverse
+ *   transform, to shade in POV-Ray's way: the geometric normal from the object-space
+ *   corners, or the barycentric interpolation of the unit vertex normals, both taken to
+ *   world space as normals (n * (M^-1)^T) and normalized;
+ * - for POV-Ray's per-light "last blocker" shadow cache, a way to test one top-level
+ *   object alone (a small BVH per object with more than 16 triangles, else a loop).
+ * Nothing is built for shadows when no light casts them.
+ *
+ * render_image then traces one ray through each pixel centre (section 3) with hits at
+ * depth >= 1e-4, shades it (section 6: ambient with ambient_light, diffuse with
+ * brilliance, phong, specular, fade, shadowless lights; no clamping) and writes linear
+ * RGB floats, row 0 at the top.
+ *
+ * Shadow rays (section 7) start at the hit point with no offset. Per light, a cache of
+ * the last blocking object is tried first (blocked if it has a hit at depth in
+ * [1e-4, dist)); otherwise the closest shadow-casting hit with depth > 1e-3 blocks when
+ * its depth is < dist - 1e-3, and its object goes into the cache.
+ *
+ * Float rays and POV-Ray's double arithmetic: ray_bvh takes float rays, so a shadow ray's
+ * start is the hit point rounded to float, up to half a float step off the surface
+ * (3e-5 at 1,000 units; 4e-3 at 80,000, past the 1e-3 shadow tolerance). Two measures
+ * keep that from shadowing the surface itself, which POV-Ray (a start point exactly on the
+ * plane, in double) never does:
+ * - both shadow tests ignore hits on the triangle the shadow ray starts on (in exact
+ *   arithmetic it can only be hit at depth 0);
+ * - a scene whose median vertex lies more than 1024 from the origin on some axis is moved,
+ *   with its tree and rays, by that point (rounded to an integer) before tracing, so hit
+ *   points are near the origin where float resolves them. The tree's shape is kept, and
+ *   shading uses differences only, so nothing else changes.
+ * POV-Ray's own float plane constants still give it shadow acne far from the origin
+ * (`bvhopt generate far`: ~500 speckled pixels at 320x240 that we do not reproduce).
+ *
+ * Pixel order and threads: the image is cut into POV-Ray's 32x32 blocks (block rows top
+ * to bottom, blocks left to right, pixels row by row inside a block). Threads take whole
+ * blocks from an atomic counter. The shadow cache is per thread and is emptied at the
+ * start of every block, so each pixel's value depends only on its block, never on
+ * which thread rendered what: the image is bit-for-bit the same for any thread count.
+ * POV-Ray (one thread) keeps its cache across blocks instead, so the two can differ only
+ * where the cache matters: a shadow ray whose nearest blocker lies between 1e-4 and 1e-3
+ * (a smooth object's terminator), on a pixel whose block had not yet cached that object.
+ *
+ * The hits do not depend on the tree's shape (raycast.h), so the image is the same for
+ * every valid tree over the same mesh.
+ *
+ * Thread safety: a render_scene is immutable after creation; render_image may run on
+ * several threads at once with different outputs. */
+#ifndef CORE_RENDER_H
+#define CORE_RENDER_H
+
+#include "core/bvh.h"
+#include "core/mesh.h"
+#include "core/raycast.h"
+#include "core/scene.h"
+#include "core/status.h"
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct render_scene render_scene;
+
+typedef struct render_config {
+    uint32_t width, height; /* pixels, >= 1 each; default 320 x 240 */
+    uint32_t n_threads;     /* >= 1, at most 1024; threads are started per call (the caller
+                               is one of them); default 1 */
+    uint32_t bvh_width;     /* ray_bvh_config.width: 2 or 4; default 4 */
+} render_config;
+
+void render_config_defaults(render_config *cfg);
+
+typedef struct render_stats {
+    uint64_t primary_rays;
+    uint64_t primary_hits;
+    uint64_t shadow_rays;    /* full shadow tests (closest blocker search) */
+    uint64_t shadow_blocked; /* lights found blocked, by either test */
+    uint64_t cache_tests;    /* cached-object tests */
+    uint64_t cache_hits;     /* cached-object tests that found the light blocked */
+    ray_counters primary;    /* node visits and triangle tests of camera rays */
+    ray_counters shadow;     /* of shadow rays, cache tests included */
+    double prepare_seconds;  /* render_scene_create: flattening, shadow BVHs */
+    double trace_seconds;    /* render_image: tracing and shading, wall clock */
+} render_stats;
+
+/* Prepares `s` for rendering. `world` must be scene_flatten(s) and `tree` a valid BVH over
+ * it (prim i = triangle i of world). cfg NULL means defaults (only bvh_width is used
+ * here). Borrows s for the lifetime of the result (s must outlive it), tree and world for
+ * the call only. stats NULL allowed (prepare_seconds is set). Fails with
+ * BO_ERR_INVALID_ARG when the triangle counts of s, world and tree disagree, when an
+ * instance transform cannot be inverted, or as ray_bvh_create; BO_ERR_NOMEM. */
+bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree *tree,
+                              const render_config *cfg, render_scene **out /* out */,
+                              render_stats *stats, bo_error *err);
+/* NULL-safe. */
+void render_scene_destroy(render_scene *rs);
+
+/* Renders cfg->width x cfg->height pixels into rgb (3 floats a pixel, row-major, row 0
+ * at the top). cfg NULL means defaults. stats (NULL allowed) gets the ray counts and
+ * trace_seconds (the counts are added; trace_seconds is set). Fails with
+ * BO_ERR_INVALID_ARG for a bad config, a NULL buffer or a camera that does not resolve,
+ * BO_ERR_LIMIT for more than 1024 threads or more than 2^32 pixels, BO_ERR_NOMEM. If the
+ * system refuses to start a thread, the threads that did start do all the work. */
+bo_status render_image(const render_scene *rs, const render_config *cfg, float *rgb /* out */,
+                       render_stats *stats, bo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,38 @@
+/* Image files through OpenImageIO, behind a plain C interface (the only C++ in the tree
+ * is its implementation, jobs/src/img_oiio.cpp). Pixels are float, row-major, row 0 at
+ * the top, `channels` interleaved per pixel. Every function catches every exception:
+ * failures come back as BO_ERR_IO (or BO_ERR_NOMEM) with the path and OIIO's text. */
+#ifndef JOBS_IMG_H
+#define JOBS_IMG_H
+
+#include "core/status.h"
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Writes width x height x 3 linear floats as an OpenEXR file: half RGB, ZIP compression,
+ * as POV-Ray's +FE output. */
+bo_status img_write_exr(const char *path, const float *rgb, uint32_t width, uint32_t height,
+                        bo_error *err);
+
+/* Writes width x height x 3 linear floats as an 8-bit sRGB-encoded PNG preview (values
+ * clamped to [0, 1] before encoding). */
+bo_status img_write_png(const char *path, const float *rgb, uint32_t width, uint32_t height,
+                        bo_error *err);
+
+/* Reads any image OIIO knows as floats (*pixels: malloc'd, width x height x channels,
+ * released with img_free). On failure *pixels is NULL. */
+bo_status img_read(const char *path, float **pixels /* out */, uint32_t *width /* out */,
+                   uint32_t *height /* out */, uint32_t *channels /* out */, bo_error *err);
+
+/* Frees a buffer from img_read. NULL-safe. */
+void img_free(float *pixels);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,197 @@
+/* job_store: the durable job queue of bvhoptd, over SQLite in WAL mode.
+ *
+ * One job_store is one SQLite connection: use it from one thread at a time, and open one
+ * store per thread (the daemon's HTTP handlers and each worker) on the same file. Every
+ * change runs in a short transaction; the claim is one statement, so two connections never
+ * claim the same job.
+ *
+ * States (the only ones):
+ *   queued            waiting for a worker (after submit, recovery or drain)
+ *   running           claimed by a worker
+ *   cancel_requested  running, and the user asked to cancel; the worker should stop
+ *   succeeded         finished with a result                         (terminal)
+ *   failed            finished without one; `reason` says why        (terminal)
+ *                     (timeout, parse_error, limit, crash, ...)
+ *   canceled          canceled by the user                           (terminal)
+ *
+ * Transitions: submit -> queued; claim: queued -> running; cancel: queued -> canceled,
+ * running -> cancel_requested (cancel_requested stays, idempotent), terminal -> CONFLICT;
+ * finish: running|cancel_requested -> succeeded|failed|canceled; recover (start-up):
+ * running -> queued with attempt + 1, or failed/"crash" when attempts are used up,
+ * cancel_requested -> canceled; requeue_running (drain): running|cancel_requested ->
+ * queued, attempt unchanged. Every change increments `version` (ETags, long-poll).
+ *
+ * Job ids are JOB_ID_LEN lowercase hex characters from /dev/urandom. Every function taking
+ * an id rejects anything else with BO_ERR_INVALID_ARG before touching the database, and
+ * answers BO_ERR_NOT_FOUND for a well-formed id that is not stored. */
+#ifndef JOBS_JOB_STORE_H
+#define JOBS_JOB_STORE_H
+
+#include "core/status.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define JOB_ID_LEN           16
+#define JOB_ID_SIZE          (JOB_ID_LEN + 1)
+#define JOB_PRIORITY_MIN     0
+#define JOB_PRIORITY_MAX     100
+#define JOB_PRIORITY_DEFAULT 50
+/* A list cursor is "<created_at>.<id>"; this buffer holds any of them. */
+#define JOB_CURSOR_SIZE 48
+/* The schema version this build creates and reads (PRAGMA user_version). */
+#define JOB_STORE_SCHEMA_VERSION 1
+
+typedef struct job_store job_store;
+
+typedef enum job_state {
+    JOB_STATE_QUEUED,
+    JOB_STATE_RUNNING,
+    JOB_STATE_CANCEL_REQUESTED,
+    JOB_STATE_SUCCEEDED,
+    JOB_STATE_FAILED,
+    JOB_STATE_CANCELED,
+    JOB_STATE_COUNT
+} job_state;
+
+/* "queued", "running", ...; "?" for a value out of range. */
+const char *job_state_name(job_state state);
+/* Parses a state name exactly as job_state_name spells it; BO_ERR_INVALID_ARG otherwise. */
+bo_status job_state_parse(const char *name, job_state *out /* out */, bo_error *err);
+/* succeeded, failed, canceled. */
+bool job_state_is_terminal(job_state state);
+
+/* True when id is exactly JOB_ID_LEN characters of [0-9a-f]. NULL-safe (false). */
+bool job_id_is_valid(const char *id);
+
+typedef struct job_store_options {
+    int busy_timeout_ms; /* how long a statement waits for another connection's lock */
+    int max_attempts;    /* attempts per job before a crash fails it, >= 1 */
+} job_store_options;
+
+/* busy_timeout_ms 5000, max_attempts 3. */
+void job_store_options_defaults(job_store_options *opts);
+
+/* A job as stored. Strings are owned by the record; NULL where the field is unset. */
+typedef struct job_record {
+    char id[JOB_ID_SIZE];
+    int64_t created_at; /* milliseconds since the Unix epoch */
+    int64_t updated_at;
+    int priority; /* 0-100, higher first */
+    char *spec_json;
+    job_state state;
+    char *reason; /* why it failed ("timeout", "crash", ...), or NULL */
+    int attempt;  /* 1-based; recovery after a crash counts one more */
+    int max_attempts;
+    int64_t version; /* 1 at submit, +1 on every change */
+    char *phase;     /* "parsing", "rendering", ... or NULL */
+    double progress; /* 0-1 */
+    char *idempotency_key;
+    char *body_hash;
+} job_record;
+
+/* Frees one record from job_store_get or job_store_claim. NULL-safe. */
+void job_record_free(job_record *rec);
+/* Frees an array from job_store_list. NULL-safe. */
+void job_record_array_free(job_record *recs, size_t n);
+
+typedef struct job_artifact {
+    char name[64];
+    char *path;
+    int64_t bytes;
+    char sha256[65];
+    int64_t created_at;
+} job_artifact;
+
+/* Frees the strings of an artifact from job_store_get_artifact. NULL-safe. */
+void job_artifact_clear(job_artifact *art);
+
+/* Opens (creating if needed) the database at path: WAL journal, synchronous=NORMAL,
+ * busy_timeout, foreign keys on, and the schema created or checked (BO_ERR_CONFLICT for
+ * a schema newer than JOB_STORE_SCHEMA_VERSION). opts NULL means defaults; it is copied.
+ * On failure *out is NULL and err names the path and the SQLite error. */
+bo_status job_store_open(const char *path, const job_store_options *opts, job_store **out /* out */,
+                         bo_error *err);
+
+/* Closes the connection. NULL-safe. */
+void job_store_close(job_store *store);
+
+/* Queues a job. spec_json is stored as given (non-empty). priority in 0-100.
+ * idempotency_key may be NULL; when given, body_hash is required: if the key is stored
+ * with the same hash, *out_id is that job and nothing is added; with another hash the
+ * result is BO_ERR_CONFLICT and *out_id names the job holding the key (on every other
+ * failure *out_id is ""). A replay is answered even when the queue is full. max_queue_depth > 0
+ * caps the number of queued jobs (BO_ERR_LIMIT when reached); 0 means no cap. */
+bo_status job_store_submit(job_store *store, const char *spec_json, int priority,
+                           const char *idempotency_key, const char *body_hash,
+                           size_t max_queue_depth, char out_id[JOB_ID_SIZE] /* out */,
+                           bo_error *err);
+
+/* Reads one job into a new record (*out, freed with job_record_free; NULL on failure). */
+bo_status job_store_get(job_store *store, const char *id, job_record **out /* out */,
+                        bo_error *err);
+
+/* Atomically moves the next queued job (highest priority, then oldest, then first
+ * inserted) to running and returns it in *out (freed with job_record_free).
+ * BO_ERR_NOT_FOUND when nothing is queued. */
+bo_status job_store_claim(job_store *store, job_record **out /* out */, bo_error *err);
+
+/* Records the phase (NULL clears it) and progress (0-1) of a running or
+ * cancel_requested job; BO_ERR_CONFLICT in any other state. */
+bo_status job_store_set_progress(job_store *store, const char *id, const char *phase,
+                                 double progress, bo_error *err);
+
+/* Ends a running or cancel_requested job as final (succeeded, failed or canceled;
+ * anything else is BO_ERR_INVALID_ARG) with reason (required for failed, else may be
+ * NULL). From any other state: BO_ERR_CONFLICT naming the current state. */
+bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
+                           bo_error *err);
+
+/* Cancels: queued -> canceled, running -> cancel_requested, cancel_requested stays.
+ * *out_state (may be NULL) is the state after the call. A terminal job is
+ * BO_ERR_CONFLICT, and *out_state is its state. */
+bo_status job_store_cancel(job_store *store, const char *id, job_state *out_state /* out */,
+                           bo_error *err);
+
+/* Start-up recovery, in one transaction: every running job is requeued with attempt + 1,
+ * or failed with reason "crash" when attempt has reached max_attempts; every
+ * cancel_requested job becomes canceled. Counts go to the out parameters (each may be
+ * NULL). Call it only when no worker of this database is alive. */
+bo_status job_store_recover(job_store *store, size_t *n_requeued /* out */,
+                            size_t *n_failed /* out */, size_t *n_canceled /* out */,
+                            bo_error *err);
+
+/* Graceful drain: every running or cancel_requested job goes back to queued without
+ * counting an attempt (a cancel_requested job becomes canceled). *n_requeued may be NULL. */
+bo_status job_store_requeue_running(job_store *store, size_t *n_requeued /* out */, bo_error *err);
+
+/* Lists jobs in (created_at, id) order, optionally only those in *state (NULL: all), at
+ * most limit (1-1000) after cursor (NULL or "" for the start; a malformed cursor is
+ * BO_ERR_INVALID_ARG). *out is a new array of *n_out records (job_record_array_free);
+ * next_cursor is "" when this page reached the end, else the cursor of the next page. */
+bo_status job_store_list(job_store *store, const job_state *state, size_t limit, const char *cursor,
+                         job_record **out /* out */, size_t *n_out /* out */,
+                         char next_cursor[JOB_CURSOR_SIZE] /* out */, bo_error *err);
+
+/* Records an artifact of a job, after its file was written atomically. name is 1-63
+ * characters of [A-Za-z0-9._-] not starting with '.'; sha256 is 64 lowercase hex
+ * characters; bytes >= 0. Recording a name again replaces it. Bumps the job's version. */
+bo_status job_store_add_artifact(job_store *store, const char *id, const char *name,
+                                 const char *path, int64_t bytes, const char *sha256,
+                                 bo_error *err);
+
+/* Reads one artifact record into *out (job_artifact_clear frees its strings).
+ * BO_ERR_NOT_FOUND when the job or the artifact is not stored. */
+bo_status job_store_get_artifact(job_store *store, const char *id, const char *name,
+                                 job_artifact *out /* out */, bo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,502 @@
+/* `bvhopt render SCENE.pov -o OUT.exr ...`: parse, build (sweep SAH by default),
+ * optionally optimize (only when an optimizer option is given), collapse when asked,
+ * render as POV-Ray does (core/render.h), write OUT.exr and the OUT.png preview; with
+ * --reference, render (POV-Ray) or read the reference, compare (section 9), write
+ * diff.exr next to OUT and exit 1 on FAIL; --report writes the JSON report. When
+ * optimizing, the initial tree renders the image too, and the two images must be
+ * bit-identical ("identical" in the report). */
+#include "cli_internal.h"
+#include "compare.h"
+#include "core/render.h"
+#include "file_atomic.h"
+#include "jobs/img.h"
+#include "optimize_run.h"
+#include "povray_ref.h"
+#include "scene_load.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define CMD "render"
+
+typedef struct render_options {
+    job__build_spec spec;
+    job__cli_build_flags flags;
+    bvh_optimize_config opt_cfg;
+    bool optimize;
+    const char *trace_path; /* accepted for symmetry with optimize; unused */
+    const char *out_path;
+    const char *reference; /* NULL, "povray" or an image path */
+    const char *report_path;
+    render_config rc;
+} render_options;
+
+typedef struct render_outcome {
+    scene *s;
+    job__build_result res;
+    job__optimize_run run;
+    bvh_tree *initial; /* the unoptimized tree, when optimizing */
+    float *img, *img_initial;
+    render_stats stats, stats_initial;
+    bool identical;
+    double parse_seconds, write_seconds, reference_seconds, compare_seconds;
+    bool compared;
+    job__compare_result cmp;
+    char ref_path[4200];
+    char diff_path[4200];
+    char png_path[4200];
+} render_outcome;
+
+static int parse_render_options(int argc, char **argv, const job_cli_io *io, render_options *o) {
+    job__build_spec_defaults(&o->spec);
+    bvh_optimize_config_defaults(&o->opt_cfg);
+    render_config_defaults(&o->rc);
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    o->rc.n_threads = ncpu > 0 ? (uint32_t)(ncpu < 1024 ? ncpu : 1024) : 1;
+    for (int i = 1; i < argc; ++i) {
+        const char *arg = argv[i];
+        const char *v = NULL;
+        int rc = job__cli_build_option(CMD, argc, argv, &i, io, &o->spec, &o->flags);
+        if (rc < 0) {
+            rc = job__cli_optimizer_option(argc, argv, &i, io, &o->opt_cfg, &o->trace_path);
+            if (rc == 0) {
+                o->optimize = true;
+            }
+        }
+        if (rc >= 0) {
+            if (rc != 0) {
+                return rc;
+            }
+            continue;
+        }
+        bool is_w = job__cli_option(argc, argv, &i, "--width", &v);
+        if (is_w || job__cli_option(argc, argv, &i, "--height", &v)) {
+            uint32_t *dst = is_w ? &o->rc.width : &o->rc.height;
+            if (!v || !job__cli_parse_u32(v, 1, 65536, dst)) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --%s must be an integer in 1..65536, got '%s'",
+                                     is_w ? "width" : "height", v ? v : "");
+            }
+        } else if (job__cli_option(argc, argv, &i, "--threads", &v)) {
+            if (!v || !job__cli_parse_u32(v, 1, 1024, &o->rc.n_threads)) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --threads must be an integer in 1..1024, got '%s'",
+                                     v ? v : "");
+            }
+        } else if (job__cli_option(argc, argv, &i, "-o", &v) ||
+                   job__cli_option(argc, argv, &i, "--output", &v)) {
+            if (!v || !*v) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": -o needs a file name");
+            }
+            o->out_path = v;
+        } else if (job__cli_option(argc, argv, &i, "--reference", &v)) {
+            if (!v || !*v) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --reference needs 'povray' or an image file");
+            }
+            o->reference = v;
+        } else if (job__cli_option(argc, argv, &i, "--report", &v)) {
+            if (!v || !*v) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": --report needs a file name");
+            }
+            o->report_path = v;
+        } else if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+            job__cli_print_usage(io, CMD);
+            return JOB_CLI_EXIT_OK;
+        } else if ((rc = job__cli_file_argument(CMD, io, arg, &o->spec.path)) >= 0) {
+            return rc;
+        }
+    }
+    int rc = job__cli_build_options_check(CMD, io, &o->spec, &o->flags);
+    if (rc >= 0) {
+        return rc;
+    }
+    if (!job__path_is_pov(o->spec.path)) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": SCENE must be a .pov file, got '%s'",
+                             o->spec.path);
+    }
+    if (o->out_path == NULL) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": -o OUT.exr is required");
+    }
+    return -1;
+}
+
+/* dst = path with its extension (if any, after the last '/') replaced by ext. */
+static void with_extension(const char *path, const char *ext, char *dst, size_t size) {
+    const char *slash = strrchr(path, '/');
+    const char *dot = strrchr(path, '.');
+    size_t stem =
+        dot != NULL && (slash == NULL || dot > slash) ? (size_t)(dot - path) : strlen(path);
+    snprintf(dst, size, "%.*s%s", (int)stem, path, ext);
+}
+
+/* dst = the folder of path joined with name. */
+static void next_to(const char *path, const char *name, char *dst, size_t size) {
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL) {
+        snprintf(dst, size, "%s", name);
+    } else {
+        snprintf(dst, size, "%.*s/%s", (int)(slash - path), path, name);
+    }
+}
+
+static bo_status render_tree(const render_options *o, render_outcome *out, const bvh_tree *tree,
+                             float **img, render_stats *stats, bo_error *err) {
+    size_t n = (size_t)o->rc.width * o->rc.height * 3;
+    *img = malloc(n * sizeof **img);
+    if (*img == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for a %u x %u image", o->rc.width,
+                            o->rc.height);
+    }
+    render_scene *rs = NULL;
+    bo_status st = render_scene_create(out->s, out->res.mesh, tree, &o->rc, &rs, stats, err);
+    if (st == BO_OK) {
+        st = render_image(rs, &o->rc, *img, stats, err);
+    }
+    render_scene_destroy(rs);
+    return st;
+}
+
+static bo_status compare_reference(const render_options *o, render_outcome *out, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    const char *ref = o->reference;
+    if (strcmp(ref, "povray") == 0) {
+        with_extension(o->out_path, "_povray.exr", out->ref_path, sizeof out->ref_path);
+        bo_status st =
+            job__povray_render(o->spec.path, out->ref_path, o->rc.width, o->rc.height, NULL, err);
+        if (st != BO_OK) {
+            return st;
+        }
+        ref = out->ref_path;
+    } else {
+        snprintf(out->ref_path, sizeof out->ref_path, "%s", ref);
+    }
+    float *px = NULL;
+    uint32_t w = 0, h = 0, ch = 0;
+    bo_status st = img_read(ref, &px, &w, &h, &ch, err);
+    out->reference_seconds = job__build_now_seconds() - t0;
+    if (st != BO_OK) {
+        return st;
+    }
+    if (w != o->rc.width || h != o->rc.height || ch < 3) {
+        img_free(px);
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "reference %s is %u x %u with %u channels; need %u x %u RGB", ref, w, h,
+                            ch, o->rc.width, o->rc.height);
+    }
+    t0 = job__build_now_seconds();
+    float *diff = malloc((size_t)w * h * 3 * sizeof *diff);
+    if (diff == NULL) {
+        img_free(px);
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the difference image");
+    }
+    job__compare_images(out->img, 3, px, ch, w, h, diff, &out->cmp);
+    out->compared = true;
+    out->compare_seconds = job__build_now_seconds() - t0;
+    img_free(px);
+    next_to(o->out_path, "diff.exr", out->diff_path, sizeof out->diff_path);
+    st = img_write_exr(out->diff_path, diff, w, h, err);
+    free(diff);
+    return st;
+}
+
+static bo_status run_pipeline(const render_options *o, render_outcome *out, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    bo_status st = job__scene_load(o->spec.path, &o->spec.lib, &out->s, NULL, err);
+    out->parse_seconds = job__build_now_seconds() - t0;
+    if (st != BO_OK) {
+        return st;
+    }
+    t0 = job__build_now_seconds();
+    st = scene_flatten(out->s, &out->res.mesh, NULL, err);
+    out->res.import_seconds = job__build_now_seconds() - t0;
+    if (st != BO_OK) {
+        bo_error_prefix(err, "%s: ", o->spec.path);
+        return st;
+    }
+    out->res.n_degenerate = mesh_count_degenerate(out->res.mesh);
+    st = job__build_tree(&o->spec, &out->res, err);
+    if (st == BO_OK && o->optimize) {
+        st = bvh_clone(out->res.tree, &out->initial, err);
+        if (st == BO_OK) {
+            out->run.cfg = o->opt_cfg;
+            st = job__optimize_tree(&o->spec, &out->res, &out->run, err);
+        }
+    }
+    if (st == BO_OK) {
+        st = job__build_collapse(&o->spec, &out->res, err);
+    }
+    if (st != BO_OK) {
+        return st;
+    }
+    if (o->optimize) {
+        job__optimize_measure(&o->spec, &out->res, &out->run);
+        st = render_tree(o, out, out->initial, &out->img_initial, &out->stats_initial, err);
+        if (st != BO_OK) {
+            return st;
+        }
+    } else {
+        job__build_measure(&o->spec, &out->res);
+    }
+    st = render_tree(o, out, out->res.tree, &out->img, &out->stats, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    if (o->optimize) {
+        size_t n = (size_t)o->rc.width * o->rc.height * 3 * sizeof(float);
+        out->identical = memcmp(out->img, out->img_initial, n) == 0;
+    }
+    t0 = job__build_now_seconds();
+    st = img_write_exr(o->out_path, out->img, o->rc.width, o->rc.height, err);
+    with_extension(o->out_path, ".png", out->png_path, sizeof out->png_path);
+    if (st == BO_OK) {
+        st = img_write_png(out->png_path, out->img, o->rc.width, o->rc.height, err);
+    }
+    out->write_seconds = job__build_now_seconds() - t0;
+    if (st == BO_OK && o->reference != NULL) {
+        st = compare_reference(o, out, err);
+    }
+    return st;
+}
+
+static uint64_t total_rays(const render_stats *s) {
+    return s->primary_rays + s->shadow_rays + s->cache_tests;
+}
+
+static double per_ray(uint64_t n, uint64_t rays) {
+    return rays > 0 ? (double)n / (double)rays : 0.0;
+}
+
+static bool put(json_t *obj, const char *key, json_t *value) {
+    return json_object_set_new(obj, key, value) == 0;
+}
+
+static json_t *stats_json(const render_stats *s) {
+    json_t *j = json_object();
+    uint64_t all = total_rays(s);
+    bool ok = j != NULL;
+    ok = ok && put(j, "primary_rays", json_integer((json_int_t)s->primary_rays));
+    ok = ok && put(j, "primary_hits", json_integer((json_int_t)s->primary_hits));
+    ok = ok && put(j, "shadow_rays", json_integer((json_int_t)s->shadow_rays));
+    ok = ok && put(j, "shadow_blocked", json_integer((json_int_t)s->shadow_blocked));
+    ok = ok && put(j, "cache_tests", json_integer((json_int_t)s->cache_tests));
+    ok = ok && put(j, "cache_hits", json_integer((json_int_t)s->cache_hits));
+    ok = ok && put(j, "total_rays", json_integer((json_int_t)all));
+    ok = ok && put(j, "primary_node_visits_per_ray",
+                   json_real(per_ray(s->primary.node_visits, s->primary_rays)));
+    ok = ok && put(j, "primary_tri_tests_per_ray",
+                   json_real(per_ray(s->primary.tri_tests, s->primary_rays)));
+    uint64_t ns = s->shadow_rays + s->cache_tests;
+    ok = ok && put(j, "shadow_node_visits_per_ray", json_real(per_ray(s->shadow.node_visits, ns)));
+    ok = ok && put(j, "shadow_tri_tests_per_ray", json_real(per_ray(s->shadow.tri_tests, ns)));
+    ok = ok && put(j, "prepare_seconds", json_real(s->prepare_seconds));
+    ok = ok && put(j, "render_seconds", json_real(s->trace_seconds));
+    ok = ok && put(j, "mrays_per_second",
+                   json_real(s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *compare_json(const render_outcome *out) {
+    const job__compare_result *c = &out->cmp;
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "reference", json_string(out->ref_path));
+    ok = ok && put(j, "diff", json_string(out->diff_path));
+    ok = ok && put(j, "nfail", json_integer((json_int_t)c->nfail));
+    ok = ok && put(j, "nwarn", json_integer((json_int_t)c->nwarn));
+    ok = ok && put(j, "allowed_fail", json_integer((json_int_t)c->allowed_fail));
+    ok = ok && put(j, "allowed_warn", json_integer((json_int_t)c->allowed_warn));
+    ok = ok && put(j, "mean_error", json_real(c->mean_error));
+    ok = ok && put(j, "rms_error", json_real(c->rms_error));
+    ok = ok && put(j, "psnr", isinf(c->psnr) ? json_null() : json_real(c->psnr));
+    ok = ok && put(j, "max_error", json_real(c->max_error));
+    ok = ok && put(j, "max_x", json_integer(c->max_x));
+    ok = ok && put(j, "max_y", json_integer(c->max_y));
+    ok = ok && put(j, "max_c", json_integer(c->max_c));
+    ok = ok && put(j, "verdict", json_string(c->pass ? "PASS" : "FAIL"));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *optimize_json(const render_options *o, const render_outcome *out) {
+    if (!o->optimize) {
+        return json_string("skipped");
+    }
+    double a = out->stats_initial.trace_seconds, b = out->stats.trace_seconds;
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "sah_cost_before", json_real(out->run.sah_cost_before));
+    ok = ok && put(j, "sah_cost_after", json_real(out->run.sah_cost_after));
+    ok = ok && put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
+    ok = ok && put(j, "optimize_seconds", json_real(out->run.result.seconds));
+    ok = ok && put(j, "batches", json_integer(out->run.result.batches));
+    ok = ok && put(j, "render_seconds_initial", json_real(a));
+    ok = ok && put(j, "render_seconds_optimized", json_real(b));
+    ok = ok && put(j, "render_time_improvement_pct", json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
+    ok = ok && put(j, "identical", json_boolean(out->identical));
+    ok = ok && put(j, "rays_initial", stats_json(&out->stats_initial));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *report_json(const render_options *o, const render_outcome *out) {
+    const bvh_stats *t = &out->res.stats;
+    json_t *j = json_object(), *tm = json_object(), *tree = json_object();
+    bool ok = j != NULL && tm != NULL && tree != NULL;
+    ok = ok && put(tm, "parse", json_real(out->parse_seconds));
+    ok = ok && put(tm, "flatten", json_real(out->res.import_seconds));
+    ok = ok && put(tm, "build", json_real(out->res.build_seconds));
+    ok = ok && put(tm, "optimize", json_real(o->optimize ? out->run.result.seconds : 0.0));
+    ok = ok && put(tm, "collapse", json_real(out->res.collapse_seconds));
+    ok = ok && put(tm, "validate", json_real(out->res.validate_seconds));
+    ok = ok && put(tm, "prepare", json_real(out->stats.prepare_seconds));
+    ok = ok && put(tm, "render", json_real(out->stats.trace_seconds));
+    ok = ok && put(tm, "write", json_real(out->write_seconds));
+    ok = ok && put(tm, "reference", json_real(out->reference_seconds));
+    ok = ok && put(tm, "compare", json_real(out->compare_seconds));
+    ok = ok && put(tree, "builder", json_string(bvh_builder_name(o->spec.build.builder)));
+    ok = ok && put(tree, "nodes", json_integer(t->n_nodes));
+    ok = ok && put(tree, "leaves", json_integer(t->n_leaves));
+    ok = ok && put(tree, "depth", json_integer(t->depth));
+    ok = ok && put(tree, "max_leaf_size", json_integer(t->max_leaf_size));
+    ok = ok && put(tree, "sah_cost", json_real(out->res.sah_cost));
+    ok = ok && put(j, "scene", json_string(o->spec.path));
+    ok = ok && put(j, "output", json_string(o->out_path));
+    ok = ok && put(j, "preview", json_string(out->png_path));
+    ok = ok && put(j, "width", json_integer(o->rc.width));
+    ok = ok && put(j, "height", json_integer(o->rc.height));
+    ok = ok && put(j, "threads", json_integer(o->rc.n_threads));
+    ok = ok && put(j, "triangles", json_integer(mesh_n_triangles(out->res.mesh)));
+    ok = ok && put(j, "degenerate", json_integer(out->res.n_degenerate));
+    ok = ok && put(j, "lights", json_integer(out->s->n_lights));
+    ok = ok && put(j, "timings", tm);
+    tm = NULL;
+    ok = ok && put(j, "tree", tree);
+    tree = NULL;
+    ok = ok && put(j, "rays", stats_json(&out->stats));
+    ok = ok && put(j, "optimize", optimize_json(o, out));
+    ok = ok && put(j, "comparison", out->compared ? compare_json(out) : json_null());
+    json_decref(tm);
+    json_decref(tree);
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static bo_status write_report(const render_options *o, const render_outcome *out, bo_error *err) {
+    json_t *j = report_json(o, out);
+    char *text = j != NULL ? json_dumps(j, JSON_INDENT(2)) : NULL;
+    json_decref(j);
+    if (text == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot build the JSON report");
+    }
+    job__file_atomic *f = NULL;
+    bo_status st = job__file_atomic_open(o->report_path, &f, err);
+    if (st == BO_OK) {
+        (void)fprintf(job__file_atomic_stream(f), "%s\n", text);
+        st = job__file_atomic_commit(f, err);
+    }
+    free(text);
+    return st;
+}
+
+static void print_summary(const job_cli_io *io, const render_options *o,
+                          const render_outcome *out) {
+    const render_stats *s = &out->stats;
+    uint64_t all = total_rays(s);
+    job__cli_print(io, "scene:      %s (%u triangles, %u lights)\n", o->spec.path,
+                   mesh_n_triangles(out->res.mesh), out->s->n_lights);
+    job__cli_print(io, "image:      %s and %s, %u x %u, %u threads\n", o->out_path, out->png_path,
+                   o->rc.width, o->rc.height, o->rc.n_threads);
+    job__cli_print(io, "rays:       %llu primary, %llu shadow, %llu cache tests; %.2f Mrays/s\n",
+                   (unsigned long long)s->primary_rays, (unsigned long long)s->shadow_rays,
+                   (unsigned long long)s->cache_tests,
+                   s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0);
+    job__cli_print(io, "time:       parse %.4f s, build %.4f s, prepare %.4f s, render %.4f s\n",
+                   out->parse_seconds, out->res.build_seconds, s->prepare_seconds,
+                   s->trace_seconds);
+    if (o->optimize) {
+        job__cli_print_optimize_summary(io, &o->spec, &out->run);
+        job__cli_print(io, "render:     initial tree %.4f s, optimized %.4f s, images %s\n",
+                       out->stats_initial.trace_seconds, s->trace_seconds,
+                       out->identical ? "identical" : "DIFFERENT");
+    }
+    if (out->compared) {
+        const job__compare_result *c = &out->cmp;
+        job__cli_print(io,
+                       "compare:    %s vs %s: nfail %llu (max %llu), nwarn %llu (max %llu), "
+                       "mean %.3g, rms %.3g, psnr %.2f, max %.4g at (%u, %u) channel %u: %s\n",
+                       o->out_path, out->ref_path, (unsigned long long)c->nfail,
+                       (unsigned long long)c->allowed_fail, (unsigned long long)c->nwarn,
+                       (unsigned long long)c->allowed_warn, c->mean_error, c->rms_error,
+                       isinf(c->psnr) ? 999.0 : c->psnr, c->max_error, c->max_x, c->max_y, c->max_c,
+                       c->pass ? "PASS" : "FAIL");
+        job__cli_print(io, "diff:       %s\n", out->diff_path);
+    }
+}
+
+int job__cli_render(int argc, char **argv, const job_cli_io *io) {
+    render_options o;
+    memset(&o, 0, sizeof o);
+    int rc = parse_render_options(argc, argv, io, &o);
+    if (rc >= 0) {
+        return rc;
+    }
+    render_outcome *out = calloc(1, sizeof *out);
+    if (out == NULL) {
+        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, CMD ": out of memory");
+    }
+    job__build_result_init(&out->res);
+    job__optimize_run_init(&out->run);
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st = run_pipeline(&o, out, &err);
+    if (st == BO_OK && o.report_path != NULL) {
+        st = write_report(&o, out, &err);
+        if (st != BO_OK) {
+            bo_error_prefix(&err, "--report: ");
+        }
+    }
+    if (st != BO_OK) {
+        rc = job__cli_fail_error(io, &err);
+    } else {
+        print_summary(io, &o, out);
+        rc = JOB_CLI_EXIT_OK;
+        if (o.optimize && !out->identical) {
+            rc = job__cli_fail(io, JOB_CLI_EXIT_INTERNAL,
+                               CMD ": the initial and the optimized tree gave different images");
+        } else if (out->compared && !out->cmp.pass) {
+            rc = job__cli_fail(io, JOB_CLI_EXIT_INPUT,
+                               CMD ": FAIL against %s: %llu pixels > 0.004 (max %llu), %llu > "
+                                   "0.001 (max %llu), mean %.3g (max 1e-4)",
+                               out->ref_path, (unsigned long long)out->cmp.nfail,
+                               (unsigned long long)out->cmp.allowed_fail,
+                               (unsigned long long)out->cmp.nwarn,
+                               (unsigned long long)out->cmp.allowed_warn, out->cmp.mean_error);
+        }
+    }
+    free(out->img);
+    free(out->img_initial);
+    bvh_destroy(out->initial);
+    job__optimize_run_release(&out->run);
+    job__build_result_release(&out->res);
+    scene_destroy(out->s);
+    free(out);
+    return rc;
+}

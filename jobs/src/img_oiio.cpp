@@ -1,0 +1,146 @@
+// The OpenImageIO shim: the only C++ file, and the only one that sees OIIO headers.
+// Every exported function catches every exception (Embree's RTC_CATCH pattern).
+#include "jobs/img.h"
+
+#include <OpenImageIO/imageio.h>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <string>
+
+using OIIO::ImageInput;
+using OIIO::ImageOutput;
+using OIIO::ImageSpec;
+using OIIO::TypeDesc;
+
+namespace {
+
+bo_status fail(bo_error *err, bo_status st, const char *op, const char *path,
+               const std::string &why) {
+    return bo_error_set(err, st, "%s %s: %s", op, path,
+                        why.empty() ? "unknown error" : why.c_str());
+}
+
+bo_status write_image(const char *path, const void *pixels, TypeDesc src, uint32_t w, uint32_t h,
+                      const ImageSpec &spec, bo_error *err) {
+    auto out = ImageOutput::create(path);
+    if (!out) {
+        return fail(err, BO_ERR_IO, "cannot create", path, OIIO::geterror());
+    }
+    if (!out->open(path, spec)) {
+        return fail(err, BO_ERR_IO, "cannot open for writing", path, out->geterror());
+    }
+    OIIO::stride_t xs = (OIIO::stride_t)(3 * src.size());
+    if (!out->write_image(src, pixels, xs, xs * (OIIO::stride_t)w)) {
+        std::string e = out->geterror();
+        out->close();
+        return fail(err, BO_ERR_IO, "cannot write", path, e);
+    }
+    if (!out->close()) {
+        return fail(err, BO_ERR_IO, "cannot close", path, out->geterror());
+    }
+    (void)h;
+    return BO_OK;
+}
+
+float srgb_encode(float v) {
+    if (!(v > 0.0f)) {
+        return 0.0f;
+    }
+    if (v >= 1.0f) {
+        return 1.0f;
+    }
+    return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+} // namespace
+
+extern "C" bo_status img_write_exr(const char *path, const float *rgb, uint32_t width,
+                                   uint32_t height, bo_error *err) {
+    try {
+        ImageSpec spec((int)width, (int)height, 3, TypeDesc::HALF);
+        spec.attribute("compression", "zip");
+        return write_image(path, rgb, TypeDesc::FLOAT, width, height, spec, err);
+    } catch (const std::bad_alloc &) {
+        return fail(err, BO_ERR_NOMEM, "out of memory writing", path, "");
+    } catch (const std::exception &e) {
+        return fail(err, BO_ERR_IO, "cannot write", path, e.what());
+    } catch (...) {
+        return fail(err, BO_ERR_IO, "cannot write", path, "unknown exception");
+    }
+}
+
+extern "C" bo_status img_write_png(const char *path, const float *rgb, uint32_t width,
+                                   uint32_t height, bo_error *err) {
+    unsigned char *px = nullptr;
+    try {
+        size_t n = (size_t)width * height * 3;
+        px = static_cast<unsigned char *>(std::malloc(n > 0 ? n : 1));
+        if (px == nullptr) {
+            return fail(err, BO_ERR_NOMEM, "out of memory writing", path, "");
+        }
+        for (size_t i = 0; i < n; ++i) {
+            px[i] = (unsigned char)std::lround(255.0f * srgb_encode(rgb[i]));
+        }
+        ImageSpec spec((int)width, (int)height, 3, TypeDesc::UINT8);
+        spec.attribute("oiio:ColorSpace", "sRGB");
+        bo_status st = write_image(path, px, TypeDesc::UINT8, width, height, spec, err);
+        std::free(px);
+        return st;
+    } catch (const std::bad_alloc &) {
+        std::free(px);
+        return fail(err, BO_ERR_NOMEM, "out of memory writing", path, "");
+    } catch (const std::exception &e) {
+        std::free(px);
+        return fail(err, BO_ERR_IO, "cannot write", path, e.what());
+    } catch (...) {
+        std::free(px);
+        return fail(err, BO_ERR_IO, "cannot write", path, "unknown exception");
+    }
+}
+
+extern "C" bo_status img_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
+                              uint32_t *channels, bo_error *err) {
+    *pixels = nullptr;
+    float *buf = nullptr;
+    try {
+        auto in = ImageInput::open(path);
+        if (!in) {
+            return fail(err, BO_ERR_IO, "cannot open", path, OIIO::geterror());
+        }
+        const ImageSpec &spec = in->spec();
+        if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
+            return fail(err, BO_ERR_IO, "cannot read", path, "empty image");
+        }
+        size_t n = (size_t)spec.width * (size_t)spec.height * (size_t)spec.nchannels;
+        buf = static_cast<float *>(std::malloc(n * sizeof(float)));
+        if (buf == nullptr) {
+            return fail(err, BO_ERR_NOMEM, "out of memory reading", path, "");
+        }
+        if (!in->read_image(0, 0, 0, spec.nchannels, TypeDesc::FLOAT, buf)) {
+            std::string e = in->geterror();
+            std::free(buf);
+            buf = nullptr;
+            return fail(err, BO_ERR_IO, "cannot read", path, e);
+        }
+        in->close();
+        *width = (uint32_t)spec.width;
+        *height = (uint32_t)spec.height;
+        *channels = (uint32_t)spec.nchannels;
+        *pixels = buf;
+        return BO_OK;
+    } catch (const std::bad_alloc &) {
+        std::free(buf);
+        return fail(err, BO_ERR_NOMEM, "out of memory reading", path, "");
+    } catch (const std::exception &e) {
+        std::free(buf);
+        return fail(err, BO_ERR_IO, "cannot read", path, e.what());
+    } catch (...) {
+        std::free(buf);
+        return fail(err, BO_ERR_IO, "cannot read", path, "unknown exception");
+    }
+}
+
+extern "C" void img_free(float *pixels) {
+    std::free(pixels);
+}

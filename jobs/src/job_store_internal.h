@@ -1,0 +1,47 @@
+/* Private to the job store files (job_store.c, job_store_queue.c). */
+#ifndef JOBS_JOB_STORE_INTERNAL_H
+#define JOBS_JOB_STORE_INTERNAL_H
+
+#include "jobs/job_store.h"
+
+#include <sqlite3.h>
+
+struct job_store {
+    sqlite3 *db;
+    job_store_options opts;
+};
+
+/* The columns job__store_read_record expects, in order. */
+#define JOB__RECORD_COLS                                                                           \
+    "id, created_at, updated_at, priority, spec_json, state, reason, attempt, max_attempts, "      \
+    "version, phase, progress, idempotency_key, body_hash"
+
+/* BO_ERR_IO (BO_ERR_NOMEM for SQLITE_NOMEM) "job store: <op>: <sqlite message>". Returns
+ * the status set. */
+bo_status job__store_sql_fail(bo_error *err, sqlite3 *db, int rc, const char *op);
+
+/* BEGIN IMMEDIATE / COMMIT / ROLLBACK. Rollback is best effort (used on error paths). */
+bo_status job__store_begin(job_store *store, bo_error *err);
+bo_status job__store_commit(job_store *store, bo_error *err);
+void job__store_rollback(job_store *store);
+
+/* Prepares sql on the store's connection; on failure *out is NULL. */
+bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **out, bo_error *err);
+
+/* BO_ERR_INVALID_ARG unless job_id_is_valid(id); the message shows the id (truncated). */
+bo_status job__store_check_id(const char *id, bo_error *err);
+
+/* Milliseconds since the Unix epoch. */
+int64_t job__store_now_ms(void);
+
+/* Fills rec (zeroed first) from a row of JOB__RECORD_COLS starting at column 0. On
+ * failure rec holds nothing to free. */
+bo_status job__store_read_record(sqlite3_stmt *st, job_record *rec, bo_error *err);
+
+/* Frees the strings of rec and zeroes it. */
+void job__record_clear(job_record *rec);
+
+/* Reads the state of job id into *out: BO_ERR_NOT_FOUND when it is not stored. */
+bo_status job__store_state_of(job_store *store, const char *id, job_state *out, bo_error *err);
+
+#endif

@@ -1,0 +1,6 @@
+# The durable job store (job_store.h): SQLite, linked PRIVATE into bvhopt_jobs.
+find_package(SQLite3 REQUIRED)
+target_sources(bvhopt_jobs PRIVATE
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store.c
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_queue.c)
+target_link_libraries(bvhopt_jobs PRIVATE SQLite::SQLite3)

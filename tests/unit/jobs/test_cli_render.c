@@ -1,0 +1,189 @@
+/* `bvhopt render` against POV-Ray (needs_povray): one scene per run, named on the command
+ * line as "file PATH", "generate KIND" (bvhopt generate output) or "convert MESH" (bvhopt
+ * convert output; skipped when the mesh, from ../shared, is absent).
+ *   1. --threads 1 --reference povray: exit 0, verdict PASS (section 9), diff.exr written;
+ *   2. --threads 2: the same pixels (compared with --reference, the 1-thread EXR);
+ *   3. with the optimizer (--max-batches 20): exit 0, "identical": true (the initial and
+ *      the optimized tree render the same floats), the same pixels again.
+ * Exits 77 (skipped) when povray is not on PATH. */
+#include "check.h"
+#include "cli_run.h"
+
+#include <sys/stat.h>
+
+static bool on_path(const char *name) {
+    const char *path = getenv("PATH");
+    char buf[4096];
+    while (path != NULL && *path) {
+        const char *end = strchr(path, ':');
+        size_t n = end ? (size_t)(end - path) : strlen(path);
+        snprintf(buf, sizeof buf, "%.*s/%s", (int)n, n ? path : ".", name);
+        if (access(buf, X_OK) == 0) {
+            return true;
+        }
+        path += n + (end ? 1 : 0);
+    }
+    return false;
+}
+
+/* The report's comparison shows no difference at all (same pixels after half rounding). */
+static void expect_identical(const char *report) {
+    json_error_t jerr;
+    json_t *j = json_load_file(report, 0, &jerr);
+    CHECK(j != NULL);
+    json_t *cmp = j ? json_object_get(j, "comparison") : NULL;
+    CHECK(cmp != NULL && json_is_object(cmp));
+    if (cmp) {
+        CHECK_EQ(get_int(cmp, "nwarn"), 0);
+        CHECK_DBL_EQ(get_num(cmp, "max_error"), 0.0);
+    }
+    json_decref(j);
+}
+
+static json_t *load_report(const char *path) {
+    json_error_t jerr;
+    json_t *j = json_load_file(path, 0, &jerr);
+    if (!j) {
+        fprintf(stderr, "report %s: %s\n", path, jerr.text);
+    }
+    CHECK(j != NULL);
+    return j;
+}
+
+static void run_ok(const char *const *args) {
+    run_result r = run_bvhopt(args);
+    CHECK_EQ(r.status, 0);
+    if (r.status != 0) {
+        fprintf(stderr, "stdout: %s\nstderr: %s\n", r.out ? r.out : "", r.err ? r.err : "");
+    }
+    run_free(&r);
+}
+
+static void test_render_scene(const char *scene) {
+    char o1[600], o2[600], o3[600], rep1[600], rep3[600], tmp[600];
+    snprintf(o1, sizeof o1, "%s/t1.exr", tmp_dir);
+    snprintf(o2, sizeof o2, "%s/t2.exr", tmp_dir);
+    snprintf(o3, sizeof o3, "%s/t3.exr", tmp_dir);
+    snprintf(rep1, sizeof rep1, "%s/r1.json", tmp_dir);
+    snprintf(rep3, sizeof rep3, "%s/r3.json", tmp_dir);
+
+    const char *a1[] = {"render",      scene,      "-o",       o1,          "--width",
+                        "320",         "--height", "240",      "--threads", "1",
+                        "--reference", "povray",   "--report", rep1,        NULL};
+    run_ok(a1);
+    json_t *j = load_report(rep1);
+    json_t *cmp = j ? json_object_get(j, "comparison") : NULL;
+    CHECK(cmp != NULL && json_is_object(cmp));
+    if (cmp) {
+        CHECK_STR_EQ(get_str(cmp, "verdict"), "PASS");
+        printf("%s: nfail %lld nwarn %lld mean %.3g rms %.3g max %.4g at (%lld, %lld)\n", scene,
+               get_int(cmp, "nfail"), get_int(cmp, "nwarn"), get_num(cmp, "mean_error"),
+               get_num(cmp, "rms_error"), get_num(cmp, "max_error"), get_int(cmp, "max_x"),
+               get_int(cmp, "max_y"));
+        CHECK_LE(get_int(cmp, "nfail"), 7);
+        CHECK_LE(get_num(cmp, "mean_error"), 1e-4);
+    }
+    json_t *opt = j ? json_object_get(j, "optimize") : NULL;
+    CHECK(opt != NULL && json_is_string(opt) && strcmp(json_string_value(opt), "skipped") == 0);
+    json_decref(j);
+
+    /* 2 threads: the image of 1 thread, read back from its EXR as the reference. */
+    const char *a2[] = {"render",      scene, "-o",       o2,   "--threads", "2",
+                        "--reference", o1,    "--report", rep1, NULL};
+    run_ok(a2);
+    expect_identical(rep1);
+
+    const char *a3[] = {
+        "render", scene,         "-o", o3,         "--threads", "2", "--max-batches",
+        "20",     "--reference", o1,   "--report", rep3,        NULL};
+    run_ok(a3);
+    expect_identical(rep3);
+    j = load_report(rep3);
+    opt = j ? json_object_get(j, "optimize") : NULL;
+    CHECK(opt != NULL && json_is_object(opt));
+    if (opt) {
+        CHECK(json_is_true(json_object_get(opt, "identical")));
+        CHECK_DBL_GT(get_num(opt, "render_seconds_initial"), 0.0);
+    }
+    json_decref(j);
+
+    const char *outs[] = {o1, o2, o3};
+    for (int i = 0; i < 3; ++i) {
+        remove(outs[i]);
+        snprintf(tmp, sizeof tmp, "%.*s.png", (int)(strlen(outs[i]) - 4), outs[i]);
+        struct stat st;
+        CHECK(stat(tmp, &st) == 0 && st.st_size > 0);
+        remove(tmp);
+    }
+    snprintf(tmp, sizeof tmp, "%s/t1_povray.exr", tmp_dir);
+    remove(tmp);
+    snprintf(tmp, sizeof tmp, "%s/diff.exr", tmp_dir);
+    struct stat st;
+    CHECK(stat(tmp, &st) == 0 && st.st_size > 0);
+    remove(tmp);
+    remove(rep1);
+    remove(rep3);
+}
+
+/* Usage errors and a scene our parser rejects: one "bvhopt: " line, the right status. */
+static void test_usage(void) {
+    const char *scene = BO_SOURCE_DIR "/scenes/files/a_flat_mesh2_shadows.pov";
+    const char *no_out[] = {"render", scene, NULL};
+    expect_error_line(no_out, 2, "bvhopt: render: -o OUT.exr is required");
+    const char *not_pov[] = {"render", bunny, "-o", "x.exr", NULL};
+    expect_failure(not_pov, 2, "SCENE must be a .pov file");
+    const char *bad_threads[] = {"render", scene, "-o", "x.exr", "--threads", "0", NULL};
+    expect_failure(bad_threads, 2, "--threads must be an integer in 1..1024");
+    char bad[600];
+    write_tmp("bad.pov",
+              "#version 3.7;\nmesh2 { vertex_vectors { 1, <0,0,0> }\n"
+              "face_indices { 1, <0,0,5> } }\n",
+              bad, sizeof bad);
+    char out[600];
+    snprintf(out, sizeof out, "%s/bad.exr", tmp_dir);
+    const char *bad_scene[] = {"render", bad, "-o", out, NULL};
+    expect_failure(bad_scene, 1, "bad.pov:3:");
+    remove(bad);
+}
+
+int main(int argc, char **argv) {
+    if (argc == 2 && strcmp(argv[1], "usage") == 0) {
+        if (!cli_run_setup()) {
+            return 1;
+        }
+        test_usage();
+        cli_run_teardown();
+        return bo_test_failures ? 1 : 0;
+    }
+    if (argc != 3) {
+        fprintf(stderr, "usage: %s file PATH | generate KIND | convert MESH\n", argv[0]);
+        return 2;
+    }
+    if (!on_path("povray")) {
+        printf("SKIP: povray is not installed (not on PATH)\n");
+        return BO_TEST_SKIP;
+    }
+    struct stat st;
+    if (strcmp(argv[1], "convert") == 0 && stat(argv[2], &st) != 0) {
+        printf("SKIP: %s is absent (../shared not set up)\n", argv[2]);
+        return BO_TEST_SKIP;
+    }
+    if (!cli_run_setup()) {
+        return 1;
+    }
+    char scene[600];
+    snprintf(scene, sizeof scene, "%s", argv[2]);
+    bool made = false;
+    if (strcmp(argv[1], "generate") == 0 || strcmp(argv[1], "convert") == 0) {
+        snprintf(scene, sizeof scene, "%s/scene.pov", tmp_dir);
+        const char *gen[] = {argv[1], argv[2], "-o", scene, NULL};
+        run_ok(gen);
+        made = true;
+    }
+    test_render_scene(scene);
+    if (made) {
+        remove(scene);
+    }
+    cli_run_teardown();
+    return bo_test_failures ? 1 : 0;
+}

@@ -1,0 +1,678 @@
+/* The durable job store (jobs/job_store.h): state machine, claim order, concurrent
+ * claims from two connections, idempotency keys, queue depth, id validation, keyset
+ * pagination, WAL mode, and recovery after a child process holding claims (or inside a
+ * write transaction) is killed with SIGKILL. */
+#include "check.h"
+#include "jobs/job_store.h"
+
+#include <errno.h>
+#include <pthread.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#define SPEC "{\"scene\":\"bunny\",\"render\":{\"width\":64}}"
+
+static char db_path[256];
+
+/* Removes the database, its -wal and -shm files and its temp folder. */
+static void drop_db(const char *path) {
+    char buf[300];
+    const char *suffix[] = {"", "-wal", "-shm"};
+    for (int i = 0; i < 3; ++i) {
+        (void)snprintf(buf, sizeof buf, "%s%s", path, suffix[i]);
+        (void)unlink(buf);
+    }
+    (void)snprintf(buf, sizeof buf, "%s", path);
+    char *slash = strrchr(buf, '/');
+    if (slash) {
+        *slash = '\0';
+        (void)rmdir(buf);
+    }
+}
+
+/* A fresh database path in a new temp folder (the folder is left for the OS to clean). */
+static const char *fresh_db(void) {
+    if (db_path[0]) {
+        drop_db(db_path); /* the previous case closed its stores */
+    }
+    char tmpl[] = "/tmp/bo_job_store_XXXXXX";
+    if (!mkdtemp(tmpl)) {
+        fprintf(stderr, "mkdtemp: %s\n", strerror(errno));
+        abort();
+    }
+    snprintf(db_path, sizeof db_path, "%s/jobs.db", tmpl);
+    return db_path;
+}
+
+static job_store *open_store(const char *path) {
+    job_store *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_open(path, NULL, &s, &err), &err);
+    if (!s) {
+        abort();
+    }
+    return s;
+}
+
+static void submit(job_store *s, int priority, char id[JOB_ID_SIZE]) {
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_submit(s, SPEC, priority, NULL, NULL, 0, id, &err), &err);
+}
+
+/* The state of id, or -1 when it cannot be read. */
+static int state_of(job_store *s, const char *id) {
+    job_record *r = NULL;
+    int st = job_store_get(s, id, &r, NULL) == BO_OK ? (int)r->state : -1;
+    job_record_free(r);
+    return st;
+}
+
+static int64_t version_of(job_store *s, const char *id) {
+    job_record *r = NULL;
+    int64_t v = job_store_get(s, id, &r, NULL) == BO_OK ? r->version : -1;
+    job_record_free(r);
+    return v;
+}
+
+/* Claims one job and returns its id in id (CHECKs that one was claimed). */
+static void claim(job_store *s, char id[JOB_ID_SIZE]) {
+    job_record *r = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_claim(s, &r, &err), &err);
+    snprintf(id, JOB_ID_SIZE, "%s", r ? r->id : "");
+    if (r) {
+        CHECK_EQ(r->state, JOB_STATE_RUNNING);
+    }
+    job_record_free(r);
+}
+
+static void test_wal_and_schema(void) {
+    const char *path = fresh_db();
+    job_store *s = open_store(path);
+    char id[JOB_ID_SIZE];
+    submit(s, 50, id);
+    job_store_close(s);
+
+    sqlite3 *db = NULL;
+    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+    sqlite3_stmt *st = NULL;
+    CHECK_EQ(sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &st, NULL), SQLITE_OK);
+    CHECK_EQ(sqlite3_step(st), SQLITE_ROW);
+    CHECK_STR_EQ((const char *)sqlite3_column_text(st, 0), "wal");
+    CHECK_EQ(sqlite3_finalize(st), SQLITE_OK);
+    CHECK_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL), SQLITE_OK);
+    CHECK_EQ(sqlite3_step(st), SQLITE_ROW);
+    CHECK_EQ(sqlite3_column_int(st, 0), JOB_STORE_SCHEMA_VERSION);
+    CHECK_EQ(sqlite3_finalize(st), SQLITE_OK);
+
+    /* Reopening an existing database keeps its jobs. */
+    s = open_store(path);
+    CHECK_EQ(state_of(s, id), JOB_STATE_QUEUED);
+    job_store_close(s);
+
+    /* A newer schema is refused, naming the version. */
+    CHECK_EQ(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
+    CHECK_EQ(sqlite3_close(db), SQLITE_OK);
+    bo_error err;
+    bo_error_clear(&err);
+    s = NULL;
+    CHECK_EQ(job_store_open(path, NULL, &s, &err), BO_ERR_CONFLICT);
+    CHECK(s == NULL);
+    CHECK_CONTAINS(err.message, "99");
+}
+
+static void test_submit_get(void) {
+    job_store *s = open_store(fresh_db());
+    char id[JOB_ID_SIZE];
+    submit(s, 70, id);
+    CHECK(job_id_is_valid(id));
+    job_record *r = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_get(s, id, &r, &err), &err);
+    if (r) {
+        CHECK_STR_EQ(r->id, id);
+        CHECK_STR_EQ(r->spec_json, SPEC);
+        CHECK_EQ(r->state, JOB_STATE_QUEUED);
+        CHECK_EQ(r->priority, 70);
+        CHECK_EQ(r->attempt, 1);
+        CHECK_EQ(r->max_attempts, 3);
+        CHECK_EQ(r->version, 1);
+        CHECK(r->reason == NULL && r->phase == NULL && r->idempotency_key == NULL);
+        CHECK_GT(r->created_at, 1600000000000LL);
+        CHECK_EQ(r->updated_at, r->created_at);
+    }
+    job_record_free(r);
+    char other[JOB_ID_SIZE];
+    submit(s, JOB_PRIORITY_DEFAULT, other);
+    CHECK(strcmp(id, other) != 0);
+    CHECK_EQ(job_store_submit(s, SPEC, -1, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, SPEC, 101, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, "", 50, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, NULL, 50, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
+    job_store_close(s);
+}
+
+/* Every operation that a terminal job must refuse. */
+static void check_terminal_refuses(job_store *s, const char *id, job_state terminal) {
+    const job_state finals[] = {JOB_STATE_SUCCEEDED, JOB_STATE_FAILED, JOB_STATE_CANCELED};
+    int64_t v = version_of(s, id);
+    for (int i = 0; i < 3; ++i) {
+        CHECK_EQ(job_store_finish(s, id, finals[i], "timeout", NULL), BO_ERR_CONFLICT);
+    }
+    job_state now = JOB_STATE_QUEUED;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_cancel(s, id, &now, &err), BO_ERR_CONFLICT);
+    CHECK_EQ(now, terminal);
+    CHECK_CONTAINS(err.message, job_state_name(terminal));
+    CHECK_EQ(job_store_set_progress(s, id, "rendering", 0.5, NULL), BO_ERR_CONFLICT);
+    CHECK_EQ(state_of(s, id), terminal);
+    CHECK_EQ(version_of(s, id), v); /* a refused change changes nothing */
+}
+
+static void test_state_machine(void) {
+    job_store *s = open_store(fresh_db());
+    bo_error err;
+    char a[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    job_state now;
+
+    /* queued: cannot finish or report progress; cancel -> canceled. */
+    submit(s, 50, a);
+    for (int f = JOB_STATE_SUCCEEDED; f <= JOB_STATE_CANCELED; ++f) {
+        CHECK_EQ(job_store_finish(s, a, (job_state)f, "x", NULL), BO_ERR_CONFLICT);
+    }
+    CHECK_EQ(job_store_set_progress(s, a, "parsing", 0.1, NULL), BO_ERR_CONFLICT);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_cancel(s, a, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCELED);
+    CHECK_EQ(version_of(s, a), 2);
+    check_terminal_refuses(s, a, JOB_STATE_CANCELED);
+
+    /* running: progress, then succeeded. */
+    submit(s, 50, a);
+    claim(s, got);
+    CHECK_STR_EQ(got, a);
+    CHECK_EQ(version_of(s, a), 2);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_set_progress(s, a, "rendering", 0.25, &err), &err);
+    job_record *r = NULL;
+    CHECK_OK(job_store_get(s, a, &r, &err), &err);
+    if (r) {
+        CHECK_STR_EQ(r->phase, "rendering");
+        CHECK_DBL_EQ(r->progress, 0.25);
+        CHECK_EQ(r->version, 3);
+    }
+    job_record_free(r);
+    CHECK_EQ(job_store_set_progress(s, a, "x", 1.5, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_set_progress(s, a, "x", -0.1, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_set_progress(s, a, "x", NAN, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_finish(s, a, JOB_STATE_RUNNING, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_finish(s, a, JOB_STATE_QUEUED, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_finish(s, a, JOB_STATE_CANCEL_REQUESTED, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_finish(s, a, JOB_STATE_FAILED, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(state_of(s, a), JOB_STATE_RUNNING);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_finish(s, a, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    check_terminal_refuses(s, a, JOB_STATE_SUCCEEDED);
+
+    /* running -> failed with a reason. */
+    submit(s, 50, a);
+    claim(s, got);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_finish(s, a, JOB_STATE_FAILED, "parse_error", &err), &err);
+    r = NULL;
+    CHECK_OK(job_store_get(s, a, &r, &err), &err);
+    if (r) {
+        CHECK_EQ(r->state, JOB_STATE_FAILED);
+        CHECK_STR_EQ(r->reason, "parse_error");
+    }
+    job_record_free(r);
+    check_terminal_refuses(s, a, JOB_STATE_FAILED);
+
+    /* running -> cancel_requested (idempotent) -> canceled by the worker. */
+    submit(s, 50, a);
+    claim(s, got);
+    CHECK_OK(job_store_cancel(s, a, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCEL_REQUESTED);
+    CHECK_OK(job_store_cancel(s, a, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCEL_REQUESTED);
+    CHECK_OK(job_store_set_progress(s, a, "rendering", 0.5, &err), &err);
+    CHECK_OK(job_store_finish(s, a, JOB_STATE_CANCELED, NULL, &err), &err);
+    check_terminal_refuses(s, a, JOB_STATE_CANCELED);
+
+    /* cancel_requested may also end failed (the worker hit its limit first). */
+    submit(s, 50, a);
+    claim(s, got);
+    CHECK_OK(job_store_cancel(s, a, &now, &err), &err);
+    CHECK_OK(job_store_finish(s, a, JOB_STATE_FAILED, "timeout", &err), &err);
+    CHECK_EQ(state_of(s, a), JOB_STATE_FAILED);
+
+    /* Nothing is left to claim: terminal jobs are never claimed. */
+    r = NULL;
+    CHECK_EQ(job_store_claim(s, &r, NULL), BO_ERR_NOT_FOUND);
+    CHECK(r == NULL);
+    job_store_close(s);
+}
+
+static void test_claim_order(void) {
+    job_store *s = open_store(fresh_db());
+    const int prio[] = {50, 10, 90, 50, 90, 10, 100, 0};
+    const int order[] = {6, 2, 4, 0, 3, 1, 5, 7}; /* priority desc, then submission order */
+    char ids[8][JOB_ID_SIZE], got[JOB_ID_SIZE];
+    for (int i = 0; i < 8; ++i) {
+        submit(s, prio[i], ids[i]);
+    }
+    for (int i = 0; i < 8; ++i) {
+        claim(s, got);
+        CHECK_STR_EQ(got, ids[order[i]]);
+    }
+    job_record *r = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_claim(s, &r, &err), BO_ERR_NOT_FOUND);
+    CHECK(r == NULL);
+    job_store_close(s);
+}
+
+#define N_CONCURRENT 200
+
+static pthread_barrier_t start_line;
+
+typedef struct claimer {
+    const char *path;
+    char ids[N_CONCURRENT][JOB_ID_SIZE];
+    int n;
+    int errors;
+} claimer;
+
+static void *claim_loop(void *arg) {
+    claimer *c = arg;
+    job_store *s = NULL;
+    if (job_store_open(c->path, NULL, &s, NULL) != BO_OK) {
+        c->errors++;
+    }
+    (void)pthread_barrier_wait(&start_line); /* both connections open, then race */
+    for (; s;) {
+        job_record *r = NULL;
+        bo_status st = job_store_claim(s, &r, NULL);
+        if (st == BO_ERR_NOT_FOUND) {
+            break;
+        }
+        if (st != BO_OK || c->n >= N_CONCURRENT) {
+            c->errors++;
+            job_record_free(r);
+            break;
+        }
+        memcpy(c->ids[c->n++], r->id, JOB_ID_SIZE);
+        job_record_free(r);
+        /* A worker works between claims; this gives the other connection its turns. */
+        (void)nanosleep(&(struct timespec){0, 300 * 1000}, NULL);
+    }
+    job_store_close(s);
+    return NULL;
+}
+
+static int cmp_id(const void *a, const void *b) {
+    return strcmp(a, b);
+}
+
+static void test_concurrent_claim(void) {
+    const char *path = fresh_db();
+    job_store *s = open_store(path);
+    static char submitted[N_CONCURRENT][JOB_ID_SIZE];
+    for (int i = 0; i < N_CONCURRENT; ++i) {
+        submit(s, (i * 37) % 101, submitted[i]);
+    }
+    static claimer c[2];
+    pthread_t th[2];
+    CHECK_EQ(pthread_barrier_init(&start_line, NULL, 2), 0);
+    for (int t = 0; t < 2; ++t) {
+        memset(&c[t], 0, sizeof c[t]);
+        c[t].path = path;
+        CHECK_EQ(pthread_create(&th[t], NULL, claim_loop, &c[t]), 0);
+    }
+    for (int t = 0; t < 2; ++t) {
+        CHECK_EQ(pthread_join(th[t], NULL), 0);
+        CHECK_EQ(c[t].errors, 0);
+    }
+    CHECK_EQ(pthread_barrier_destroy(&start_line), 0);
+    CHECK_EQ(c[0].n + c[1].n, N_CONCURRENT);
+    CHECK_GT(c[0].n, 0); /* both connections really claimed */
+    CHECK_GT(c[1].n, 0);
+    static char all[2 * N_CONCURRENT][JOB_ID_SIZE];
+    int n = 0;
+    for (int t = 0; t < 2; ++t) {
+        for (int i = 0; i < c[t].n; ++i) {
+            memcpy(all[n++], c[t].ids[i], JOB_ID_SIZE);
+        }
+    }
+    qsort(all, (size_t)n, JOB_ID_SIZE, cmp_id);
+    qsort(submitted, N_CONCURRENT, JOB_ID_SIZE, cmp_id);
+    for (int i = 0; i < n && i < N_CONCURRENT; ++i) {
+        CHECK_STR_EQ(all[i], submitted[i]); /* each job claimed exactly once */
+    }
+    for (int i = 0; i < N_CONCURRENT; ++i) {
+        CHECK_EQ(state_of(s, submitted[i]), JOB_STATE_RUNNING);
+    }
+    job_store_close(s);
+}
+
+/* Number of jobs stored, by listing them all. */
+static size_t count_jobs(job_store *s, const job_state *state) {
+    size_t total = 0;
+    char cursor[JOB_CURSOR_SIZE] = "";
+    do {
+        job_record *recs = NULL;
+        size_t n = 0;
+        char next[JOB_CURSOR_SIZE];
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(job_store_list(s, state, 7, cursor, &recs, &n, next, &err), &err);
+        total += n;
+        job_record_array_free(recs, n);
+        memcpy(cursor, next, sizeof cursor);
+    } while (cursor[0]);
+    return total;
+}
+
+static void test_idempotency(void) {
+    job_store *s = open_store(fresh_db());
+    char a[JOB_ID_SIZE], b[JOB_ID_SIZE], c[JOB_ID_SIZE];
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, a, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, &err), &err);
+    CHECK_STR_EQ(a, b);
+    CHECK_EQ(count_jobs(s, NULL), 1);
+    CHECK_EQ(job_store_submit(s, "{}", 50, "key-1", "hash-B", 0, c, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "key-1");
+    CHECK_STR_EQ(c, a); /* the conflicting job is named */
+    CHECK_EQ(count_jobs(s, NULL), 1);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-2", "hash-A", 0, c, &err), &err);
+    CHECK(strcmp(c, a) != 0);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-3", NULL, 0, c, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "", "h", 0, c, NULL), BO_ERR_INVALID_ARG);
+    /* A replay is not a new job: it is answered even when the queue is full. */
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 2, b, &err), &err);
+    CHECK_STR_EQ(b, a);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-4", "hash-A", 2, b, NULL), BO_ERR_LIMIT);
+    /* The key still identifies the job after it finished. */
+    claim(s, b);
+    CHECK_OK(job_store_finish(s, b, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, &err), &err);
+    CHECK_STR_EQ(b, a);
+    CHECK_EQ(count_jobs(s, NULL), 2);
+    job_store_close(s);
+}
+
+static void test_queue_depth(void) {
+    job_store *s = open_store(fresh_db());
+    char id[JOB_ID_SIZE];
+    bo_error err;
+    for (int i = 0; i < 3; ++i) {
+        bo_error_clear(&err);
+        CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), &err);
+    }
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), BO_ERR_LIMIT);
+    CHECK_STR_EQ(id, "");
+    CHECK_CONTAINS(err.message, "full");
+    CHECK_EQ(count_jobs(s, NULL), 3);
+    claim(s, id); /* a running job no longer counts against the queue */
+    bo_error_clear(&err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), &err);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL), BO_ERR_LIMIT);
+    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 0, id, &err), &err); /* 0: no cap */
+    CHECK_EQ(count_jobs(s, NULL), 5);
+    job_store_close(s);
+}
+
+static void test_bad_ids(void) {
+    job_store *s = open_store(fresh_db());
+    char real[JOB_ID_SIZE];
+    submit(s, 50, real);
+    const char *bad[] = {"../../etc/passwd",
+                         "",
+                         "0123456789abcdef0",
+                         "0123456789ABCDEF",
+                         "0123456789abcde",
+                         "0123456789abcdeg",
+                         "0123456789abcde'",
+                         "'; DROP TABLE jobs; --",
+                         NULL};
+    const char *sha = "0000000000000000000000000000000000000000000000000000000000000000";
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        const char *id = bad[i];
+        CHECK(!job_id_is_valid(id));
+        job_record *r = NULL;
+        job_artifact art;
+        CHECK_EQ(job_store_get(s, id, &r, NULL), BO_ERR_INVALID_ARG);
+        CHECK(r == NULL);
+        CHECK_EQ(job_store_cancel(s, id, NULL, NULL), BO_ERR_INVALID_ARG);
+        CHECK_EQ(job_store_finish(s, id, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_INVALID_ARG);
+        CHECK_EQ(job_store_set_progress(s, id, "x", 0.5, NULL), BO_ERR_INVALID_ARG);
+        CHECK_EQ(job_store_add_artifact(s, id, "image.exr", "/tmp/x", 1, sha, NULL),
+                 BO_ERR_INVALID_ARG);
+        CHECK_EQ(job_store_get_artifact(s, id, "image.exr", &art, NULL), BO_ERR_INVALID_ARG);
+    }
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_get(s, "../../etc/passwd", &(job_record *){NULL}, &err), BO_ERR_INVALID_ARG);
+    CHECK_CONTAINS(err.message, "../../etc/passwd");
+    const char *unknown =
+        strcmp(real, "0123456789abcdef") ? "0123456789abcdef" : "fedcba9876543210";
+    job_record *r = NULL;
+    job_artifact art;
+    CHECK_EQ(job_store_get(s, unknown, &r, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_cancel(s, unknown, NULL, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_finish(s, unknown, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_set_progress(s, unknown, "x", 0.5, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_add_artifact(s, unknown, "image.exr", "/tmp/x", 1, sha, NULL),
+             BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_get_artifact(s, unknown, "image.exr", &art, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(count_jobs(s, NULL), 1);
+    job_store_close(s);
+}
+
+static void test_artifacts(void) {
+    job_store *s = open_store(fresh_db());
+    char id[JOB_ID_SIZE];
+    submit(s, 50, id);
+    const char *sha1 = "a3f0000000000000000000000000000000000000000000000000000000000001";
+    const char *sha2 = "b3f0000000000000000000000000000000000000000000000000000000000002";
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_add_artifact(s, id, "image.exr", "/data/a/image.exr", 1234, sha1, &err),
+             &err);
+    CHECK_EQ(version_of(s, id), 2);
+    job_artifact art;
+    CHECK_OK(job_store_get_artifact(s, id, "image.exr", &art, &err), &err);
+    CHECK_STR_EQ(art.path, "/data/a/image.exr");
+    CHECK_EQ(art.bytes, 1234);
+    CHECK_STR_EQ(art.sha256, sha1);
+    job_artifact_clear(&art);
+    CHECK_OK(job_store_add_artifact(s, id, "image.exr", "/data/b/image.exr", 99, sha2, &err),
+             &err); /* recorded again after a retry: replaced */
+    CHECK_OK(job_store_get_artifact(s, id, "image.exr", &art, &err), &err);
+    CHECK_STR_EQ(art.path, "/data/b/image.exr");
+    CHECK_EQ(art.bytes, 99);
+    job_artifact_clear(&art);
+    CHECK_EQ(job_store_get_artifact(s, id, "diff.exr", &art, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_add_artifact(s, id, "../x", "/p", 1, sha1, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_add_artifact(s, id, ".hidden", "/p", 1, sha1, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "/p", -1, sha1, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "/p", 1, "abc", NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "", 1, sha1, NULL), BO_ERR_INVALID_ARG);
+    job_store_close(s);
+}
+
+#define N_LIST 57
+
+static void test_list_pagination(void) {
+    job_store *s = open_store(fresh_db());
+    static char ids[N_LIST][JOB_ID_SIZE];
+    for (int i = 0; i < N_LIST; ++i) {
+        submit(s, i % 3 * 40, ids[i]);
+    }
+    char got[JOB_ID_SIZE];
+    for (int i = 0; i < 10; ++i) {
+        claim(s, got); /* ten running, the rest queued */
+    }
+    for (size_t limit = 1; limit <= 60; limit += 11) {
+        static char seen[N_LIST + 1][JOB_ID_SIZE];
+        size_t n_seen = 0;
+        char cursor[JOB_CURSOR_SIZE] = "";
+        int64_t last_t = INT64_MIN;
+        int pages = 0;
+        do {
+            job_record *recs = NULL;
+            size_t n = 0;
+            char next[JOB_CURSOR_SIZE];
+            bo_error err;
+            bo_error_clear(&err);
+            CHECK_OK(job_store_list(s, NULL, limit, cursor, &recs, &n, next, &err), &err);
+            CHECK_LE(n, limit);
+            for (size_t i = 0; i < n && n_seen <= N_LIST; ++i) {
+                CHECK_GE(recs[i].created_at, last_t);
+                last_t = recs[i].created_at;
+                memcpy(seen[n_seen++], recs[i].id, JOB_ID_SIZE);
+            }
+            job_record_array_free(recs, n);
+            memcpy(cursor, next, sizeof cursor);
+            ++pages;
+        } while (cursor[0] && pages < 100);
+        CHECK_EQ(n_seen, N_LIST);
+        CHECK_EQ(pages, (N_LIST + (int)limit - 1) / (int)limit);
+        qsort(seen, n_seen, JOB_ID_SIZE, cmp_id);
+        static char sorted[N_LIST][JOB_ID_SIZE];
+        memcpy(sorted, ids, sizeof sorted);
+        qsort(sorted, N_LIST, JOB_ID_SIZE, cmp_id);
+        for (size_t i = 0; i < n_seen && i < N_LIST; ++i) {
+            CHECK_STR_EQ(seen[i], sorted[i]); /* every job exactly once */
+        }
+    }
+    job_state queued = JOB_STATE_QUEUED, running = JOB_STATE_RUNNING;
+    job_state failed = JOB_STATE_FAILED;
+    CHECK_EQ(count_jobs(s, &queued), N_LIST - 10);
+    CHECK_EQ(count_jobs(s, &running), 10);
+    CHECK_EQ(count_jobs(s, &failed), 0);
+    job_record *recs = NULL;
+    size_t n = 0;
+    char next[JOB_CURSOR_SIZE];
+    const char *bad[] = {"x",
+                         "12",
+                         "12.",
+                         "-5.0123456789abcdef",
+                         "12.0123456789ABCDEF",
+                         ".0123456789abcdef",
+                         "1x.0123456789abcdef"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        CHECK_EQ(job_store_list(s, NULL, 10, bad[i], &recs, &n, next, NULL), BO_ERR_INVALID_ARG);
+        CHECK(recs == NULL);
+    }
+    CHECK_EQ(job_store_list(s, NULL, 0, NULL, &recs, &n, next, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_list(s, NULL, 1001, NULL, &recs, &n, next, NULL), BO_ERR_INVALID_ARG);
+    job_store_close(s);
+}
+
+/* Recovery in-process: attempts are counted on crash recovery, not on drain, and a job
+ * whose attempts are used up fails with reason "crash". */
+static void test_recover_attempts(void) {
+    const char *path = fresh_db();
+    job_store_options opts;
+    job_store_options_defaults(&opts);
+    opts.max_attempts = 2;
+    job_store *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_open(path, &opts, &s, &err), &err);
+    if (!s) {
+        return;
+    }
+    char a[JOB_ID_SIZE], b[JOB_ID_SIZE], c[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    job_state now;
+    submit(s, 90, a);
+    submit(s, 50, b);
+    submit(s, 10, c);
+    claim(s, got);
+    claim(s, got);
+    CHECK_OK(job_store_cancel(s, b, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCEL_REQUESTED);
+
+    /* Drain: a back to queued, attempt not counted; b (cancel requested) canceled. */
+    size_t n_req = 99, n_fail = 99, n_canc = 99;
+    CHECK_OK(job_store_requeue_running(s, &n_req, &err), &err);
+    CHECK_EQ(n_req, 1);
+    CHECK_EQ(state_of(s, a), JOB_STATE_QUEUED);
+    CHECK_EQ(state_of(s, b), JOB_STATE_CANCELED);
+    job_record *r = NULL;
+    CHECK_OK(job_store_get(s, a, &r, &err), &err);
+    CHECK_EQ(r ? r->attempt : -1, 1);
+    job_record_free(r);
+
+    /* Crash 1: a requeued with attempt 2. c stays queued, untouched. */
+    claim(s, got);
+    CHECK_STR_EQ(got, a);
+    CHECK_OK(job_store_set_progress(s, a, "rendering", 0.5, &err), &err);
+    CHECK_OK(job_store_recover(s, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 1);
+    CHECK_EQ(n_fail, 0);
+    CHECK_EQ(n_canc, 0);
+    r = NULL;
+    CHECK_OK(job_store_get(s, a, &r, &err), &err);
+    if (r) {
+        CHECK_EQ(r->state, JOB_STATE_QUEUED);
+        CHECK_EQ(r->attempt, 2);
+        CHECK(r->phase == NULL);
+        CHECK_DBL_EQ(r->progress, 0.0);
+    }
+    job_record_free(r);
+    CHECK_EQ(state_of(s, c), JOB_STATE_QUEUED);
+
+    /* Crash 2: attempts used up, a fails with reason crash. */
+    claim(s, got);
+    CHECK_STR_EQ(got, a);
+    CHECK_OK(job_store_recover(s, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 0);
+    CHECK_EQ(n_fail, 1);
+    r = NULL;
+    CHECK_OK(job_store_get(s, a, &r, &err), &err);
+    if (r) {
+        CHECK_EQ(r->state, JOB_STATE_FAILED);
+        CHECK_STR_EQ(r->reason, "crash");
+        CHECK_EQ(r->attempt, 2);
+    }
+    job_record_free(r);
+
+    /* Nothing running: recovery changes nothing. */
+    CHECK_OK(job_store_recover(s, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req + n_fail + n_canc, 0);
+    job_store_close(s);
+}
+
+int main(int argc, char **argv) {
+    const bo_test_case cases[] = {
+        BO_TEST(test_wal_and_schema),  BO_TEST(test_submit_get),       BO_TEST(test_state_machine),
+        BO_TEST(test_claim_order),     BO_TEST(test_concurrent_claim), BO_TEST(test_idempotency),
+        BO_TEST(test_queue_depth),     BO_TEST(test_bad_ids),          BO_TEST(test_artifacts),
+        BO_TEST(test_list_pagination), BO_TEST(test_recover_attempts),
+    };
+    int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
+    if (db_path[0]) {
+        drop_db(db_path);
+    }
+    return rc;
+}
