@@ -11,7 +11,9 @@ WORKDIR /opt/bvhopt
 COPY . .
 RUN cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release \
     && cmake --build build/release \
-    && install -m 0755 build/release/bvhopt /usr/local/bin/bvhopt
+    && install -m 0755 build/release/bvhopt /usr/local/bin/bvhopt \
+    && install -D -m 0644 build/release/libbvhopt_imageio.so \
+        /usr/local/lib/bvhopt/libbvhopt_imageio.so
 
 RUN useradd --system --create-home --home-dir /var/lib/bvhopt bvhopt
 USER bvhopt

@@ -3,16 +3,18 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BO_JANSSON REQUIRED IMPORTED_TARGET GLOBAL jansson)
 
-# The OpenImageIO shim: the only C++ file, its own static target, linked PRIVATE into jobs.
+# The OpenImageIO shim: the only C++ file, built as a module that img.c loads on the first
+# image call (OpenImageIO brings ~260 shared libraries whose start-up cost 0.5 s per
+# bvhopt run when linked). It links OpenImageIO only, and is written next to bvhopt.
 # pkg-config, not OIIO's CMake config: Debian 12's names /usr/include/opencv4, which exists
 # only with libopencv-dev installed.
 pkg_check_modules(BO_OIIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
-add_library(bvhopt_imageio STATIC src/img_oiio.cpp)
+add_library(bvhopt_imageio MODULE src/img_oiio.cpp)
 set_target_properties(bvhopt_imageio PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
-    CXX_EXTENSIONS OFF POSITION_INDEPENDENT_CODE ON)
-target_include_directories(bvhopt_imageio PUBLIC include)
-target_link_libraries(bvhopt_imageio PUBLIC bvhopt_core PRIVATE PkgConfig::BO_OIIO
-    bo_warnings)
+    CXX_EXTENSIONS OFF PREFIX "lib" OUTPUT_NAME bvhopt_imageio
+    LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
+target_include_directories(bvhopt_imageio PRIVATE src ${CMAKE_SOURCE_DIR}/core/include)
+target_link_libraries(bvhopt_imageio PRIVATE PkgConfig::BO_OIIO bo_warnings)
 
 add_library(bvhopt_jobs STATIC
     src/build_run.c
@@ -26,6 +28,7 @@ add_library(bvhopt_jobs STATIC
     src/cli_render.c
     src/compare.c
     src/file_atomic.c
+    src/img.c
     src/mesh_weld.c
     src/optimize_run.c
     src/pov_convert.c
@@ -46,7 +49,11 @@ target_compile_definitions(bvhopt_jobs PRIVATE
     BO_BUNDLED_SCENE="${CMAKE_SOURCE_DIR}/scenes/files/bunny_npm.obj.gz")
 target_link_libraries(bvhopt_jobs
     PUBLIC bvhopt_scenes
-    PRIVATE PkgConfig::BO_JANSSON bvhopt_imageio bo_warnings)
+    PRIVATE PkgConfig::BO_JANSSON ${CMAKE_DL_LIBS} bo_warnings)
+# Built with jobs so that every program and test that can call img_* finds it.
+add_dependencies(bvhopt_jobs bvhopt_imageio)
+target_compile_definitions(bvhopt_jobs PRIVATE
+    BO_IMAGEIO_MODULE_PATH="$<TARGET_FILE:bvhopt_imageio>")
 
 # The bvhopt program: a thin main() over job_cli_run, at the top of the build folder.
 add_executable(bvhopt tools/bvhopt_main.c)

@@ -1,9 +1,12 @@
 // The OpenImageIO shim: the only C++ file, and the only one that sees OIIO headers.
-// Every exported function catches every exception (Embree's RTC_CATCH pattern).
-#include "jobs/img.h"
+// Every exported function catches every exception (Embree's RTC_CATCH pattern). Built as
+// a loadable module (see img_module.h), so it links nothing of bvhopt: errors are written
+// into the caller's bo_error here, first error wins as everywhere else.
+#include "img_module.h"
 
 #include <OpenImageIO/imageio.h>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <new>
 #include <string>
@@ -17,8 +20,12 @@ namespace {
 
 bo_status fail(bo_error *err, bo_status st, const char *op, const char *path,
                const std::string &why) {
-    return bo_error_set(err, st, "%s %s: %s", op, path,
-                        why.empty() ? "unknown error" : why.c_str());
+    if (err && err->status == BO_OK) {
+        err->status = st;
+        std::snprintf(err->message, sizeof err->message, "%s %s: %s", op, path,
+                      why.empty() ? "unknown error" : why.c_str());
+    }
+    return st;
 }
 
 bo_status write_image(const char *path, const void *pixels, TypeDesc src, uint32_t w, uint32_t h,
@@ -55,7 +62,7 @@ float srgb_encode(float v) {
 
 } // namespace
 
-extern "C" bo_status img_write_exr(const char *path, const float *rgb, uint32_t width,
+extern "C" bo_status img_module_write_exr(const char *path, const float *rgb, uint32_t width,
                                    uint32_t height, bo_error *err) {
     try {
         ImageSpec spec((int)width, (int)height, 3, TypeDesc::HALF);
@@ -70,7 +77,7 @@ extern "C" bo_status img_write_exr(const char *path, const float *rgb, uint32_t 
     }
 }
 
-extern "C" bo_status img_write_png(const char *path, const float *rgb, uint32_t width,
+extern "C" bo_status img_module_write_png(const char *path, const float *rgb, uint32_t width,
                                    uint32_t height, bo_error *err) {
     unsigned char *px = nullptr;
     try {
@@ -99,7 +106,7 @@ extern "C" bo_status img_write_png(const char *path, const float *rgb, uint32_t 
     }
 }
 
-extern "C" bo_status img_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
+extern "C" bo_status img_module_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
                               uint32_t *channels, bo_error *err) {
     *pixels = nullptr;
     float *buf = nullptr;
@@ -141,6 +148,6 @@ extern "C" bo_status img_read(const char *path, float **pixels, uint32_t *width,
     }
 }
 
-extern "C" void img_free(float *pixels) {
+extern "C" void img_module_free(float *pixels) {
     std::free(pixels);
 }

@@ -12,3 +12,8 @@ set_tests_properties(test_arch_layering_catches_violation PROPERTIES TIMEOUT 30 
 add_test(NAME test_arch_dockerfile
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_dockerfile.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_arch_dockerfile PROPERTIES TIMEOUT 30 LABELS unit)
+
+add_test(NAME test_arch_no_oiio_link
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_no_oiio_link.sh $<TARGET_FILE:bvhopt>
+            $<TARGET_FILE:bvhopt_imageio>)
+set_tests_properties(test_arch_no_oiio_link PROPERTIES TIMEOUT 30 LABELS unit)

@@ -15,6 +15,7 @@ need "FROM debian:12" "Debian 12 base, as the set-up command assumes"
 need ".ci/packages.txt" "the one package list"
 need "CMAKE_BUILD_TYPE=Release" "the Release build of 'setup.sh main'"
 need "USER " "runs unprivileged"
+need "lib/bvhopt/libbvhopt_imageio.so" "the image module where bvhopt looks for it (../lib/bvhopt)"
 # Every package the set-up script installs comes from the same file.
 grep -qF ".ci/packages.txt" "$root/.ci/setup.sh" || { echo "setup.sh: not reading .ci/packages.txt"; fail=1; }
 [ "$fail" = 0 ] && echo "Dockerfile: ok"

@@ -1,0 +1,128 @@
+/* img_*: loads the OpenImageIO module on the first call (see img_module.h for why) and
+ * forwards to it. The module is looked for, in order: $BVHOPT_IMAGEIO_MODULE; next to
+ * the running program; in ../lib/bvhopt/ from it (an installed layout); at the path the
+ * build put it (tests run from their own folders). */
+#include "img_module.h"
+#include "jobs/img.h"
+
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+typedef struct img_module {
+    void *handle;
+    img_module_write_fn write_exr;
+    img_module_write_fn write_png;
+    img_module_read_fn read;
+    img_module_free_fn free_pixels;
+    char error[BO_ERROR_MESSAGE_MAX]; /* why loading failed */
+} img_module;
+
+/* Loaded once per process and never unloaded: the one process-wide state in jobs, as
+ * the dynamic loader's own state is process-wide anyway. */
+static img_module module;
+static pthread_once_t module_once = PTHREAD_ONCE_INIT;
+
+static void *try_open(const char *path, char *tried, size_t tried_size) {
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!h) {
+        size_t n = strlen(tried);
+        const char *why = dlerror();
+        snprintf(tried + n, tried_size - n, "%s%s (%s)", n ? "; " : "", path,
+                 why ? why : "not loadable");
+    }
+    return h;
+}
+
+static void load_module(void) {
+    char tried[BO_ERROR_MESSAGE_MAX] = "";
+    void *h = NULL;
+    const char *env = getenv("BVHOPT_IMAGEIO_MODULE");
+    if (env && *env) {
+        h = try_open(env, tried, sizeof tried);
+    }
+    char exe[PATH_MAX];
+    ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (!h && n > 0) {
+        exe[n] = '\0';
+        char *slash = strrchr(exe, '/');
+        if (slash) {
+            *slash = '\0';
+            char path[PATH_MAX + 64];
+            snprintf(path, sizeof path, "%s/%s", exe, IMG_MODULE_FILE);
+            if (access(path, F_OK) == 0) {
+                h = try_open(path, tried, sizeof tried);
+            }
+            if (!h) {
+                snprintf(path, sizeof path, "%s/../lib/bvhopt/%s", exe, IMG_MODULE_FILE);
+                if (access(path, F_OK) == 0) {
+                    h = try_open(path, tried, sizeof tried);
+                }
+            }
+        }
+    }
+#ifdef BO_IMAGEIO_MODULE_PATH
+    if (!h) {
+        h = try_open(BO_IMAGEIO_MODULE_PATH, tried, sizeof tried);
+    }
+#endif
+    if (!h) {
+        snprintf(module.error, sizeof module.error, "cannot load the image module %s: %s",
+                 IMG_MODULE_FILE, *tried ? tried : "not found next to the program");
+        return;
+    }
+    /* dlsym returns void *; converting it to a function pointer is what POSIX
+     * requires to work. */
+    *(void **)(&module.write_exr) = dlsym(h, "img_module_write_exr");
+    *(void **)(&module.write_png) = dlsym(h, "img_module_write_png");
+    *(void **)(&module.read) = dlsym(h, "img_module_read");
+    *(void **)(&module.free_pixels) = dlsym(h, "img_module_free");
+    if (!module.write_exr || !module.write_png || !module.read || !module.free_pixels) {
+        snprintf(module.error, sizeof module.error,
+                 "the image module %s lacks its functions", IMG_MODULE_FILE);
+        dlclose(h);
+        module.write_exr = module.write_png = NULL;
+        module.read = NULL;
+        module.free_pixels = NULL;
+        return;
+    }
+    module.handle = h;
+}
+
+static bo_status ensure_module(const char *path, bo_error *err) {
+    if (pthread_once(&module_once, load_module) != 0 || !module.handle) {
+        return bo_error_set(err, BO_ERR_EXTERNAL, "%s: %s", path,
+                            module.error[0] ? module.error : "image module not loaded");
+    }
+    return BO_OK;
+}
+
+bo_status img_write_exr(const char *path, const float *rgb, uint32_t width, uint32_t height,
+                        bo_error *err) {
+    bo_status st = ensure_module(path, err);
+    return st != BO_OK ? st : module.write_exr(path, rgb, width, height, err);
+}
+
+bo_status img_write_png(const char *path, const float *rgb, uint32_t width, uint32_t height,
+                        bo_error *err) {
+    bo_status st = ensure_module(path, err);
+    return st != BO_OK ? st : module.write_png(path, rgb, width, height, err);
+}
+
+bo_status img_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
+                   uint32_t *channels, bo_error *err) {
+    *pixels = NULL;
+    bo_status st = ensure_module(path, err);
+    return st != BO_OK ? st : module.read(path, pixels, width, height, channels, err);
+}
+
+void img_free(float *pixels) {
+    /* A buffer can only come from a loaded module. */
+    if (pixels && module.free_pixels) {
+        module.free_pixels(pixels);
+    }
+}
