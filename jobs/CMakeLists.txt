@@ -23,6 +23,7 @@ add_library(bvhopt_jobs STATIC
     src/cli_check.c
     src/cli_convert.c
     src/cli_generate.c
+    src/cli_json.c
     src/cli_main.c
     src/cli_optimize.c
     src/cli_render.c

@@ -229,18 +229,7 @@ static json_t *report_json(const job__build_spec *spec, const job__build_result 
 
 static int print_json(const job_cli_io *io, const job__build_spec *spec,
                       const job__build_result *res) {
-    json_t *o = report_json(spec, res);
-    if (!o) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot build the JSON report");
-    }
-    char *text = json_dumps(o, JSON_INDENT(2));
-    json_decref(o);
-    if (!text) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot encode the JSON report");
-    }
-    job__cli_print(io, "%s\n", text);
-    free(text);
-    return JOB_CLI_EXIT_OK;
+    return job__cli_print_json(io, report_json(spec, res));
 }
 
 int job__cli_build(int argc, char **argv, const job_cli_io *io) {

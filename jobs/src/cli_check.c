@@ -235,18 +235,7 @@ static json_t *report_json(const check_options *opt, const scene *s, const check
 
 static int print_json(const job_cli_io *io, const check_options *opt, const scene *s,
                       const check_summary *sum, const scene_warnings *w) {
-    json_t *j = report_json(opt, s, sum, w);
-    if (!j) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot build the JSON report");
-    }
-    char *text = json_dumps(j, JSON_INDENT(2));
-    json_decref(j);
-    if (!text) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot encode the JSON report");
-    }
-    job__cli_print(io, "%s\n", text);
-    free(text);
-    return JOB_CLI_EXIT_OK;
+    return job__cli_print_json(io, report_json(opt, s, sum, w));
 }
 
 int job__cli_check(int argc, char **argv, const job_cli_io *io) {

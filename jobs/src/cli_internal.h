@@ -8,6 +8,7 @@
 #include "jobs/cli.h"
 #include "optimize_run.h"
 
+#include <jansson.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -75,6 +76,10 @@ void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
  * optimizer time and moves. */
 void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec *spec,
                                      const job__optimize_run *run);
+
+/* Prints `report` (taking ownership; NULL means it could not be built) as the one JSON
+ * object of --json, and returns the exit status. */
+int job__cli_print_json(const job_cli_io *io, json_t *report);
 
 /* Prints "usage: bvhopt NAME SYNOPSIS" for the command `name`, from the command table. */
 void job__cli_print_usage(const job_cli_io *io, const char *name);

@@ -338,18 +338,7 @@ static json_t *report_json(const optimize_options *opt, const job__build_result 
 
 static int print_json(const job_cli_io *io, const optimize_options *o, const job__build_result *res,
                       const job__optimize_run *run) {
-    json_t *j = report_json(o, res, run);
-    if (!j) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot build the JSON report");
-    }
-    char *text = json_dumps(j, JSON_INDENT(2));
-    json_decref(j);
-    if (!text) {
-        return job__cli_fail(io, JOB_CLI_EXIT_INTERNAL, "cannot encode the JSON report");
-    }
-    job__cli_print(io, "%s\n", text);
-    free(text);
-    return JOB_CLI_EXIT_OK;
+    return job__cli_print_json(io, report_json(o, res, run));
 }
 
 /* import, build, optimize, collapse (when asked), measure, write the trace file. */
