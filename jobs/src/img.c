@@ -38,8 +38,12 @@ static void *try_open(const char *path, char *tried, size_t tried_size) {
     return h;
 }
 
+/* Room for the paths tried and why, leaving space in module.error for the text around
+ * them. */
+#define TRIED_MAX (BO_ERROR_MESSAGE_MAX - 96)
+
 static void load_module(void) {
-    char tried[BO_ERROR_MESSAGE_MAX] = "";
+    char tried[TRIED_MAX] = "";
     void *h = NULL;
     const char *env = getenv("BVHOPT_IMAGEIO_MODULE");
     if (env && *env) {
