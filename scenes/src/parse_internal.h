@@ -210,6 +210,9 @@ bo_status scene__pobject_copy(const pobject *src, pobject *dst, bo_error *err);
 bo_status scene__pobject_add_leaf(pobject *o, const leaf *l, bo_error *err);
 /* Object modifiers up to the closing '}' (not consumed). */
 bo_status scene__parse_object_mods(parser *p, pobject *o);
+/* The end of a mesh or mesh2 statement opened at kw: out becomes one placement of scene
+ * mesh mesh_idx, then the object modifiers and the closing '}' are read. */
+bo_status scene__finish_mesh_object(parser *p, pobject *out, const token *kw, uint32_t mesh_idx);
 /* translate/rotate/scale/matrix at the current token into *t. *found false if none. */
 bo_status scene__parse_transform(parser *p, mat4 *t, bool *found);
 /* Places a top-level object into the scene (instances, materials, plain-triangle meshes). */

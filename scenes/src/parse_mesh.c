@@ -226,25 +226,16 @@ bo_status scene__parse_mesh(parser *p, pobject *out) {
     if (st == BO_OK && b.n_tris == 0) {
         st = scene__error_at(p, &kw, BO_ERR_PARSE, "No triangles in triangle mesh.");
     }
-    leaf l;
-    memset(&l, 0, sizeof l);
+    uint32_t mesh_idx = 0;
     if (st == BO_OK) {
         if (b.n_dropped) {
             scene__warn_at(p, kw.file, kw.line, kw.col,
                            "mesh: %u degenerate triangle%s dropped (as POV-Ray does, silently)",
                            b.n_dropped, b.n_dropped == 1 ? "" : "s");
         }
-        st = build_finish(p, &b, &l.mesh_idx);
+        st = build_finish(p, &b, &mesh_idx);
     }
     build_free(&b);
     TRY(st);
-    l.kind = LEAF_MESH;
-    l.m = mat4_identity();
-    l.file = kw.file;
-    l.line = kw.line;
-    l.col = kw.col;
-    out->is_union = false;
-    TRY(scene__pobject_add_leaf(out, &l, p->err));
-    TRY(scene__parse_object_mods(p, out));
-    return scene__close_block(p, &kw);
+    return scene__finish_mesh_object(p, out, &kw, mesh_idx);
 }

@@ -396,18 +396,9 @@ bo_status scene__parse_mesh2(parser *p, pobject *out) {
     TRY(scene__open_block(p, &kw));
     mesh2_build b;
     memset(&b, 0, sizeof b);
-    leaf l;
-    memset(&l, 0, sizeof l);
-    bo_status st = parse_body(p, &b, &kw, &l.mesh_idx);
+    uint32_t mesh_idx = 0;
+    bo_status st = parse_body(p, &b, &kw, &mesh_idx);
     build_free(&b);
     TRY(st);
-    l.kind = LEAF_MESH;
-    l.m = mat4_identity();
-    l.file = kw.file;
-    l.line = kw.line;
-    l.col = kw.col;
-    out->is_union = false;
-    TRY(scene__pobject_add_leaf(out, &l, p->err));
-    TRY(scene__parse_object_mods(p, out));
-    return scene__close_block(p, &kw);
+    return scene__finish_mesh_object(p, out, &kw, mesh_idx);
 }

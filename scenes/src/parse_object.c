@@ -177,6 +177,21 @@ static scene_material *texture_slot(pobject *o, bool **has) {
     return &o->leaves[0].tex;
 }
 
+bo_status scene__finish_mesh_object(parser *p, pobject *out, const token *kw, uint32_t mesh_idx) {
+    leaf l;
+    memset(&l, 0, sizeof l);
+    l.kind = LEAF_MESH;
+    l.mesh_idx = mesh_idx;
+    l.m = mat4_identity();
+    l.file = kw->file;
+    l.line = kw->line;
+    l.col = kw->col;
+    out->is_union = false;
+    TRY(scene__pobject_add_leaf(out, &l, p->err));
+    TRY(scene__parse_object_mods(p, out));
+    return scene__close_block(p, kw);
+}
+
 bo_status scene__parse_object_mods(parser *p, pobject *o) {
     for (;;) {
         token at = p->tok;
