@@ -64,3 +64,8 @@ target_link_libraries(bvhopt PRIVATE bvhopt_jobs bo_warnings)
 
 # The durable job store (SQLite).
 include(store.cmake)
+
+# Uploaded scenes (scene_store.h, libarchive) and SHA-256.
+include(upload.cmake)
+# Nightly batches: `bvhopt batch` and the verdicts against a baseline.
+include(batch.cmake)

@@ -76,3 +76,8 @@ target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L)
 bo_add_test(test_job_store_crash SOURCES test_job_store_crash.c LIBS bvhopt_jobs
     SQLite::SQLite3 LABELS unit TIMEOUT 120)
 target_compile_definitions(test_job_store_crash PRIVATE _POSIX_C_SOURCE=200809L)
+
+# Uploaded scenes and SHA-256.
+include(upload_tests.cmake)
+# Batches and their verdicts.
+include(batch_tests.cmake)

@@ -1,0 +1,1 @@
+# Batches (owned by the batch work).

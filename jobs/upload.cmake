@@ -1,0 +1,1 @@
+# Uploaded scenes and SHA-256 (owned by the upload work).

@@ -1,0 +1,1 @@
+# Integration tests against a real bvhoptd (owned by the service test work).
