@@ -47,7 +47,8 @@ install_packages
 case "$what" in
     main)
         configure_and_build "$build_root/release" -DCMAKE_BUILD_TYPE=Release
-        exec "$build_root/release/bvhopt" main
+        # The whole pipeline on the bundled scene; its artifacts go next to the build.
+        exec "$build_root/release/bvhopt" main --out "$build_root/release/main-job"
         ;;
     test)
         configure_and_build "$build_root/test" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBO_WERROR=ON

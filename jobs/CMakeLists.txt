@@ -36,6 +36,10 @@ add_library(bvhopt_jobs STATIC
     src/pov_gen_mesh.c
     src/pov_generate.c
     src/pov_write.c
+    src/render_run.c
+    src/job_spec.c
+    src/job_pipeline.c
+    src/job_report.c
     src/povray_ref.c
     src/scene_load.c
     src/trace_file.c

@@ -39,6 +39,12 @@ static const job__cli_command commands[] = {
      "options] [--reference povray|REF.exr] [--report FILE.json] [-L DIR]...",
      "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference",
      job__cli_render},
+    {"batch",
+     "DIR [--baseline FILE] [--write-baseline FILE] [--out DIR] [--json FILE] [--markdown FILE] "
+     "[--junit FILE] [--threshold-* X] [job settings: --width W --height H --builder B "
+     "--time-limit S --max-batches N --target-cost C --seed N --reference povray ...] [-L DIR]...",
+     "run every DIR/*.pov as a job and judge the batch against a baseline (pass/warn/fail)",
+     job__cli_batch},
     {"help", "", "show this help", cli_help},
     {"version", "", "show the version", cli_version},
 };
@@ -105,6 +111,8 @@ static const char *const help_details =
     "                   the reference command) or an image file; writes diff.exr next to\n"
     "                   OUT and exits 1 when the comparison FAILs\n"
     "  --report FILE    timings, ray counts, tree and comparison as JSON\n"
+    "\n"
+    "batch options: see 'bvhopt batch --help'\n"
     "\n"
     "Scene files: a POV-Ray 3.7 scene (NAME.pov: its triangles in world space), or OBJ,\n"
     "PLY, glTF and the other formats assimp reads, optionally gzipped (NAME.obj.gz).\n"

@@ -27,6 +27,7 @@ int job__cli_check(int argc, char **argv, const job_cli_io *io);
 int job__cli_convert(int argc, char **argv, const job_cli_io *io);
 int job__cli_generate(int argc, char **argv, const job_cli_io *io);
 int job__cli_render(int argc, char **argv, const job_cli_io *io);
+int job__cli_batch(int argc, char **argv, const job_cli_io *io);
 
 /* Parses argv[*i] when it is one of `bvhopt optimize`'s optimizer options (--select,
  * --batch, --time-limit, --max-batches, --target-cost, --converge, --random-after, --seed,

@@ -12,6 +12,7 @@
 #include "jobs/img.h"
 #include "optimize_run.h"
 #include "povray_ref.h"
+#include "render_run.h"
 #include "scene_load.h"
 
 #include <jansson.h>
@@ -146,19 +147,7 @@ static void next_to(const char *path, const char *name, char *dst, size_t size) 
 
 static bo_status render_tree(const render_options *o, render_outcome *out, const bvh_tree *tree,
                              float **img, render_stats *stats, bo_error *err) {
-    size_t n = (size_t)o->rc.width * o->rc.height * 3;
-    *img = malloc(n * sizeof **img);
-    if (*img == NULL) {
-        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for a %u x %u image", o->rc.width,
-                            o->rc.height);
-    }
-    render_scene *rs = NULL;
-    bo_status st = render_scene_create(out->s, out->res.mesh, tree, &o->rc, &rs, stats, err);
-    if (st == BO_OK) {
-        st = render_image(rs, &o->rc, *img, stats, err);
-    }
-    render_scene_destroy(rs);
-    return st;
+    return job__render_tree(out->s, out->res.mesh, tree, &o->rc, img, stats, err);
 }
 
 static bo_status compare_reference(const render_options *o, render_outcome *out, bo_error *err) {
@@ -175,32 +164,13 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
     } else {
         snprintf(out->ref_path, sizeof out->ref_path, "%s", ref);
     }
-    float *px = NULL;
-    uint32_t w = 0, h = 0, ch = 0;
-    bo_status st = img_read(ref, &px, &w, &h, &ch, err);
     out->reference_seconds = job__build_now_seconds() - t0;
-    if (st != BO_OK) {
-        return st;
-    }
-    if (w != o->rc.width || h != o->rc.height || ch < 3) {
-        img_free(px);
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "reference %s is %u x %u with %u channels; need %u x %u RGB", ref, w, h,
-                            ch, o->rc.width, o->rc.height);
-    }
     t0 = job__build_now_seconds();
-    float *diff = malloc((size_t)w * h * 3 * sizeof *diff);
-    if (diff == NULL) {
-        img_free(px);
-        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the difference image");
-    }
-    job__compare_images(out->img, 3, px, ch, w, h, diff, &out->cmp);
-    out->compared = true;
-    out->compare_seconds = job__build_now_seconds() - t0;
-    img_free(px);
     next_to(o->out_path, "diff.exr", out->diff_path, sizeof out->diff_path);
-    st = img_write_exr(out->diff_path, diff, w, h, err);
-    free(diff);
+    bo_status st = job__compare_reference_file(out->img, o->rc.width, o->rc.height, ref,
+                                               out->diff_path, &out->cmp, err);
+    out->compared = st == BO_OK;
+    out->compare_seconds = job__build_now_seconds() - t0;
     return st;
 }
 
@@ -263,70 +233,8 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, bo_e
     return st;
 }
 
-static uint64_t total_rays(const render_stats *s) {
-    return s->primary_rays + s->shadow_rays + s->cache_tests;
-}
-
-static double per_ray(uint64_t n, uint64_t rays) {
-    return rays > 0 ? (double)n / (double)rays : 0.0;
-}
-
 static bool put(json_t *obj, const char *key, json_t *value) {
     return json_object_set_new(obj, key, value) == 0;
-}
-
-static json_t *stats_json(const render_stats *s) {
-    json_t *j = json_object();
-    uint64_t all = total_rays(s);
-    bool ok = j != NULL;
-    ok = ok && put(j, "primary_rays", json_integer((json_int_t)s->primary_rays));
-    ok = ok && put(j, "primary_hits", json_integer((json_int_t)s->primary_hits));
-    ok = ok && put(j, "shadow_rays", json_integer((json_int_t)s->shadow_rays));
-    ok = ok && put(j, "shadow_blocked", json_integer((json_int_t)s->shadow_blocked));
-    ok = ok && put(j, "cache_tests", json_integer((json_int_t)s->cache_tests));
-    ok = ok && put(j, "cache_hits", json_integer((json_int_t)s->cache_hits));
-    ok = ok && put(j, "total_rays", json_integer((json_int_t)all));
-    ok = ok && put(j, "primary_node_visits_per_ray",
-                   json_real(per_ray(s->primary.node_visits, s->primary_rays)));
-    ok = ok && put(j, "primary_tri_tests_per_ray",
-                   json_real(per_ray(s->primary.tri_tests, s->primary_rays)));
-    uint64_t ns = s->shadow_rays + s->cache_tests;
-    ok = ok && put(j, "shadow_node_visits_per_ray", json_real(per_ray(s->shadow.node_visits, ns)));
-    ok = ok && put(j, "shadow_tri_tests_per_ray", json_real(per_ray(s->shadow.tri_tests, ns)));
-    ok = ok && put(j, "prepare_seconds", json_real(s->prepare_seconds));
-    ok = ok && put(j, "render_seconds", json_real(s->trace_seconds));
-    ok = ok && put(j, "mrays_per_second",
-                   json_real(s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0));
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
-}
-
-static json_t *compare_json(const render_outcome *out) {
-    const job__compare_result *c = &out->cmp;
-    json_t *j = json_object();
-    bool ok = j != NULL;
-    ok = ok && put(j, "reference", json_string(out->ref_path));
-    ok = ok && put(j, "diff", json_string(out->diff_path));
-    ok = ok && put(j, "nfail", json_integer((json_int_t)c->nfail));
-    ok = ok && put(j, "nwarn", json_integer((json_int_t)c->nwarn));
-    ok = ok && put(j, "allowed_fail", json_integer((json_int_t)c->allowed_fail));
-    ok = ok && put(j, "allowed_warn", json_integer((json_int_t)c->allowed_warn));
-    ok = ok && put(j, "mean_error", json_real(c->mean_error));
-    ok = ok && put(j, "rms_error", json_real(c->rms_error));
-    ok = ok && put(j, "psnr", isinf(c->psnr) ? json_null() : json_real(c->psnr));
-    ok = ok && put(j, "max_error", json_real(c->max_error));
-    ok = ok && put(j, "max_x", json_integer(c->max_x));
-    ok = ok && put(j, "max_y", json_integer(c->max_y));
-    ok = ok && put(j, "max_c", json_integer(c->max_c));
-    ok = ok && put(j, "verdict", json_string(c->pass ? "PASS" : "FAIL"));
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
 }
 
 static json_t *optimize_json(const render_options *o, const render_outcome *out) {
@@ -345,7 +253,7 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
     ok = ok && put(j, "render_seconds_optimized", json_real(b));
     ok = ok && put(j, "render_time_improvement_pct", json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
     ok = ok && put(j, "identical", json_boolean(out->identical));
-    ok = ok && put(j, "rays_initial", stats_json(&out->stats_initial));
+    ok = ok && put(j, "rays_initial", job__render_stats_json(&out->stats_initial));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -387,9 +295,9 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     tm = NULL;
     ok = ok && put(j, "tree", tree);
     tree = NULL;
-    ok = ok && put(j, "rays", stats_json(&out->stats));
+    ok = ok && put(j, "rays", job__render_stats_json(&out->stats));
     ok = ok && put(j, "optimize", optimize_json(o, out));
-    ok = ok && put(j, "comparison", out->compared ? compare_json(out) : json_null());
+    ok = ok && put(j, "comparison", out->compared ? job__compare_json(&out->cmp, out->ref_path, out->diff_path) : json_null());
     json_decref(tm);
     json_decref(tree);
     if (!ok) {
@@ -419,7 +327,7 @@ static bo_status write_report(const render_options *o, const render_outcome *out
 static void print_summary(const job_cli_io *io, const render_options *o,
                           const render_outcome *out) {
     const render_stats *s = &out->stats;
-    uint64_t all = total_rays(s);
+    uint64_t all = job__render_total_rays(s);
     job__cli_print(io, "scene:      %s (%u triangles, %u lights)\n", o->spec.path,
                    mesh_n_triangles(out->res.mesh), out->s->n_lights);
     job__cli_print(io, "image:      %s and %s, %u x %u, %u threads\n", o->out_path, out->png_path,

@@ -159,3 +159,31 @@ void job__file_atomic_abort(job__file_atomic *f) {
     }
     file_free(f);
 }
+
+bo_status job__file_atomic_publish(const char *tmp, const char *path, bo_error *err) {
+    const char *op = NULL;
+    int e = 0;
+    int fd = open(tmp, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        op = "open";
+        e = errno;
+    } else {
+        if (fsync(fd) != 0) {
+            op = "fsync";
+            e = errno;
+        }
+        (void)close(fd); /* read-only: nothing to lose */
+    }
+    if (!op && rename(tmp, path) != 0) {
+        op = "rename";
+        e = errno;
+    }
+    if (op) {
+        (void)remove(tmp);
+        return io_fail(err, strcmp(op, "rename") == 0 ? path : tmp, op, e);
+    }
+    if ((e = fsync_parent_dir(path, &op)) != 0) {
+        return io_fail(err, path, op, e);
+    }
+    return BO_OK;
+}

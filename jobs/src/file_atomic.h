@@ -25,4 +25,8 @@ bo_status job__file_atomic_commit(job__file_atomic *f, bo_error *err);
 /* Closes and removes the temp file and frees f. NULL-safe. */
 void job__file_atomic_abort(job__file_atomic *f);
 
+/* For files another library wrote (OpenImageIO writes its images itself): fsync tmp,
+ * rename it to path, fsync path's folder. On failure tmp is removed. */
+bo_status job__file_atomic_publish(const char *tmp, const char *path, bo_error *err);
+
 #endif

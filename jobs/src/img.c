@@ -19,6 +19,7 @@ typedef struct img_module {
     img_module_write_fn write_png;
     img_module_read_fn read;
     img_module_free_fn free_pixels;
+    const char *(*version)(void);
     char error[BO_ERROR_MESSAGE_MAX]; /* why loading failed */
 } img_module;
 
@@ -85,6 +86,7 @@ static void load_module(void) {
     *(void **)(&module.write_png) = dlsym(h, "img_module_write_png");
     *(void **)(&module.read) = dlsym(h, "img_module_read");
     *(void **)(&module.free_pixels) = dlsym(h, "img_module_free");
+    *(void **)(&module.version) = dlsym(h, "img_module_version");
     if (!module.write_exr || !module.write_png || !module.read || !module.free_pixels) {
         snprintf(module.error, sizeof module.error,
                  "the image module %s lacks its functions", IMG_MODULE_FILE);
@@ -129,4 +131,11 @@ void img_free(float *pixels) {
     if (pixels && module.free_pixels) {
         module.free_pixels(pixels);
     }
+}
+
+const char *img_library_version(void) {
+    if (pthread_once(&module_once, load_module) != 0 || !module.handle || !module.version) {
+        return "OpenImageIO (module not loaded)";
+    }
+    return module.version();
 }

@@ -29,6 +29,8 @@ bo_status img_module_write_png(const char *path, const float *rgb, uint32_t widt
 bo_status img_module_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
                           uint32_t *channels, bo_error *err);
 void img_module_free(float *pixels);
+/* "OpenImageIO 2.4.7": the library the module was built with. */
+const char *img_module_version(void);
 
 #ifdef __cplusplus
 }

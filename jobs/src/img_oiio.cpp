@@ -151,3 +151,7 @@ extern "C" bo_status img_module_read(const char *path, float **pixels, uint32_t 
 extern "C" void img_module_free(float *pixels) {
     std::free(pixels);
 }
+
+extern "C" const char *img_module_version(void) {
+    return "OpenImageIO " OIIO_VERSION_STRING;
+}

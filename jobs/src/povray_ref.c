@@ -277,3 +277,32 @@ done:
     free(scene_abs);
     return st;
 }
+
+bo_status job__povray_version(const char *program, char *buf, size_t size, bo_error *err) {
+    if (size > 0) {
+        buf[0] = '\0';
+    }
+    char tmp[] = "/tmp/bvhopt-povver-XXXXXX";
+    if (mkdtemp(tmp) == NULL) {
+        return bo_error_set(err, BO_ERR_IO, "mkdtemp %s: %s", tmp, strerror(errno));
+    }
+    char errp[64];
+    snprintf(errp, sizeof errp, "%s/stderr.txt", tmp);
+    const char *argv[] = {program != NULL ? program : "povray", "--version", NULL};
+    int status = 0;
+    bo_status st = spawn_wait(argv, environ, "/", errp, 10.0, &status, err);
+    char *text = st == BO_OK ? slurp(errp) : NULL;
+    /* Its banner line, "POV-Ray 3.7.0.10.unofficial", among configuration warnings. */
+    const char *line = text != NULL ? strstr(text, "POV-Ray ") : NULL;
+    if (st == BO_OK && line == NULL) {
+        st = bo_error_set(err, BO_ERR_EXTERNAL, "%s --version printed no version", argv[0]);
+    }
+    if (st == BO_OK) {
+        size_t n = strcspn(line, "\r\n");
+        snprintf(buf, size, "%.*s", (int)(n < 200 ? n : 200), line);
+    }
+    free(text);
+    (void)remove(errp);
+    (void)rmdir(tmp);
+    return st;
+}

@@ -36,4 +36,8 @@ bo_status job__povray_render(const char *scene_path, const char *out_exr, uint32
  * false, with buf empty, when there is none. */
 bool job__povray_parse_error(const char *text, char *buf, size_t size);
 
+/* Runs `program --version` (NULL: "povray") and copies its banner line ("POV-Ray
+ * 3.7.0.10.unofficial") into buf. BO_ERR_EXTERNAL when it cannot run or prints none. */
+bo_status job__povray_version(const char *program, char *buf, size_t size, bo_error *err);
+
 #endif

@@ -31,6 +31,10 @@ bo_status img_read(const char *path, float **pixels /* out */, uint32_t *width /
 /* Frees a buffer from img_read. NULL-safe. */
 void img_free(float *pixels);
 
+/* "OpenImageIO 2.4.7", from the loaded module (loading it if needed), or a text saying
+ * it is not loaded. Static text. */
+const char *img_library_version(void);
+
 #ifdef __cplusplus
 }
 #endif

@@ -106,6 +106,11 @@ bo_status job_pipeline_run(const job_pipeline_input *input, const job_pipeline_h
  * found"): for reports and /readyz. Static text, computed once. */
 const char *job_pipeline_version_bvhopt(void);
 
+/* Loads what the first job would otherwise load (the image module, ~260 shared
+ * libraries, half a second) so that a long-running service pays it at start-up, not in
+ * its first job's timings. Returns the OpenImageIO version text. Thread-safe. */
+const char *job_pipeline_warm_up(void);
+
 #ifdef __cplusplus
 }
 #endif

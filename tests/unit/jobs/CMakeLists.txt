@@ -81,3 +81,10 @@ target_compile_definitions(test_job_store_crash PRIVATE _POSIX_C_SOURCE=200809L)
 include(upload_tests.cmake)
 # Batches and their verdicts.
 include(batch_tests.cmake)
+
+# The job spec (JSON, query parameters, canonical form) and the job pipeline (phases run
+# or skipped with reasons, limits, cancel, wall time, artifacts published whole).
+bo_add_test(test_job_spec SOURCES test_job_spec.c LIBS bvhopt_jobs LABELS unit TIMEOUT 60)
+bo_add_test(test_job_pipeline SOURCES test_job_pipeline.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
+    LABELS integration needs_povray threads TIMEOUT 180)
+target_compile_definitions(test_job_pipeline PRIVATE _POSIX_C_SOURCE=200809L)

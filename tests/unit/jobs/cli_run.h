@@ -6,6 +6,7 @@
 
 #include "check.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
@@ -198,6 +199,23 @@ static inline bool cli_run_setup(void) {
     snprintf(out_path, sizeof out_path, "%s/stdout", tmp_dir);
     snprintf(err_path, sizeof err_path, "%s/stderr", tmp_dir);
     return true;
+}
+
+/* Removes a flat folder a command wrote (main's --out) and everything in it. */
+static inline void remove_flat_dir(const char *dir) {
+    DIR *d = opendir(dir);
+    if (d) {
+        struct dirent *e;
+        char path[1200];
+        while ((e = readdir(d)) != NULL) {
+            if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) {
+                snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+                remove(path);
+            }
+        }
+        closedir(d);
+    }
+    CHECK_EQ(rmdir(dir), 0);
 }
 
 /* Removes the captured output and the folder (which must be empty by then). */

@@ -146,24 +146,41 @@ static void test_build_text_report(void) {
     run_free(&r);
 }
 
+/* The main job runs the whole pipeline into --out; without POV-Ray in this test the
+ * reference is switched off, and the report says so. */
 static void test_main_job(void) {
-    const char *args[] = {"main", NULL};
+    char out[700], file[800];
+    snprintf(out, sizeof out, "%s/main_default", tmp_dir);
+    const char *args[] = {"main", "--out", out, "--reference", "none", NULL};
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
     CHECK_STR_EQ(r.err, "");
-    CHECK_CONTAINS(r.out, "bunny_npm.obj.gz");
-    CHECK_CONTAINS(r.out, "triangles:  3674");
-    CHECK_CONTAINS(r.out, "builder:    sweep");
-    CHECK_CONTAINS(r.out, "C_T = 3, C_I = 2, leaves: SAH collapse, max 8");
-    CHECK_CONTAINS(r.out, "depth ");
-    CHECK_CONTAINS(r.out, "time:");
+    CHECK_CONTAINS(r.out, "bunny_npm.obj.gz (3674 triangles)");
+    CHECK_CONTAINS(r.out, "  building    run ");
+    CHECK_CONTAINS(r.out, "  optimizing  run ");
+    CHECK_CONTAINS(r.out, "  rendering   run ");
+    CHECK_CONTAINS(r.out, "  reference   skipped  no reference asked for");
+    CHECK_CONTAINS(r.out, "SAH cost (C_T = 3, C_I = 2, SAH collapse, max 8)");
+    CHECK_CONTAINS(r.out, "verdict against POV-Ray: not_compared");
+    CHECK_CONTAINS(r.out, "artifacts: image.exr preview.png convergence.json report.json");
     run_free(&r);
+    static const char *const names[] = {"image.exr", "preview.png", "report.json",
+                                        "convergence.json", "scene.pov"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
+        snprintf(file, sizeof file, "%s/%s", out, names[i]);
+        CHECK(access(file, R_OK) == 0);
+    }
+    remove_flat_dir(out);
 
-    const char *scene_args[] = {"main", "--scene", bunny, NULL};
+    const char *scene_args[] = {"main", "--scene", bunny, "--out", out, "--reference", "none",
+                                NULL};
     r = run_bvhopt(scene_args);
     CHECK_EQ(r.status, 0);
     CHECK_CONTAINS(r.out, "SAH collapse, max 8");
     run_free(&r);
+    remove_flat_dir(out);
+    const char *bad_ref[] = {"main", "--reference", "maybe", NULL};
+    expect_failure(bad_ref, 2, "reference: expected povray or none");
 }
 
 static void test_help_and_version(void) {

@@ -312,11 +312,14 @@ static void test_pov_in_build_optimize_main(void) {
         CHECK_DBL_LE(get_num(j, "sah_cost_after"), get_num(j, "sah_cost_before"));
     }
     json_decref(j);
-    const char *main_args[] = {"main", "--scene", upper, NULL};
+    char main_out[700];
+    snprintf(main_out, sizeof main_out, "%s/main_small", tmp_dir);
+    const char *main_args[] = {"main", "--scene", upper, "--out", main_out, "--reference", "none",
+                               NULL};
     run_result r = run_bvhopt(main_args);
     CHECK_EQ(r.status, 0);
     CHECK_STR_EQ(r.err, "");
-    CHECK_CONTAINS(r.out, "triangles:  3 (0 degenerate)");
+    CHECK_CONTAINS(r.out, "SMALL.POV (3 triangles)");
     CHECK_CONTAINS(r.out, "SAH collapse, max 8");
     run_free(&r);
 
@@ -326,7 +329,7 @@ static void test_pov_in_build_optimize_main(void) {
               sizeof bad);
     const char *bad_build[] = {"build", bad, NULL};
     const char *bad_opt[] = {"optimize", bad, "--json", NULL};
-    const char *bad_main[] = {"main", "--scene", bad, NULL};
+    const char *bad_main[] = {"main", "--scene", bad, "--out", main_out, NULL};
     const char *bad_check[] = {"check", bad, NULL};
     run_result ref = run_bvhopt(bad_check);
     CHECK_EQ(ref.status, 1);
@@ -342,6 +345,7 @@ static void test_pov_in_build_optimize_main(void) {
     run_free(&ref);
     remove(bad);
     remove(upper);
+    remove_flat_dir(main_out);
 }
 
 int main(int argc, char **argv) {

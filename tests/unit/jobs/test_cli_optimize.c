@@ -538,36 +538,40 @@ static void test_optimize_input_errors(void) {
     expect_failure(bad_trace, I, strerror(ENOENT));
 }
 
+/* The main job's report: the optimizer's stop reason, and costs that agree with the
+ * printed summary and with `build --collapse` on the same mesh. */
 static void test_main_reports_optimizer(void) {
-    const char *args[] = {"main", NULL};
+    char out[700], report[800];
+    snprintf(out, sizeof out, "%s/main_report", tmp_dir);
+    snprintf(report, sizeof report, "%s/report.json", out);
+    const char *args[] = {"main", "--out", out, "--reference", "none", NULL};
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
     CHECK_STR_EQ(r.err, "");
-    CHECK_CONTAINS(r.out, "builder:    sweep");
-    CHECK_CONTAINS(r.out, "leaves: SAH collapse, max 8)");
-    const char *stopped = r.out ? strstr(r.out, "stopped:    ") : NULL;
-    CHECK(stopped != NULL);
-    if (stopped) {
-        char reason[32] = "";
-        CHECK_EQ(sscanf(stopped, "stopped: %31s after", reason), 1);
-        CHECK(valid_stop_reason(reason));
-    }
-    /* The optimizer's after cost is the final collapsed tree's, the report's SAH cost. */
-    const char *opt = r.out ? strstr(r.out, "optimized:  SAH cost ") : NULL;
-    const char *final = r.out ? strstr(r.out, "\nSAH cost:   ") : NULL;
-    CHECK(opt != NULL && final != NULL);
-    if (opt && final) {
-        double before = 0, after = 0, pct = 0, cost = 0;
-        CHECK_EQ(sscanf(opt, "optimized: SAH cost %lf -> %lf, %lf%% lower", &before, &after, &pct),
-                 3);
-        CHECK_EQ(sscanf(final, "\nSAH cost: %lf", &cost), 1);
-        CHECK_DBL_EQ(after, cost);
-        CHECK_DBL_LT(after, before);
-        CHECK_NEAR(pct, 100.0 * (before - after) / before, 1e-2);
-        /* before is the built tree, collapsed: what `build --collapse` reports. */
-        CHECK_NEAR(before, built_cost(true), 1e-6);
-    }
+    json_t *j = json_load_file(report, 0, NULL);
+    CHECK(j != NULL);
+    json_t *opt = json_object_get(j, "optimizer");
+    json_t *bvh = json_object_get(j, "bvh");
+    CHECK(json_is_object(opt) && json_is_object(bvh));
+    CHECK(valid_stop_reason(json_string_value(json_object_get(opt, "stop_reason"))));
+    CHECK_STR_EQ(json_string_value(json_object_get(bvh, "builder")), "sweep");
+    CHECK_STR_EQ(json_string_value(json_object_get(bvh, "leaf_policy")), "SAH collapse, max 8");
+    double before = json_number_value(json_object_get(json_object_get(bvh, "before"), "sah_cost"));
+    double after = json_number_value(json_object_get(json_object_get(bvh, "after"), "sah_cost"));
+    double pct = json_number_value(json_object_get(bvh, "reduction_pct"));
+    CHECK_DBL_LT(after, before);
+    CHECK_NEAR(pct, 100.0 * (before - after) / before, 1e-9);
+    /* before is the built tree, collapsed: what `build --collapse` reports. */
+    CHECK_NEAR(before, built_cost(true), 1e-6);
+    /* The optimizer's own after cost is the final collapsed tree's. */
+    CHECK_NEAR(json_number_value(json_object_get(opt, "sah_cost_after")), after, 1e-9);
+    CHECK(json_array_size(json_object_get(opt, "series")) >= 2);
+    char line[200];
+    snprintf(line, sizeof line, "SAH collapse, max 8): %.4f before, %.4f after", before, after);
+    CHECK_CONTAINS(r.out, line);
+    json_decref(j);
     run_free(&r);
+    remove_flat_dir(out);
 }
 
 int main(int argc, char **argv) {

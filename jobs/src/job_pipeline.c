@@ -1,0 +1,577 @@
+/* One job from scene to report: the phases of job_pipeline.h in order, each timed and
+ * marked run or skipped, limits and cancellation checked between phases and after every
+ * optimizer batch, every artifact written under a temporary name and published whole. */
+#include "job_pipeline_internal.h"
+
+#include "file_atomic.h"
+#include "jobs/img.h"
+#include "jobs/sha256.h"
+#include "pov_convert.h"
+#include "povray_ref.h"
+#include "render_run.h"
+#include "scene_load.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+/* Share of the job's progress at the start of each phase (a rough guide for ETAs:
+ * optimizing and the reference dominate most jobs). */
+static const double phase_progress[PHASE_COUNT] = {0.00, 0.05, 0.10, 0.50, 0.55,
+                                                   0.75, 0.80, 0.95, 0.98};
+
+static const char *const phase_names[PHASE_COUNT] = {
+    "parsing",  "building", "optimizing", "collapsing", "rendering",
+    "encoding", "reference", "comparing", "reporting"};
+
+/* Mesh import goes through assimp, whose error text is process-wide: one at a time. */
+static pthread_mutex_t import_lock = PTHREAD_MUTEX_INITIALIZER;
+
+const char *job__pipe_phase_name(pipe_phase_id id) {
+    return (unsigned)id < PHASE_COUNT ? phase_names[id] : "?";
+}
+
+void job_pipeline_result_init(job_pipeline_result *res) {
+    memset(res, 0, sizeof *res);
+}
+
+void job_pipeline_result_release(job_pipeline_result *res) {
+    if (res == NULL) {
+        return;
+    }
+    free(res->report_json);
+    memset(res, 0, sizeof *res);
+}
+
+const char *job_pipeline_version_bvhopt(void) {
+    return "bvhopt " BO_VERSION;
+}
+
+const char *job_pipeline_warm_up(void) {
+    return img_library_version();
+}
+
+static bool canceled(pipe_state *ps) {
+    if (!ps->canceled && ps->hooks != NULL && ps->hooks->cancel != NULL &&
+        ps->hooks->cancel(ps->hooks->user)) {
+        ps->canceled = true;
+    }
+    return ps->canceled;
+}
+
+static bool past_deadline(pipe_state *ps) {
+    if (!ps->timed_out && ps->deadline > 0 && job__build_now_seconds() > ps->deadline) {
+        ps->timed_out = true;
+    }
+    return ps->timed_out;
+}
+
+/* Between phases: cancellation first (the user's word wins), then the wall limit. */
+static bo_status check_continue(pipe_state *ps, bo_error *err) {
+    if (canceled(ps)) {
+        return bo_error_set(err, BO_ERR_CANCELLED, "canceled during %s", ps->phase_now);
+    }
+    if (past_deadline(ps)) {
+        return bo_error_set(err, BO_ERR_LIMIT, "wall-time limit of %g s passed during %s",
+                            ps->spec->wall_seconds, ps->phase_now);
+    }
+    return BO_OK;
+}
+
+static void phase_begin(pipe_state *ps, pipe_phase_id id) {
+    ps->phase_now = phase_names[id];
+    if (ps->hooks != NULL && ps->hooks->phase != NULL) {
+        ps->hooks->phase(ps->hooks->user, phase_names[id], phase_progress[id]);
+    }
+}
+
+static void phase_run(pipe_state *ps, pipe_phase_id id, double t0) {
+    ps->phases[id].state = PHASE_RUN;
+    ps->phases[id].seconds = job__build_now_seconds() - t0;
+}
+
+static void phase_skip(pipe_state *ps, pipe_phase_id id, const char *reason) {
+    ps->phases[id].state = PHASE_SKIPPED;
+    (void)snprintf(ps->phases[id].reason, sizeof ps->phases[id].reason, "%s", reason);
+}
+
+static void out_path(const pipe_state *ps, const char *name, char *buf, size_t size) {
+    (void)snprintf(buf, size, "%s/%s", ps->in->out_dir, name);
+}
+
+static bo_status hash_file(const char *path, char hex[65], int64_t *bytes, bo_error *err) {
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        return bo_error_set(err, BO_ERR_IO, "cannot read '%s': %s", path, strerror(errno));
+    }
+    job_sha256 h;
+    job_sha256_init(&h);
+    unsigned char buf[65536];
+    size_t n;
+    int64_t total = 0;
+    while ((n = fread(buf, 1, sizeof buf, f)) > 0) {
+        job_sha256_update(&h, buf, n);
+        total += (int64_t)n;
+    }
+    bool bad = ferror(f) != 0;
+    (void)fclose(f); /* read-only */
+    if (bad) {
+        return bo_error_set(err, BO_ERR_IO, "cannot read '%s'", path);
+    }
+    job_sha256_final_hex(&h, hex);
+    if (bytes != NULL) {
+        *bytes = total;
+    }
+    return BO_OK;
+}
+
+/* Lists a published artifact with its size and hash. */
+static bo_status add_artifact(pipe_state *ps, const char *name, bo_error *err) {
+    job_pipeline_result *res = ps->res;
+    if (res->n_artifacts >= JOB_PIPELINE_MAX_ARTIFACTS) {
+        return bo_error_set(err, BO_ERR_INTERNAL, "too many artifacts");
+    }
+    job_pipeline_artifact *a = &res->artifacts[res->n_artifacts];
+    (void)snprintf(a->name, sizeof a->name, "%s", name);
+    out_path(ps, name, a->path, sizeof a->path);
+    bo_status st = hash_file(a->path, a->sha256, &a->bytes, err);
+    if (st == BO_OK) {
+        res->n_artifacts++;
+    }
+    return st;
+}
+
+/* Image files are written by OpenImageIO, which picks the format from the extension:
+ * the temp name keeps it ("image.tmp.exr"), then the file is published as `name`. */
+typedef bo_status (*image_writer)(const char *path, const float *rgb, uint32_t w, uint32_t h,
+                                  bo_error *err);
+
+static bo_status write_image(pipe_state *ps, const char *stem, const char *ext, image_writer fn,
+                             const float *rgb, bo_error *err) {
+    char name[64], tmp[JOB_PIPELINE_PATH_SIZE + 16], path[JOB_PIPELINE_PATH_SIZE + 16];
+    (void)snprintf(name, sizeof name, "%s%s", stem, ext);
+    (void)snprintf(tmp, sizeof tmp, "%s/%s.tmp%s", ps->in->out_dir, stem, ext);
+    out_path(ps, name, path, sizeof path);
+    bo_status st = fn(tmp, rgb, ps->rc.width, ps->rc.height, err);
+    if (st == BO_OK) {
+        st = job__file_atomic_publish(tmp, path, err);
+    } else {
+        (void)remove(tmp);
+    }
+    return st == BO_OK ? add_artifact(ps, name, err) : st;
+}
+
+static bo_status write_json(pipe_state *ps, const char *name, json_t *j, bo_error *err) {
+    char *text = j != NULL ? json_dumps(j, JSON_INDENT(2) | JSON_PRESERVE_ORDER) : NULL;
+    if (text == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot build %s", name);
+    }
+    char path[JOB_PIPELINE_PATH_SIZE + 16];
+    out_path(ps, name, path, sizeof path);
+    job__file_atomic *f = NULL;
+    bo_status st = job__file_atomic_open(path, &f, err);
+    if (st == BO_OK) {
+        (void)fprintf(job__file_atomic_stream(f), "%s\n", text);
+        st = job__file_atomic_commit(f, err);
+    }
+    if (st == BO_OK && strcmp(name, "report.json") == 0) {
+        ps->res->report_json = text;
+        text = NULL;
+    }
+    free(text);
+    return st == BO_OK ? add_artifact(ps, name, err) : st;
+}
+
+/* A mesh file becomes a scene framed as `bvhopt convert` frames it, written next to the
+ * artifacts so that POV-Ray renders the very same scene. */
+static bo_status frame_mesh_scene(pipe_state *ps, bo_error *err) {
+    mesh *m = NULL;
+    (void)pthread_mutex_lock(&import_lock);
+    bo_status st = job__scene_load_mesh(ps->in->scene_path, NULL, &m, err);
+    (void)pthread_mutex_unlock(&import_lock);
+    if (st != BO_OK) {
+        return st;
+    }
+    out_path(ps, "scene.pov", ps->scene_path, sizeof ps->scene_path);
+    pov__convert_options o;
+    pov__convert_options_defaults(&o);
+    o.width = ps->spec->width;
+    o.height = ps->spec->height;
+    job__file_atomic *f = NULL;
+    st = job__file_atomic_open(ps->scene_path, &f, err);
+    if (st == BO_OK) {
+        st = pov__write_mesh_scene(job__file_atomic_stream(f), m, &o, NULL, err);
+        st = st == BO_OK ? job__file_atomic_commit(f, err) : (job__file_atomic_abort(f), st);
+    }
+    mesh_destroy(m);
+    return st;
+}
+
+static uint32_t count_shadow_lights(const scene *s) {
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < s->n_lights; ++i) {
+        n += s->lights[i].shadowless ? 0u : 1u;
+    }
+    return n;
+}
+
+static bo_status do_parse(pipe_state *ps, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_PARSING);
+    bo_status st = hash_file(ps->in->scene_path, ps->input_sha256, NULL, err);
+    if (st == BO_OK && !job__path_is_pov(ps->in->scene_path)) {
+        st = frame_mesh_scene(ps, err);
+        (void)snprintf(ps->phases[PHASE_PARSING].reason, sizeof ps->phases[0].reason,
+                       "mesh file framed as scene.pov");
+    } else {
+        (void)snprintf(ps->scene_path, sizeof ps->scene_path, "%s", ps->in->scene_path);
+    }
+    size_t n_lib = ps->in->n_include_dirs < JOB_MAX_LIBRARY_PATHS ? ps->in->n_include_dirs
+                                                                   : JOB_MAX_LIBRARY_PATHS;
+    for (size_t i = 0; i < n_lib; ++i) {
+        ps->bspec.lib.dirs[i] = ps->in->include_dirs[i];
+    }
+    ps->bspec.lib.n = n_lib;
+    ps->bspec.path = ps->scene_path;
+    if (st == BO_OK) {
+        st = job__scene_load(ps->scene_path, &ps->bspec.lib, &ps->s, NULL, err);
+    }
+    if (st == BO_OK) {
+        double t1 = job__build_now_seconds();
+        st = scene_flatten(ps->s, &ps->build.mesh, NULL, err);
+        ps->build.import_seconds = job__build_now_seconds() - t1;
+    }
+    if (st != BO_OK) {
+        return st;
+    }
+    ps->build.n_degenerate = mesh_count_degenerate(ps->build.mesh);
+    ps->n_shadow_lights = count_shadow_lights(ps->s);
+    uint32_t n = mesh_n_triangles(ps->build.mesh);
+    ps->res->triangles = n;
+    phase_run(ps, PHASE_PARSING, t0);
+    if (ps->in->limits.max_triangles > 0 && n > ps->in->limits.max_triangles) {
+        return bo_error_set(err, BO_ERR_LIMIT, "the scene has %u triangles; this service "
+                            "takes at most %u", n, ps->in->limits.max_triangles);
+    }
+    if (n == 0) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "%s: the scene has no triangles",
+                            ps->scene_path);
+    }
+    return BO_OK;
+}
+
+/* The cost of the tree as it would be reported: collapsed when the spec collapses. */
+static bo_status leaf_policy_cost(const pipe_state *ps, double *cost, bo_error *err) {
+    if (!ps->spec->collapse) {
+        *cost = bvh_cost_sah(ps->build.tree, &ps->spec->cost);
+        return BO_OK;
+    }
+    bvh_collapse_config c;
+    bvh_collapse_config_defaults(&c);
+    c.max_leaf_size = ps->spec->max_leaf;
+    c.cost = ps->spec->cost;
+    return bvh_collapse_cost(ps->build.tree, &c, cost, err);
+}
+
+static bo_status do_build(pipe_state *ps, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_BUILDING);
+    bo_status st = job__build_tree(&ps->bspec, &ps->build, err);
+    if (st == BO_OK) {
+        bvh_stats_compute(ps->build.tree, &ps->stats_before);
+        ps->cost_before_one_per_leaf = bvh_cost_sah(ps->build.tree, &ps->spec->cost);
+        st = leaf_policy_cost(ps, &ps->cost_before_leaf_policy, err);
+    }
+    if (st == BO_OK) {
+        phase_run(ps, PHASE_BUILDING, t0);
+    }
+    return st;
+}
+
+static bool on_batch(void *user, uint32_t batch, double seconds, double cost) {
+    pipe_state *ps = user;
+    if (batch == 0 || cost < ps->best_sample) {
+        ps->best_sample = cost;
+    }
+    if (ps->hooks != NULL && ps->hooks->sample != NULL) {
+        ps->hooks->sample(ps->hooks->user, seconds, batch, cost, ps->best_sample);
+    }
+    return !canceled(ps) && !past_deadline(ps);
+}
+
+static bo_status do_optimize(pipe_state *ps, bo_error *err) {
+    const job_spec *sp = ps->spec;
+    char why[200];
+    if (!sp->optimize) {
+        phase_skip(ps, PHASE_OPTIMIZING, "optimize is off in the job spec");
+        return BO_OK;
+    }
+    if (sp->target_cost > 0 && ps->cost_before_leaf_policy <= sp->target_cost) {
+        (void)snprintf(why, sizeof why, "the built tree's SAH cost %.6g already meets the "
+                       "target cost %.6g", ps->cost_before_leaf_policy, sp->target_cost);
+        phase_skip(ps, PHASE_OPTIMIZING, why);
+        return BO_OK;
+    }
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_OPTIMIZING);
+    bvh_optimize_config *cfg = &ps->opt.cfg;
+    cfg->select = sp->select;
+    cfg->batch_fraction = sp->batch_fraction;
+    cfg->converge_batches = sp->converge;
+    cfg->seed = sp->seed;
+    cfg->target_cost = sp->target_cost;
+    cfg->max_batches = sp->max_batches;
+    cfg->time_limit = sp->time_limit;
+    if (ps->deadline > 0) {
+        double left = ps->deadline - t0;
+        left = left > 0.001 ? left : 0.001;
+        cfg->time_limit = cfg->time_limit > 0 && cfg->time_limit < left ? cfg->time_limit : left;
+    }
+    cfg->progress = on_batch;
+    cfg->progress_user = ps;
+    bo_status st = job__optimize_tree(&ps->bspec, &ps->build, &ps->opt, err);
+    if (st == BO_OK) {
+        phase_run(ps, PHASE_OPTIMIZING, t0);
+        (void)snprintf(ps->phases[PHASE_OPTIMIZING].reason, sizeof why, "stopped by %s",
+                       bvh_stop_reason_name(ps->opt.result.stop_reason));
+    }
+    return st;
+}
+
+static bo_status do_collapse(pipe_state *ps, bo_error *err) {
+    if (!ps->spec->collapse) {
+        phase_skip(ps, PHASE_COLLAPSING, "collapse is off in the job spec");
+        job__build_measure(&ps->bspec, &ps->build);
+        return BO_OK;
+    }
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_COLLAPSING);
+    bo_status st = job__build_collapse(&ps->bspec, &ps->build, err);
+    if (st == BO_OK) {
+        job__build_measure(&ps->bspec, &ps->build);
+        phase_run(ps, PHASE_COLLAPSING, t0);
+    }
+    return st;
+}
+
+static bo_status do_render(pipe_state *ps, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_RENDERING);
+    bo_status st = job__render_tree(ps->s, ps->build.mesh, ps->build.tree, &ps->rc, &ps->img,
+                                    &ps->rstats, err);
+    if (st == BO_OK) {
+        phase_run(ps, PHASE_RENDERING, t0);
+        ps->res->render_seconds = ps->rstats.trace_seconds;
+        if (ps->n_shadow_lights == 0) {
+            (void)snprintf(ps->phases[PHASE_RENDERING].reason, sizeof ps->phases[0].reason,
+                           "primary rays only: no light casts shadows");
+        }
+    }
+    return st;
+}
+
+static bo_status do_encode(pipe_state *ps, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_ENCODING);
+    bo_status st = write_image(ps, "image", ".exr", img_write_exr, ps->img, err);
+    if (st == BO_OK) {
+        st = write_image(ps, "preview", ".png", img_write_png, ps->img, err);
+    }
+    if (st == BO_OK) {
+        phase_run(ps, PHASE_ENCODING, t0);
+    }
+    return st;
+}
+
+static bo_status do_reference(pipe_state *ps, bo_error *err) {
+    if (!ps->spec->reference_povray) {
+        phase_skip(ps, PHASE_REFERENCE, "no reference asked for (reference: none)");
+        phase_skip(ps, PHASE_COMPARING, "no reference to compare with");
+        return BO_OK;
+    }
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_REFERENCE);
+    char tmp[JOB_PIPELINE_PATH_SIZE + 16], path[JOB_PIPELINE_PATH_SIZE + 16];
+    (void)snprintf(tmp, sizeof tmp, "%s/reference.tmp.exr", ps->in->out_dir);
+    out_path(ps, "reference.exr", path, sizeof path);
+    job__povray_options po;
+    job__povray_options_defaults(&po);
+    if (ps->in->povray != NULL) {
+        po.program = ps->in->povray;
+    }
+    if (ps->deadline > 0) {
+        double left = ps->deadline - t0;
+        po.timeout_seconds = left > 1.0 ? left : 1.0;
+    }
+    bo_status st = job__povray_render(ps->scene_path, tmp, ps->rc.width, ps->rc.height, &po, err);
+    if (st == BO_OK) {
+        st = job__file_atomic_publish(tmp, path, err);
+    } else {
+        (void)remove(tmp);
+    }
+    st = st == BO_OK ? add_artifact(ps, "reference.exr", err) : st;
+    if (st != BO_OK) {
+        return st;
+    }
+    phase_run(ps, PHASE_REFERENCE, t0);
+    return BO_OK;
+}
+
+static bo_status do_compare(pipe_state *ps, bo_error *err) {
+    if (!ps->spec->reference_povray) {
+        return BO_OK; /* marked skipped with the reference */
+    }
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_COMPARING);
+    char ref[JOB_PIPELINE_PATH_SIZE + 16], tmp[JOB_PIPELINE_PATH_SIZE + 16],
+        path[JOB_PIPELINE_PATH_SIZE + 16];
+    out_path(ps, "reference.exr", ref, sizeof ref);
+    (void)snprintf(tmp, sizeof tmp, "%s/diff.tmp.exr", ps->in->out_dir);
+    out_path(ps, "diff.exr", path, sizeof path);
+    bo_status st =
+        job__compare_reference_file(ps->img, ps->rc.width, ps->rc.height, ref, tmp, &ps->cmp, err);
+    if (st == BO_OK) {
+        st = job__file_atomic_publish(tmp, path, err);
+    } else {
+        (void)remove(tmp);
+    }
+    st = st == BO_OK ? add_artifact(ps, "diff.exr", err) : st;
+    if (st == BO_OK) {
+        ps->res->compared = true;
+        ps->res->pass = ps->cmp.pass;
+        ps->res->mean_error = ps->cmp.mean_error;
+        phase_run(ps, PHASE_COMPARING, t0);
+    }
+    return st;
+}
+
+static bo_status do_report(pipe_state *ps, bo_error *err) {
+    double t0 = job__build_now_seconds();
+    phase_begin(ps, PHASE_REPORTING);
+    /* The reporting phase's own time cannot be in the report it writes: it is marked
+     * run with the time taken until the report is built. */
+    phase_run(ps, PHASE_REPORTING, t0);
+    ps->res->total_seconds = job__build_now_seconds() - ps->t_start;
+    json_t *conv = job__pipe_convergence(ps, 2000);
+    bo_status st = write_json(ps, "convergence.json", conv, err);
+    json_decref(conv);
+    if (st == BO_OK) {
+        json_t *rep = job__pipe_report(ps);
+        st = write_json(ps, "report.json", rep, err);
+        json_decref(rep);
+    }
+    return st;
+}
+
+typedef bo_status (*phase_fn)(pipe_state *ps, bo_error *err);
+
+static const phase_fn phases[] = {do_parse,  do_build,     do_optimize, do_collapse, do_render,
+                                  do_encode, do_reference, do_compare,  do_report};
+
+static const char *fail_reason(const pipe_state *ps, bo_status st) {
+    if (ps->canceled || st == BO_ERR_CANCELLED) {
+        return "canceled";
+    }
+    if (ps->timed_out) {
+        return "timeout";
+    }
+    switch (st) {
+    case BO_ERR_PARSE:
+        return "parse_error";
+    case BO_ERR_LIMIT:
+        return "limit";
+    case BO_ERR_INVALID_ARG:
+        return "invalid_scene";
+    case BO_ERR_EXTERNAL:
+        return "reference_failed";
+    case BO_ERR_IO:
+        return "io_error";
+    case BO_ERR_NOMEM:
+        return "out_of_memory";
+    default:
+        return "internal";
+    }
+}
+
+static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pipeline_hooks *hooks,
+                      job_pipeline_result *res) {
+    memset(ps, 0, sizeof *ps);
+    ps->in = in;
+    ps->spec = in->spec;
+    ps->hooks = hooks;
+    ps->res = res;
+    ps->t_start = job__build_now_seconds();
+    ps->deadline = in->spec->wall_seconds > 0 ? ps->t_start + in->spec->wall_seconds : 0.0;
+    ps->phase_now = phase_names[0];
+    job__build_spec_defaults(&ps->bspec);
+    ps->bspec.build.builder = in->spec->builder;
+    ps->bspec.build.n_bins = in->spec->bins;
+    ps->bspec.cost = in->spec->cost;
+    ps->bspec.collapse = in->spec->collapse;
+    ps->bspec.max_leaf_size = in->spec->collapse ? in->spec->max_leaf : 1;
+    job__build_result_init(&ps->build);
+    job__optimize_run_init(&ps->opt);
+    render_config_defaults(&ps->rc);
+    ps->rc.width = in->spec->width;
+    ps->rc.height = in->spec->height;
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    uint32_t all = ncpu > 0 ? (uint32_t)(ncpu < 1024 ? ncpu : 1024) : 1;
+    ps->rc.n_threads = in->spec->threads > 0 ? in->spec->threads : all;
+}
+
+static void pipe_release(pipe_state *ps) {
+    free(ps->img);
+    job__optimize_run_release(&ps->opt);
+    job__build_result_release(&ps->build);
+    scene_destroy(ps->s);
+}
+
+bo_status job_pipeline_run(const job_pipeline_input *in, const job_pipeline_hooks *hooks,
+                           job_pipeline_result *res, bo_error *err) {
+    job_pipeline_result_init(res);
+    if (in == NULL || in->spec == NULL || in->scene_path == NULL || in->out_dir == NULL) {
+        res->fail_reason = "internal";
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "job_pipeline_run: missing input");
+    }
+    uint64_t pixels = (uint64_t)in->spec->width * in->spec->height;
+    if (in->limits.max_pixels > 0 && pixels > in->limits.max_pixels) {
+        res->fail_reason = "limit";
+        return bo_error_set(err, BO_ERR_LIMIT,
+                            "the image of %u x %u has %llu pixels; this service renders at "
+                            "most %llu",
+                            in->spec->width, in->spec->height, (unsigned long long)pixels,
+                            (unsigned long long)in->limits.max_pixels);
+    }
+    pipe_state *ps = malloc(sizeof *ps);
+    if (ps == NULL) {
+        res->fail_reason = "out_of_memory";
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the job");
+    }
+    pipe_init(ps, in, hooks, res);
+    bo_status st = BO_OK;
+    for (size_t i = 0; i < sizeof phases / sizeof phases[0] && st == BO_OK; ++i) {
+        st = check_continue(ps, err);
+        if (st == BO_OK) {
+            st = phases[i](ps, err);
+        }
+        /* A wall-time stop inside the optimizer ends its run early; it fails the job
+         * here rather than passing for a finished optimization. */
+        if (st == BO_OK && (ps->canceled || ps->timed_out)) {
+            st = check_continue(ps, err);
+        }
+    }
+    if (st != BO_OK) {
+        res->fail_reason = fail_reason(ps, st);
+    } else {
+        res->sah_cost_before = ps->cost_before_leaf_policy;
+        res->sah_cost_after = ps->build.sah_cost;
+    }
+    pipe_release(ps);
+    free(ps);
+    return st;
+}

@@ -1,0 +1,250 @@
+/* The job report (report.json) and the convergence series (convergence.json). Files are
+ * named, never given by server path: the report is served to users as it is. */
+#include "job_pipeline_internal.h"
+
+#include "jobs/img.h"
+#include "povray_ref.h"
+#include "render_run.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+static bool put(json_t *obj, const char *key, json_t *value) {
+    return json_object_set_new(obj, key, value) == 0;
+}
+
+/* A number, or null for NaN and infinities (JSON has neither). */
+static json_t *num(double v) {
+    return isfinite(v) ? json_real(v) : json_null();
+}
+
+static json_t *phases_json(const pipe_state *ps) {
+    json_t *a = json_array();
+    for (int i = 0; a != NULL && i < PHASE_COUNT; ++i) {
+        const pipe_phase *p = &ps->phases[i];
+        json_t *o = json_object();
+        bool ok = o != NULL && put(o, "name", json_string(job__pipe_phase_name((pipe_phase_id)i)));
+        const char *state = p->state == PHASE_RUN       ? "run"
+                            : p->state == PHASE_SKIPPED ? "skipped"
+                                                        : "not_reached";
+        ok = ok && put(o, "status", json_string(state));
+        if (p->state == PHASE_RUN) {
+            ok = ok && put(o, "seconds", json_real(p->seconds));
+        }
+        if (p->reason[0] != '\0') {
+            ok = ok && put(o, "reason", json_string(p->reason));
+        }
+        if (!ok || json_array_append_new(a, o) != 0) {
+            json_decref(a);
+            return NULL;
+        }
+    }
+    return a;
+}
+
+static json_t *tree_json(const bvh_stats *t, double cost, double cost_one_per_leaf) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "sah_cost", num(cost));
+    ok = ok && put(j, "sah_cost_one_per_leaf", num(cost_one_per_leaf));
+    ok = ok && put(j, "nodes", json_integer(t->n_nodes));
+    ok = ok && put(j, "leaves", json_integer(t->n_leaves));
+    ok = ok && put(j, "depth", json_integer(t->depth));
+    ok = ok && put(j, "max_leaf_size", json_integer(t->max_leaf_size));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *bvh_json(const pipe_state *ps) {
+    char policy[64];
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "builder", json_string(bvh_builder_name(ps->spec->builder)));
+    ok = ok && put(j, "ct", json_real(ps->spec->cost.ct));
+    ok = ok && put(j, "ci", json_real(ps->spec->cost.ci));
+    ok = ok && put(j, "leaf_policy",
+                   json_string(job__build_leaf_policy_text(&ps->bspec, policy, sizeof policy)));
+    ok = ok && put(j, "build_seconds", json_real(ps->build.build_seconds));
+    ok = ok && put(j, "before", tree_json(&ps->stats_before, ps->cost_before_leaf_policy,
+                                          ps->cost_before_one_per_leaf));
+    double after_one = ps->opt.trace != NULL ? ps->opt.result.cost_after
+                                             : ps->cost_before_one_per_leaf;
+    ok = ok && put(j, "after", tree_json(&ps->build.stats, ps->build.sah_cost, after_one));
+    double b = ps->cost_before_leaf_policy, a = ps->build.sah_cost;
+    ok = ok && put(j, "reduction_pct", json_real(b > 0 ? 100.0 * (b - a) / b : 0.0));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+/* [[seconds, batch, cost, best_cost, collapsed_cost|null], ...] */
+static json_t *series_json(const pipe_state *ps, uint32_t max_points) {
+    json_t *a = json_array();
+    if (a == NULL || ps->opt.trace == NULL) {
+        return a;
+    }
+    bvh_trace_point *pts = malloc((size_t)max_points * sizeof *pts);
+    if (pts == NULL) {
+        json_decref(a);
+        return NULL;
+    }
+    uint32_t n = bvh_trace_decimate(ps->opt.trace, max_points, pts);
+    bool ok = true;
+    for (uint32_t i = 0; ok && i < n; ++i) {
+        const bvh_trace_point *p = &pts[i];
+        json_t *row = json_pack("[f,I,f,f,o]", p->seconds, (json_int_t)p->batch, p->cost,
+                                p->best_cost, ps->spec->collapse ? num(p->collapsed_cost)
+                                                                 : json_null());
+        ok = row != NULL && json_array_append_new(a, row) == 0;
+    }
+    free(pts);
+    if (!ok) {
+        json_decref(a);
+        return NULL;
+    }
+    return a;
+}
+
+static json_t *optimizer_json(const pipe_state *ps) {
+    if (ps->phases[PHASE_OPTIMIZING].state != PHASE_RUN) {
+        return json_null();
+    }
+    const bvh_optimize_result *r = &ps->opt.result;
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "select", json_string(bvh_select_measure_name(ps->spec->select)));
+    ok = ok && put(j, "stop_reason", json_string(bvh_stop_reason_name(r->stop_reason)));
+    ok = ok && put(j, "batches", json_integer(r->batches));
+    ok = ok && put(j, "seconds", json_real(r->seconds));
+    ok = ok && put(j, "wall_seconds", json_real(ps->opt.wall_seconds));
+    ok = ok && put(j, "moves_tried", json_integer((json_int_t)r->moves_tried));
+    ok = ok && put(j, "moves_kept", json_integer((json_int_t)r->moves_kept));
+    ok = ok && put(j, "sah_cost_before", num(ps->opt.sah_cost_before));
+    ok = ok && put(j, "sah_cost_after", num(ps->opt.sah_cost_after));
+    ok = ok && put(j, "series_columns", json_pack("[s,s,s,s,s]", "seconds", "batch", "cost",
+                                                  "best_cost", "collapsed_cost"));
+    ok = ok && put(j, "series", series_json(ps, 300));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *render_json(const pipe_state *ps) {
+    json_t *j = job__render_stats_json(&ps->rstats);
+    bool ok = j != NULL;
+    ok = ok && put(j, "width", json_integer(ps->rc.width));
+    ok = ok && put(j, "height", json_integer(ps->rc.height));
+    ok = ok && put(j, "threads", json_integer(ps->rc.n_threads));
+    ok = ok && put(j, "shadow_lights", json_integer(ps->n_shadow_lights));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+/* POV-Ray's version, asked once per process and only when a reference was rendered. */
+static pthread_once_t povray_once = PTHREAD_ONCE_INIT;
+static char povray_version[256];
+
+static void ask_povray_version(void) {
+    if (job__povray_version(NULL, povray_version, sizeof povray_version, NULL) != BO_OK) {
+        (void)snprintf(povray_version, sizeof povray_version, "POV-Ray (version unknown)");
+    }
+}
+
+static json_t *versions_json(const pipe_state *ps) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "bvhopt", json_string(job_pipeline_version_bvhopt()));
+    ok = ok && put(j, "openimageio", json_string(img_library_version()));
+    json_t *pov = json_null();
+    if (ps->phases[PHASE_REFERENCE].state == PHASE_RUN) {
+        /* A different program than PATH's "povray" is reported by its path only. */
+        if (ps->in->povray == NULL) {
+            (void)pthread_once(&povray_once, ask_povray_version);
+            pov = json_string(povray_version);
+        } else {
+            pov = json_string(ps->in->povray);
+        }
+    }
+    ok = ok && put(j, "povray", pov);
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static json_t *scene_json(const pipe_state *ps) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "name", json_string(ps->spec->scene));
+    ok = ok && put(j, "sha256", json_string(ps->input_sha256));
+    ok = ok && put(j, "triangles", json_integer(mesh_n_triangles(ps->build.mesh)));
+    ok = ok && put(j, "degenerate_triangles", json_integer(ps->build.n_degenerate));
+    ok = ok && put(j, "lights", json_integer(ps->s != NULL ? ps->s->n_lights : 0));
+    ok = ok && put(j, "shadow_lights", json_integer(ps->n_shadow_lights));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+json_t *job__pipe_report(const pipe_state *ps) {
+    char *spec_text = job_spec_to_json(ps->spec);
+    json_t *spec = spec_text != NULL ? json_loads(spec_text, 0, NULL) : NULL;
+    free(spec_text);
+    json_t *j = json_object();
+    bool ok = j != NULL && spec != NULL;
+    ok = ok && put(j, "report_version", json_integer(1));
+    ok = ok && put(j, "scene", scene_json(ps));
+    ok = ok && put(j, "spec", spec);
+    spec = NULL;
+    ok = ok && put(j, "phases", phases_json(ps));
+    ok = ok && put(j, "bvh", bvh_json(ps));
+    ok = ok && put(j, "optimizer", optimizer_json(ps));
+    ok = ok && put(j, "render", render_json(ps));
+    bool cmp = ps->phases[PHASE_COMPARING].state == PHASE_RUN;
+    ok = ok && put(j, "comparison", cmp ? job__compare_json(&ps->cmp, "reference.exr",
+                                                            "diff.exr")
+                                        : json_null());
+    ok = ok && put(j, "verdict", json_string(cmp ? (ps->cmp.pass ? "PASS" : "FAIL")
+                                                 : "not_compared"));
+    ok = ok && put(j, "versions", versions_json(ps));
+    ok = ok && put(j, "total_seconds", json_real(ps->res->total_seconds));
+    json_decref(spec);
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+json_t *job__pipe_convergence(const pipe_state *ps, uint32_t max_points) {
+    char policy[64];
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "ct", json_real(ps->spec->cost.ct));
+    ok = ok && put(j, "ci", json_real(ps->spec->cost.ci));
+    ok = ok && put(j, "leaf_policy",
+                   json_string(job__build_leaf_policy_text(&ps->bspec, policy, sizeof policy)));
+    ok = ok && put(j, "columns", json_pack("[s,s,s,s,s]", "seconds", "batch", "cost",
+                                           "best_cost", "collapsed_cost"));
+    ok = ok && put(j, "points", series_json(ps, max_points));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}

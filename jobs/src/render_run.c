@@ -1,0 +1,121 @@
+/* Rendering one tree, comparing with a reference file, and their report JSON. */
+#include "render_run.h"
+
+#include "jobs/img.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+bo_status job__render_tree(const scene *s, const mesh *world, const bvh_tree *tree,
+                           const render_config *rc, float **img, render_stats *stats,
+                           bo_error *err) {
+    size_t n = (size_t)rc->width * rc->height * 3;
+    *img = malloc(n * sizeof **img);
+    if (*img == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for a %u x %u image", rc->width,
+                            rc->height);
+    }
+    render_scene *rs = NULL;
+    bo_status st = render_scene_create(s, world, tree, rc, &rs, stats, err);
+    if (st == BO_OK) {
+        st = render_image(rs, rc, *img, stats, err);
+    }
+    render_scene_destroy(rs);
+    return st;
+}
+
+bo_status job__compare_reference_file(const float *img, uint32_t width, uint32_t height,
+                                      const char *ref_path, const char *diff_path,
+                                      job__compare_result *out, bo_error *err) {
+    float *px = NULL;
+    uint32_t w = 0, h = 0, ch = 0;
+    bo_status st = img_read(ref_path, &px, &w, &h, &ch, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    if (w != width || h != height || ch < 3) {
+        img_free(px);
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "reference %s is %u x %u with %u channels; need %u x %u RGB",
+                            ref_path, w, h, ch, width, height);
+    }
+    float *diff = malloc((size_t)w * h * 3 * sizeof *diff);
+    if (diff == NULL) {
+        img_free(px);
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the difference image");
+    }
+    job__compare_images(img, 3, px, ch, w, h, diff, out);
+    img_free(px);
+    st = img_write_exr(diff_path, diff, w, h, err);
+    free(diff);
+    return st;
+}
+
+uint64_t job__render_total_rays(const render_stats *s) {
+    return s->primary_rays + s->shadow_rays + s->cache_tests;
+}
+
+static double per_ray(uint64_t n, uint64_t rays) {
+    return rays > 0 ? (double)n / (double)rays : 0.0;
+}
+
+static bool put(json_t *obj, const char *key, json_t *value) {
+    return json_object_set_new(obj, key, value) == 0;
+}
+
+json_t *job__render_stats_json(const render_stats *s) {
+    json_t *j = json_object();
+    uint64_t all = job__render_total_rays(s);
+    bool ok = j != NULL;
+    ok = ok && put(j, "primary_rays", json_integer((json_int_t)s->primary_rays));
+    ok = ok && put(j, "primary_hits", json_integer((json_int_t)s->primary_hits));
+    ok = ok && put(j, "shadow_rays", json_integer((json_int_t)s->shadow_rays));
+    ok = ok && put(j, "shadow_blocked", json_integer((json_int_t)s->shadow_blocked));
+    ok = ok && put(j, "cache_tests", json_integer((json_int_t)s->cache_tests));
+    ok = ok && put(j, "cache_hits", json_integer((json_int_t)s->cache_hits));
+    ok = ok && put(j, "total_rays", json_integer((json_int_t)all));
+    ok = ok && put(j, "primary_node_visits_per_ray",
+                   json_real(per_ray(s->primary.node_visits, s->primary_rays)));
+    ok = ok && put(j, "primary_tri_tests_per_ray",
+                   json_real(per_ray(s->primary.tri_tests, s->primary_rays)));
+    uint64_t ns = s->shadow_rays + s->cache_tests;
+    ok = ok && put(j, "shadow_node_visits_per_ray", json_real(per_ray(s->shadow.node_visits, ns)));
+    ok = ok && put(j, "shadow_tri_tests_per_ray", json_real(per_ray(s->shadow.tri_tests, ns)));
+    ok = ok && put(j, "prepare_seconds", json_real(s->prepare_seconds));
+    ok = ok && put(j, "render_seconds", json_real(s->trace_seconds));
+    ok = ok && put(j, "mrays_per_second",
+                   json_real(s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+json_t *job__compare_json(const job__compare_result *c, const char *reference, const char *diff) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    if (reference != NULL) {
+        ok = ok && put(j, "reference", json_string(reference));
+    }
+    if (diff != NULL) {
+        ok = ok && put(j, "diff", json_string(diff));
+    }
+    ok = ok && put(j, "nfail", json_integer((json_int_t)c->nfail));
+    ok = ok && put(j, "nwarn", json_integer((json_int_t)c->nwarn));
+    ok = ok && put(j, "allowed_fail", json_integer((json_int_t)c->allowed_fail));
+    ok = ok && put(j, "allowed_warn", json_integer((json_int_t)c->allowed_warn));
+    ok = ok && put(j, "mean_error", json_real(c->mean_error));
+    ok = ok && put(j, "rms_error", json_real(c->rms_error));
+    ok = ok && put(j, "psnr", isinf(c->psnr) ? json_null() : json_real(c->psnr));
+    ok = ok && put(j, "max_error", json_real(c->max_error));
+    ok = ok && put(j, "max_x", json_integer(c->max_x));
+    ok = ok && put(j, "max_y", json_integer(c->max_y));
+    ok = ok && put(j, "max_c", json_integer(c->max_c));
+    ok = ok && put(j, "verdict", json_string(c->pass ? "PASS" : "FAIL"));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
