@@ -223,13 +223,13 @@ static bo_status copy_data(extract *x, const char *quoted, bo_error *err) {
         if (n == 0) {
             return BO_OK;
         }
-        x->copied += (uint64_t)n;
-        if (x->copied > x->lim->max_unpacked_bytes) {
+        if ((uint64_t)n > x->lim->max_unpacked_bytes - x->copied) { /* copied <= max */
             return bo_error_set(err, BO_ERR_LIMIT,
                                 "tar entry %" PRIu32 " '%s': the unpacked files exceed the limit "
                                 "of %" PRIu64 " bytes",
                                 x->n_entries, quoted, x->lim->max_unpacked_bytes);
         }
+        x->copied += (uint64_t)n;
         if (archive_write_data(x->out, x->copy, (size_t)n) < 0) {
             return write_fail(x, quoted, err);
         }
@@ -285,13 +285,14 @@ static bo_status extract_entry(extract *x, struct archive_entry *e, bo_error *er
     }
     bool is_dir = archive_entry_filetype(e) == AE_IFDIR;
     int64_t size = archive_entry_size_is_set(e) ? archive_entry_size(e) : 0;
-    x->declared += size > 0 ? (uint64_t)size : 0;
-    if (x->declared > x->lim->max_unpacked_bytes) {
+    uint64_t usize = size > 0 ? (uint64_t)size : 0;
+    if (usize > x->lim->max_unpacked_bytes - x->declared) { /* declared <= max: no wrap */
         return bo_error_set(err, BO_ERR_LIMIT,
                             "tar entry %" PRIu32 " '%s': the unpacked files would exceed the "
                             "limit of %" PRIu64 " bytes",
                             x->n_entries, quoted, x->lim->max_unpacked_bytes);
     }
+    x->declared += usize;
     char *norm = normalize(name);
     char *full = norm && norm[0] ? scene_store__join(x->dest, norm) : NULL;
     bo_status st = BO_OK;
