@@ -10,7 +10,9 @@ seconds, both starts) under bench/results/plots/.
 Costs: SAH with C_T = 3, C_I = 2, normalised by the root's area, after the SAH leaf
 collapse (at most 8 triangles per leaf), before and after. The optimizer runs with
 its defaults (batch 1%, combined measure, random selection after 5 batches without
-a new best, converged after 20) and a time limit (--time-limit, default 60 s).
+a new best, converged after 20; with --collapse every move is judged by the collapsed
+cost, see bench/results/optimizer_settings.md) and a time limit (--time-limit,
+default 60 s).
 
 Usage: python3 bench/optimizer.py [--time-limit S] [--only NAME[,NAME...]]"""
 import argparse
@@ -45,8 +47,8 @@ def render_improvements():
 
 
 def read_trace(path):
-    """The trace rows where the collapsed cost was sampled (the optimizer takes it every
-    batch at first, then every 5th)."""
+    """The trace rows where the collapsed cost was sampled (every batch when moves are
+    judged by it, the default; otherwise every batch at first, then every 5th)."""
     with open(path) as f:
         rows = [{k: (float(v) if v != "" else None) for k, v in row.items()}
                 for row in csv.DictReader(f)]
@@ -194,7 +196,8 @@ def write_md(rows, args, machine_text):
                 "--builder START --collapse --max-leaf 8 --time-limit "
                 f"{args.time_limit:g} --trace T.csv --json` with the optimizer's defaults "
                 "(batch 1% of the inner nodes, combined measure, random selection after 5 "
-                "batches without a new best, converged after 20). Costs: SAH with C_T = 3, "
+                "batches without a new best, converged after 20; moves judged by the collapsed "
+                "cost). Costs: SAH with C_T = 3, "
                 "C_I = 2, normalised by the root's area, after the SAH leaf collapse (at most "
                 "8 triangles per leaf), before and after optimizing. 90% / 99% at: seconds "
                 "until the collapsed cost covered that share of the run's whole drop "

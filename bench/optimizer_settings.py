@@ -6,7 +6,11 @@ bench/results/optimizer_settings.md:
 - the convergence window (--converge 10, 20, 50), with the switch to random
   selection after 5 batches without a new best (the default);
 - no switch (--random-after 0): selection by the combined measure only;
-- random selection from the first batch (--select random --random-after 0).
+- random selection from the first batch (--select random --random-after 0);
+- the batch size (--batch 0.005 and 0.02 against the default 0.01).
+
+The file's first section is rewritten; dated sections appended after it (by hand or by
+bench/optimizer_compare.py, which compares two binaries) are kept.
 
 Costs: SAH with C_T = 3, C_I = 2 after the SAH leaf collapse (max 8 per leaf);
 every run stops by convergence, so costs do not depend on the machine's speed
@@ -28,7 +32,19 @@ SETTINGS = [
     ("random from the start, converge 20", ["--select", "random", "--random-after", "0"]),
     ("random from the start, converge 50", ["--select", "random", "--random-after", "0",
                                             "--converge", "50"]),
+    ("batch 0.5%", ["--batch", "0.005"]),
+    ("batch 2%", ["--batch", "0.02"]),
 ]
+
+
+def appended_sections(path):
+    """The dated sections after the generated table ("## ..." headings), to keep."""
+    if not os.path.isfile(path):
+        return ""
+    with open(path) as f:
+        text = f.read()
+    at = text.find("\n## ")
+    return text[at:] if at >= 0 else ""
 
 
 def main():
@@ -61,7 +77,9 @@ def main():
                          r["optimize_seconds"], t90, t99))
             print(f"{name:14s} {label:50s} {c0:8.2f} -> {c1:8.3f} in {r['optimize_seconds']:.2f} s "
                   f"({r['batches']} batches)", flush=True)
-    with open(os.path.join(RESULTS, "optimizer_settings.md"), "w") as f:
+    out_path = os.path.join(RESULTS, "optimizer_settings.md")
+    kept = appended_sections(out_path)
+    with open(out_path, "w") as f:
         f.write("# Optimizer settings compared\n\n")
         f.write(f"Machine: {machine()}.\n\n")
         f.write("Command: `python3 bench/optimizer_settings.py` (Release build, one thread). "
@@ -77,6 +95,7 @@ def main():
             fmt = lambda v: "" if v is None else f"{v:.3f}"
             f.write(f"| {name} | {label} | {c0:.2f} | {c1:.3f} | {red:.2f} | {nb} | {sec:.2f} | "
                     f"{fmt(t90)} | {fmt(t99)} |\n")
+        f.write(kept)
     print(f"wrote {os.path.join(RESULTS, 'optimizer_settings.md')}")
     return 0
 

@@ -26,6 +26,7 @@ void bvh_optimize_config_defaults(bvh_optimize_config *cfg) {
     cfg->max_batches = 0;
     cfg->seed = 1;
     bvh_cost_params_defaults(&cfg->cost);
+    cfg->accept_collapsed = true;
 }
 
 static const char *const measure_names[] = {"combined", "area", "random"};
@@ -76,6 +77,10 @@ typedef struct opt_state {
     bvh_node *best_nodes;
     uint32_t best_root;
     double best_collapsed;
+    /* With accept_collapsed: the collapse plan kept per node, which moves are judged by
+     * (s->mover.cc points here then). The collapsed cost never rises, so it is exact
+     * after every batch and the last tree is the best one. */
+    bvh__collapsed_costs ccost;
 } opt_state;
 
 static double cost_of(const opt_state *s) {
@@ -107,6 +112,11 @@ static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
     if (!s->collapse) {
         return 0.0;
     }
+    if (s->mover.cc) {
+        double c = bvh__ccost_value(s->mover.cc, s->tree);
+        s->best_collapsed = c < s->best_collapsed ? c : s->best_collapsed;
+        return c;
+    }
     if (!force && batch > TRACK_ALWAYS_FIRST && batch % TRACK_STRIDE != 0) {
         return NAN;
     }
@@ -123,7 +133,7 @@ static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
 
 /* Puts back the tree with the best collapsed cost, if the last one is worse. */
 static void restore_best_collapsed(opt_state *s, double last_collapsed) {
-    if (s->collapse && s->best_collapsed < last_collapsed) {
+    if (s->collapse && !s->mover.cc && s->best_collapsed < last_collapsed) {
         memcpy(s->tree->nodes, s->best_nodes, sizeof(bvh_node) * s->tree->n_nodes);
         s->tree->root = s->best_root;
     }
@@ -205,10 +215,19 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     }
     s->inner_sum = bvh__inner_area_sum(tree);
     s->root_area = bvh__node_area(&tree->nodes[tree->root]);
+    if (cfg->track_collapsed && cfg->accept_collapsed && s->root_area > 0.0 &&
+        tree->n_prims >= 4) {
+        bo_status st = bvh__ccost_init(&s->ccost, tree, cfg->track_collapsed, err);
+        if (st != BO_OK) {
+            return st;
+        }
+        s->mover.cc = &s->ccost;
+    }
     return BO_OK;
 }
 
 static void state_free(opt_state *s) {
+    bvh__ccost_free(&s->ccost);
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
     free(s->batch);
@@ -272,7 +291,8 @@ static bool run_moves(opt_state *s, uint32_t n_sel, uint32_t *moved, bvh_optimiz
     return true;
 }
 
-/* The test-build check after a batch: a valid tree and an exact running sum. */
+/* The test-build check after a batch: a valid tree, an exact running sum and, when
+ * moves are judged by it, a kept collapsed cost equal to one computed from scratch. */
 static bo_status validate_batch(const opt_state *s, uint32_t batch, bo_error *err) {
     bo_status st = bvh_validate(s->tree, err);
     double exact = bvh__inner_area_sum(s->tree);
@@ -280,14 +300,23 @@ static bo_status validate_batch(const opt_state *s, uint32_t batch, bo_error *er
         st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs from the "
                           "recomputed %.17g after batch %u", s->inner_sum, exact, batch);
     }
+    if (st == BO_OK && s->mover.cc) {
+        double kept = bvh__ccost_value(s->mover.cc, s->tree);
+        double fresh = bvh__collapse_cost(s->tree, s->cfg->track_collapsed, s->collapse);
+        if (kept != fresh) {
+            st = bo_error_set(err, BO_ERR_INTERNAL, "kept collapsed cost %.17g differs from "
+                              "the recomputed %.17g after batch %u", kept, fresh, batch);
+        }
+    }
     return st;
 }
 
-/* Convergence bookkeeping after a batch; true (and the reason set) to stop. */
-static bool update_stall(const bvh_optimize_config *cfg, run_progress *p,
+/* Convergence bookkeeping after a batch on `judged`, the cost the moves are judged by;
+ * true (and the reason set) to stop. */
+static bool update_stall(const bvh_optimize_config *cfg, run_progress *p, double judged,
                          bvh_optimize_result *res) {
-    if (p->cost < p->best_for_stall * (1.0 - cfg->converge_rel)) {
-        p->best_for_stall = p->cost;
+    if (judged < p->best_for_stall * (1.0 - cfg->converge_rel)) {
+        p->best_for_stall = judged;
         p->since_best = 0;
     } else {
         ++p->since_best;
@@ -350,7 +379,7 @@ static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result 
         if (st != BO_OK) {
             return st;
         }
-        stopped |= update_stall(cfg, p, res);
+        stopped |= update_stall(cfg, p, s->mover.cc ? p->collapsed : p->cost, res);
         if (cfg->progress && !cfg->progress(cfg->progress_user, p->batch, seconds, p->cost)) {
             res->stop_reason = BVH_STOP_CANCELLED;
             stopped = true;
@@ -394,6 +423,9 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     memset(&p, 0, sizeof p);
     p.cost = p.best = p.best_for_stall = res->cost_before = cost_of(&s);
     p.collapsed = p.last_collapsed = res->collapsed_before = collapsed_now(&s, 0, true);
+    if (s.mover.cc) {
+        p.best_for_stall = p.collapsed;
+    }
     p.mode = cfg.select;
     p.rng = cfg.seed;
     st = record(trace, 0, 0.0, p.cost, p.cost, 0, p.collapsed, err);

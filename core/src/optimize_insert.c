@@ -3,6 +3,8 @@
 #include "optimize_internal.h"
 
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 
 static void heap_push(bvh__search_heap *h, double induced, uint32_t node) {
     uint32_t i = h->n++;
@@ -159,6 +161,121 @@ static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
     }
 }
 
+/* One node of the collapse plan from its children's values (collapse.c's rule). */
+static void ccost_node(bvh__collapsed_costs *cc, const bvh_tree *tree, uint32_t id) {
+    const bvh_node *n = &tree->nodes[id];
+    double area = aabb_area(&n->box);
+    if (bvh__is_leaf(n)) {
+        cc->count[id] = n->n_prims;
+        cc->cost[id] = cc->ci * area * (double)n->n_prims;
+        return;
+    }
+    uint32_t l = n->child[0], r = n->child[1];
+    uint32_t count = cc->count[l] + cc->count[r];
+    double split_cost = cc->ct * area + cc->cost[l] + cc->cost[r];
+    double leaf_cost = cc->ci * area * (double)count;
+    cc->count[id] = count;
+    cc->cost[id] = count <= cc->max_leaf && leaf_cost <= split_cost ? leaf_cost : split_cost;
+}
+
+bo_status bvh__ccost_init(bvh__collapsed_costs *cc, const bvh_tree *tree,
+                          const bvh_collapse_config *cfg, bo_error *err) {
+    memset(cc, 0, sizeof *cc);
+    const size_t nn = (size_t)tree->n_nodes + 1;
+    cc->count = calloc(nn, sizeof(uint32_t));
+    cc->cost = calloc(nn, sizeof(double));
+    cc->mark = calloc(nn, sizeof(uint32_t));
+    cc->stack = malloc(sizeof(uint32_t) * nn);
+    cc->saved_count = malloc(sizeof(uint32_t) * nn);
+    cc->saved_cost = malloc(sizeof(double) * nn);
+    if (!cc->count || !cc->cost || !cc->mark || !cc->stack || !cc->saved_count ||
+        !cc->saved_cost) {
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the collapsed costs of %u nodes",
+                            tree->n_nodes);
+    }
+    cc->max_leaf = cfg->max_leaf_size;
+    cc->ct = cfg->cost.ct;
+    cc->ci = cfg->cost.ci;
+    /* Every node counts as changed: one update from the root covers the tree. */
+    cc->stamp = 1;
+    for (uint32_t i = 0; i < tree->n_nodes; ++i) {
+        cc->mark[i] = 1;
+    }
+    bvh__ccost_update(cc, tree, NULL, 0);
+    return BO_OK;
+}
+
+void bvh__ccost_free(bvh__collapsed_costs *cc) {
+    free(cc->saved_cost);
+    free(cc->saved_count);
+    free(cc->stack);
+    free(cc->mark);
+    free(cc->cost);
+    free(cc->count);
+    memset(cc, 0, sizeof *cc);
+}
+
+void bvh__ccost_update(bvh__collapsed_costs *cc, const bvh_tree *tree, const uint32_t *nodes,
+                       uint32_t n) {
+    if (n > 0) {
+        if (++cc->stamp == 0) {
+            memset(cc->mark, 0, sizeof(uint32_t) * tree->n_nodes);
+            cc->stamp = 1;
+        }
+        /* Mark the union of the root paths; a walk stops where an earlier one passed. */
+        for (uint32_t k = 0; k < n; ++k) {
+            for (uint32_t i = nodes[k]; i != BVH_NONE && cc->mark[i] != cc->stamp;
+                 i = tree->nodes[i].parent) {
+                cc->mark[i] = cc->stamp;
+            }
+        }
+    }
+    /* The marked nodes form a subtree holding the root: list it breadth first, then
+     * compute backwards, children before parents. */
+    uint32_t n_order = 0, sp = 0;
+    uint32_t *order = cc->stack;
+    order[n_order++] = tree->root;
+    while (sp < n_order) {
+        const bvh_node *y = &tree->nodes[order[sp++]];
+        if (!bvh__is_leaf(y)) {
+            for (int c = 0; c < 2; ++c) {
+                if (cc->mark[y->child[c]] == cc->stamp) {
+                    order[n_order++] = y->child[c];
+                }
+            }
+        }
+    }
+    for (uint32_t k = n_order; k-- > 0;) {
+        uint32_t id = order[k];
+        cc->saved_count[k] = cc->count[id];
+        cc->saved_cost[k] = cc->cost[id];
+        ccost_node(cc, tree, id);
+    }
+    cc->n_visited = n_order;
+}
+
+void bvh__ccost_restore(bvh__collapsed_costs *cc) {
+    for (uint32_t k = 0; k < cc->n_visited; ++k) {
+        cc->count[cc->stack[k]] = cc->saved_count[k];
+        cc->cost[cc->stack[k]] = cc->saved_cost[k];
+    }
+    cc->n_visited = 0;
+}
+
+double bvh__ccost_value(const bvh__collapsed_costs *cc, const bvh_tree *tree) {
+    return cc->cost[tree->root] / aabb_area(&tree->nodes[tree->root].box);
+}
+
+/* The nodes a move relinked, for the collapsed-cost update. */
+static void ccost_update_logged(bvh__collapsed_costs *cc, const bvh_tree *tree,
+                                const bvh__mover *mv) {
+    uint32_t ids[BVH__UNDO_MAX];
+    for (uint32_t k = 0; k < mv->n_undo; ++k) {
+        ids[k] = mv->undo[k].node;
+    }
+    bvh__ccost_update(cc, tree, ids, mv->n_undo);
+}
+
 double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
                       bool *kept) {
     *applied = false;
@@ -196,8 +313,20 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
     delta += insert_subtree(tree, mv, x1, p);
     delta += insert_subtree(tree, mv, x2, n_idx);
     *applied = true;
-    if (delta > 0.0) {
+    bool worse = delta > 0.0;
+    if (mv->cc) {
+        /* The tree's root box cannot change (same primitives), so the area-weighted
+         * costs at the root compare directly. */
+        double before = mv->cc->cost[old_root];
+        ccost_update_logged(mv->cc, tree, mv);
+        double after = mv->cc->cost[tree->root];
+        worse = after > before || (after == before && delta > 0.0);
+    }
+    if (worse) {
         undo_move(tree, mv, old_root);
+        if (mv->cc) {
+            bvh__ccost_restore(mv->cc);
+        }
         return 0.0;
     }
     *kept = true;

@@ -49,14 +49,50 @@ typedef struct bvh__link_save {
 
 #define BVH__UNDO_MAX 16
 
+/* The SAH leaf collapse's plan (collapse.h) kept for every node while nodes move: the
+ * primitive count of each subtree and its area-weighted cost after the collapse, so the
+ * collapsed cost of the whole tree is cost[root] / SA(root) at any time. A move changes
+ * only the nodes on the root paths of the nodes it relinks, so only those are recomputed
+ * (bottom-up, by the same formula as bvh__collapse_cost: the values are bit-identical to
+ * a collapse plan from scratch). */
+typedef struct bvh__collapsed_costs {
+    uint32_t *count;
+    double *cost;
+    uint32_t *mark;        /* stamp of the last update that visited the node */
+    uint32_t *stack;       /* the nodes the last update visited, breadth first */
+    uint32_t *saved_count; /* their values before it, by visiting slot */
+    double *saved_cost;
+    uint32_t n_visited;
+    uint32_t stamp;
+    uint32_t max_leaf;
+    double ct, ci;
+} bvh__collapsed_costs;
+
+/* Allocates the arrays for tree->n_nodes nodes and computes every node. */
+bo_status bvh__ccost_init(bvh__collapsed_costs *cc, const bvh_tree *tree,
+                          const bvh_collapse_config *cfg, bo_error *err);
+void bvh__ccost_free(bvh__collapsed_costs *cc);
+/* Recomputes the nodes on the root paths of nodes[0, n) (BVH_NONE entries skipped),
+ * remembering their old values. */
+void bvh__ccost_update(bvh__collapsed_costs *cc, const bvh_tree *tree, const uint32_t *nodes,
+                       uint32_t n);
+/* Puts back the values the last update replaced: after a move is undone, the tree is
+ * the one before it, and so are these. */
+void bvh__ccost_restore(bvh__collapsed_costs *cc);
+/* The collapsed cost of the tree as it stands (normalised by the root's area). */
+double bvh__ccost_value(const bvh__collapsed_costs *cc, const bvh_tree *tree);
+
 /* The remove-and-reinsert move on inner node n_idx (which needs a grandparent).
  * Returns the change of the summed inner-node area; *applied is false when the move
- * was not possible. When keep_if_worse is false and the change is positive, the move
- * is undone and the returned change is 0. */
+ * was not possible. Without cc, a move that raises the area sum is undone (returned
+ * change 0, *kept false). With cc (kept up to date by the move), a move is kept when it
+ * lowers the collapsed cost, or leaves it equal without raising the area sum; otherwise
+ * it is undone. */
 typedef struct bvh__mover {
     bvh__search_heap heap;
     bvh__link_save undo[BVH__UNDO_MAX];
     uint32_t n_undo;
+    bvh__collapsed_costs *cc; /* NULL: judge moves by the area sum alone */
 } bvh__mover;
 
 double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,

@@ -4,8 +4,9 @@
  * its parent, and reinserts its two children (the larger one first) where a
  * branch-and-bound search from the root finds the least growth of the tree's summed
  * inner-node area. A move that would raise the cost is undone, so the cost never
- * rises. Works on trees with one primitive per leaf (as the builders make them); run
- * bvh_collapse afterwards.
+ * rises (with track_collapsed and accept_collapsed the cost judged is the collapsed
+ * one, and the one-per-leaf cost may rise a little). Works on trees with one primitive
+ * per leaf (as the builders make them); run bvh_collapse afterwards.
  *
  * The cost the optimizer tracks is the SAH cost of the tree as it stands (one
  * primitive per leaf), with the configured constants. */
@@ -70,11 +71,21 @@ typedef struct bvh_optimize_config {
     /* When set, trace points also hold the cost the tree would have after bvh_collapse
      * with this config, the optimizer returns the tree whose collapsed cost was lowest,
      * and target_cost is compared with the collapsed cost (the one users see after the
-     * leaf collapse). Computing it costs about a batch, so after the first 8 batches it
-     * is taken every 5th batch (every batch when a target cost is set), a schedule of
-     * batch counts so that runs stay deterministic; unsampled points hold NaN. Its time counts against time_limit but not in
-     * the trace's seconds. Borrowed for the call. */
+     * leaf collapse). With accept_collapsed (the default) it is kept up to date by
+     * every move and so known after every batch. Without it, computing it costs about a
+     * batch, so after the first 8 batches it is taken every 5th batch (every batch when
+     * a target cost is set), a schedule of batch counts so that runs stay deterministic;
+     * unsampled points hold NaN, and its time counts against time_limit but not in the
+     * trace's seconds. Borrowed for the call. */
     const bvh_collapse_config *track_collapsed;
+    /* With track_collapsed: judge every move by the collapsed cost instead of the summed
+     * inner-node area. A move is kept when it lowers the collapsed cost, or leaves it
+     * equal without raising the area sum; others are undone. The collapse plan is then
+     * kept per node along the paths a move changes, so the collapsed cost is exact after
+     * every batch (no sampling: every trace point holds it), it never rises, the last
+     * tree is the best one, and random_after / converge_batches count batches without a
+     * new best collapsed cost. Without track_collapsed it has no effect. true */
+    bool accept_collapsed;
 } bvh_optimize_config;
 
 void bvh_optimize_config_defaults(bvh_optimize_config *cfg);
@@ -91,7 +102,9 @@ typedef struct bvh_trace_point {
     double seconds;       /* optimizing time since the start (diagnostics left out) */
     double cost;          /* after this batch */
     double best_cost;     /* lowest so far; moves never raise the cost, so this equals
-                             cost up to the rounding of the periodic re-summation */
+                             cost up to the rounding of the periodic re-summation
+                             (unless accept_collapsed judges moves by the collapsed
+                             cost instead) */
     uint32_t nodes_moved; /* moves kept in this batch */
     double collapsed_cost; /* cost after a leaf collapse: 0 unless track_collapsed, NaN
                               where it was not sampled */

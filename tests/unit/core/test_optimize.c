@@ -584,6 +584,9 @@ static void test_collapsed_sampling_schedule(void) {
     bvh_collapse_config_defaults(&cc);
     bvh_optimize_config c = test_config();
     c.track_collapsed = &cc;
+    /* The sampling schedule belongs to moves judged by the area sum; judged by the
+     * collapsed cost (the default), every batch holds it (test_accept_collapsed). */
+    c.accept_collapsed = false;
     c.max_batches = 23;
     c.converge_batches = 0;
     bvh_optimize_result r;
@@ -608,6 +611,77 @@ static void test_collapsed_sampling_schedule(void) {
     CHECK_NEAR(bvh_cost_sah(t, NULL), r.collapsed_after, 1e-12);
     bvh_trace_destroy(tr);
     bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+/* Moves judged by the collapsed cost: it is exact after every batch (validate_each_batch
+ * compares the kept plan with one from scratch), never rises, and the returned tree is
+ * the last one, whose collapse gives exactly the reported cost. */
+static void accept_collapsed_check(const char *what, mesh *m, bvh_builder b) {
+    bvh_tree *t = build(m, b);
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    bvh_optimize_config c = test_config();
+    CHECK(c.accept_collapsed); /* the default */
+    c.track_collapsed = &cc;
+    c.max_batches = 40;
+    bvh_optimize_result r;
+    bvh_trace *tr = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_trace_create(&tr, &err), &err);
+    CHECK_OK(bvh_optimize(t, &c, &r, tr, &err), &err);
+    CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+    const bvh_trace_point *p = bvh_trace_points(tr);
+    uint32_t n = bvh_trace_count(tr);
+    CHECK_EQ(n, r.batches + 1);
+    for (uint32_t i = 0; i < n; ++i) {
+        CHECK(!isnan(p[i].collapsed_cost));
+        if (i > 0 && !(p[i].collapsed_cost <= p[i - 1].collapsed_cost)) {
+            fprintf(stderr, "%s: batch %u raised the collapsed cost %.17g -> %.17g\n", what, i,
+                    p[i - 1].collapsed_cost, p[i].collapsed_cost);
+            CHECK_DBL_LE(p[i].collapsed_cost, p[i - 1].collapsed_cost);
+        }
+    }
+    CHECK_DBL_EQ(r.collapsed_before, p[0].collapsed_cost);
+    CHECK_DBL_EQ(r.collapsed_after, p[n - 1].collapsed_cost);
+    CHECK_DBL_LE(r.collapsed_after, r.collapsed_before);
+    CHECK_OK(bvh_collapse(t, &cc, &err), &err);
+    CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+    CHECK_NEAR(bvh_cost_sah(t, NULL), r.collapsed_after, 1e-12);
+    bvh_trace_destroy(tr);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+static void test_accept_collapsed(void) {
+    for (int b = 0; b < 3; ++b) {
+        accept_collapsed_check("random", soup_random(3000, 19 + (uint64_t)b, 50.0, 3.0),
+                               (bvh_builder)b);
+    }
+    accept_collapsed_check("flat grid", soup_grid(30, 0.5, 0.0), BVH_BUILDER_SWEEP);
+    accept_collapsed_check("stadium", soup_stadium(3000, 22), BVH_BUILDER_MEDIAN);
+    accept_collapsed_check("one centroid", soup_one_centroid(3000, 23), BVH_BUILDER_SWEEP);
+    accept_collapsed_check("identical", soup_identical(2000), BVH_BUILDER_SWEEP);
+    /* A median tree of a random soup: judged by the collapsed cost, the collapsed result
+     * gains at least what the area rule gains (here 40 batches each; seed fixed). */
+    mesh *m = soup_random(3000, 24, 50.0, 3.0);
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    double after[2];
+    for (int a = 0; a < 2; ++a) {
+        bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+        bvh_optimize_config c = test_config();
+        c.track_collapsed = &cc;
+        c.accept_collapsed = a == 1;
+        c.max_batches = 40;
+        c.converge_batches = 0;
+        bvh_optimize_result r;
+        CHECK_OK(bvh_optimize(t, &c, &r, NULL, NULL), (bo_error *)NULL);
+        after[a] = r.collapsed_after;
+        bvh_destroy(t);
+    }
+    CHECK_DBL_LT(after[1], after[0]);
     mesh_destroy(m);
 }
 
@@ -647,6 +721,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_rays_match_brute_force),
         BO_TEST(test_collapsed_tracking),
         BO_TEST(test_collapsed_sampling_schedule),
+        BO_TEST(test_accept_collapsed),
         BO_TEST(test_trace_decimate)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
