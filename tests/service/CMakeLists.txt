@@ -1,1 +1,33 @@
-# Integration tests against a real bvhoptd (owned by the service test work).
+# Integration tests against a real bvhoptd (owned by the service test work): Python 3
+# standard library only, each file its own process, a daemon on 127.0.0.1 port 0 with a
+# temporary data folder (tests/service/daemon.py). Run: ctest -L service --output-on-failure
+# Guarded so the tree configures before the daemon exists; tests/ is added after service/.
+if(NOT TARGET bvhoptd)
+    return()
+endif()
+
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+    set(_bo_python ${Python3_EXECUTABLE})
+else()
+    set(_bo_python python3)
+endif()
+
+# bo_add_service_test(NAME TIMEOUT [EXTRA_LABEL...]): tests/service/test_NAME.py.
+function(bo_add_service_test name timeout)
+    add_test(NAME test_service_${name}
+        COMMAND ${_bo_python} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py
+            $<TARGET_FILE:bvhoptd> ${CMAKE_SOURCE_DIR})
+    set(labels integration service ${ARGN})
+    set_tests_properties(test_service_${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
+endfunction()
+
+bo_add_service_test(cycle 120)
+bo_add_service_test(cancel 120)
+bo_add_service_test(bad_input 180)
+bo_add_service_test(concurrency 180)
+bo_add_service_test(longpoll 120)
+bo_add_service_test(recovery 240)
+# The README's curl examples; exits 77 (skipped) until README.md has the section.
+bo_add_service_test(readme 180)
+set_tests_properties(test_service_readme PROPERTIES SKIP_RETURN_CODE 77)

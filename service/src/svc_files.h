@@ -1,0 +1,28 @@
+/* svc_files: the daemon's file chores: path joins that refuse to truncate, folders,
+ * atomic writes (temp, fsync, rename, fsync dir), start-up cleanup of *.tmp files. */
+#ifndef SERVICE_SVC_FILES_H
+#define SERVICE_SVC_FILES_H
+
+#include "core/status.h"
+
+#include <stddef.h>
+
+/* buf = a "/" b; BO_ERR_LIMIT when it does not fit. */
+bo_status svc_path_join(char *buf, size_t size, const char *a, const char *b, bo_error *err);
+
+/* Creates path (one level) unless it exists as a folder. */
+bo_status svc_mkdir(const char *path, bo_error *err);
+
+/* Writes data to path atomically (path.tmp, fsync, rename, fsync of the folder). */
+bo_status svc_write_atomic(const char *path, const void *data, size_t n, bo_error *err);
+
+/* Removes every *.tmp file in each folder directly under root (job folders), and every
+ * file in uploads (stale upload bodies). *n_removed may be NULL. */
+bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads, size_t *n_removed,
+                               bo_error *err);
+
+/* Reads a whole small file (at most max bytes) into a NUL-terminated malloc'd buffer. */
+bo_status svc_read_file(const char *path, size_t max, char **out /* out */, size_t *n /* out */,
+                        bo_error *err);
+
+#endif

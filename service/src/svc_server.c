@@ -1,0 +1,208 @@
+/* Start-up and shutdown of bvhoptd, in the order the design notes give: folders, store
+ * (recover orphaned jobs), scene store, stale temp files, workers, HTTP. */
+#include "service/svc_server.h"
+
+#include "svc_files.h"
+#include "svc_http.h"
+#include "svc_log.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+/* Folders under DATA. */
+static bo_status make_layout(svc_server *srv, bo_error *err) {
+    const char *data = srv->cfg.data_dir;
+    bo_status st = svc_mkdir(data, err);
+    if (st == BO_OK) {
+        st = svc_path_join(srv->db_path, sizeof srv->db_path, data, "jobs.db", err);
+    }
+    if (st == BO_OK) {
+        st = svc_path_join(srv->scenes_root, sizeof srv->scenes_root, data, "scenes", err);
+    }
+    if (st == BO_OK) {
+        st = svc_path_join(srv->jobs_root, sizeof srv->jobs_root, data, "jobs", err);
+    }
+    if (st == BO_OK) {
+        st = svc_path_join(srv->uploads_root, sizeof srv->uploads_root, data, "uploads", err);
+    }
+    if (st == BO_OK) {
+        st = svc_mkdir(srv->jobs_root, err);
+    }
+    if (st == BO_OK) {
+        st = svc_mkdir(srv->uploads_root, err);
+    }
+    if (st == BO_OK) {
+        st = svc_path_join(srv->batches_root, sizeof srv->batches_root, data, "batches", err);
+    }
+    if (st == BO_OK) {
+        st = svc_mkdir(srv->batches_root, err);
+    }
+    return st;
+}
+
+/* Recovery runs before any worker exists, as job_store_recover requires. */
+static bo_status recover(svc_server *srv, bo_error *err) {
+    job_store *store = NULL;
+    bo_status st = job_store_open(srv->db_path, &srv->store_opts, &store, err);
+    size_t n_requeued = 0, n_failed = 0, n_canceled = 0, n_tmp = 0;
+    if (st == BO_OK) {
+        st = job_store_recover(store, &n_requeued, &n_failed, &n_canceled, err);
+    }
+    job_store_close(store);
+    if (st == BO_OK) {
+        st = scene_store_open(srv->scenes_root, err);
+    }
+    if (st == BO_OK) {
+        st = svc_remove_stale_tmp(srv->jobs_root, srv->uploads_root, &n_tmp, err);
+    }
+    if (st == BO_OK) {
+        svc_log("info", "recovered",
+                json_pack("{s:I, s:I, s:I, s:I}", "requeued", (json_int_t)n_requeued, "failed",
+                          (json_int_t)n_failed, "canceled", (json_int_t)n_canceled, "tmp_removed",
+                          (json_int_t)n_tmp));
+    }
+    return st;
+}
+
+static bo_status load_extras(svc_server *srv, bo_error *err) {
+    const svc_config *c = &srv->cfg;
+    if (c->tokens_path[0] == '\0' && !svc_config_host_is_loopback(c->host)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "--listen %s is not a loopback address: it needs --tokens FILE",
+                            c->host);
+    }
+    bo_status st = BO_OK;
+    if (c->tokens_path[0] != '\0') {
+        st = svc_tokens_load(c->tokens_path, &srv->tokens, err);
+    }
+    if (st == BO_OK && c->openapi_path[0] != '\0') {
+        st = svc_read_file(c->openapi_path, 16u << 20, &srv->openapi, &srv->openapi_len, err);
+    }
+    return st;
+}
+
+static bo_status start_parts(svc_server *srv, bo_error *err) {
+    srv->metrics = svc_metrics_create();
+    srv->events = svc_events_create();
+    if (srv->metrics == NULL || srv->events == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory at start-up");
+    }
+    bo_status st = svc_waiters_create(&srv->waiters, err);
+    if (st == BO_OK) {
+        /* One connection per HTTP thread, plus slack for the SSE readers. */
+        st = svc_dbpool_create(srv->db_path, &srv->store_opts, srv->cfg.http_threads + 2u, &srv->db,
+                               err);
+    }
+    if (st == BO_OK) {
+        svc_worker_env env = {
+            .db_path = srv->db_path,
+            .store_opts = srv->store_opts,
+            .scenes_root = srv->scenes_root,
+            .bundled_dir = srv->cfg.scenes_dir,
+            .jobs_root = srv->jobs_root,
+            .povray = srv->cfg.povray[0] ? srv->cfg.povray : NULL,
+            .limits = {.max_triangles = srv->cfg.max_triangles, .max_pixels = srv->cfg.max_pixels},
+            .events = srv->events,
+            .waiters = srv->waiters,
+            .metrics = srv->metrics,
+        };
+        st = svc_workers_start(&env, srv->cfg.workers, &srv->workers, err);
+    }
+    if (st == BO_OK) {
+        st = svc_http__start(srv, err);
+    }
+    return st;
+}
+
+bo_status svc_server_create(const svc_config *cfg, svc_server **out, bo_error *err) {
+    *out = NULL;
+    svc_server *srv = calloc(1, sizeof *srv);
+    if (srv == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the server");
+    }
+    srv->cfg = *cfg;
+    srv->listen_fd = -1;
+    atomic_init(&srv->draining, false);
+    pthread_mutex_init(&srv->keyed_mu, NULL);
+    atomic_init(&srv->n_requests, 0);
+    job_store_options_defaults(&srv->store_opts);
+    srv->store_opts.max_attempts = cfg->max_attempts;
+    bo_status st = load_extras(srv, err);
+    if (st == BO_OK) {
+        st = make_layout(srv, err);
+    }
+    if (st == BO_OK) {
+        st = recover(srv, err);
+    }
+    if (st == BO_OK) {
+        st = start_parts(srv, err);
+    }
+    if (st != BO_OK) {
+        svc_server_destroy(srv);
+        return st;
+    }
+    *out = srv;
+    return BO_OK;
+}
+
+uint16_t svc_server_port(const svc_server *srv) {
+    return srv->port;
+}
+
+bo_status svc_server_drain(svc_server *srv, bo_error *err) {
+    if (atomic_exchange(&srv->draining, true)) {
+        return BO_OK;
+    }
+    svc_log("info", "draining", NULL);
+    /* Resume the waiting connections first: they answer at once instead of after the
+     * workers stop. */
+    if (srv->waiters != NULL) {
+        svc_waiters_close(srv->waiters);
+    }
+    if (srv->workers != NULL &&
+        !svc_workers_stop(srv->workers, (long)srv->cfg.drain_timeout_seconds * 1000)) {
+        srv->workers_running = true;
+        svc_log("warn", "drain_timeout",
+                json_pack("{s:i}", "seconds", (int)srv->cfg.drain_timeout_seconds));
+    }
+    size_t n = 0;
+    bo_status st = BO_OK;
+    if (srv->db != NULL) {
+        job_store *store = svc_dbpool_acquire(srv->db);
+        st = job_store_requeue_running(store, &n, err);
+        svc_dbpool_release(srv->db, store);
+    }
+    svc_log("info", "drained",
+            json_pack("{s:I, s:b}", "requeued", (json_int_t)n, "ok", st == BO_OK));
+    return st;
+}
+
+bool svc_server_workers_running(const svc_server *srv) {
+    return srv->workers_running;
+}
+
+void svc_server_destroy(svc_server *srv) {
+    if (srv == NULL) {
+        return;
+    }
+    if (srv->mhd != NULL || srv->workers != NULL) {
+        (void)svc_server_drain(srv, NULL);
+    }
+    if (srv->waiters != NULL) {
+        svc_waiters_close(srv->waiters); /* nothing may stay suspended at MHD_stop_daemon */
+    }
+    svc_http__stop(srv);
+    if (srv->workers_running) {
+        return; /* a worker still uses the rest; process exit reclaims it */
+    }
+    svc_workers_destroy(srv->workers);
+    svc_waiters_destroy(srv->waiters);
+    svc_dbpool_destroy(srv->db);
+    svc_events_destroy(srv->events);
+    svc_metrics_destroy(srv->metrics);
+    svc_tokens_destroy(srv->tokens);
+    free(srv->openapi);
+    pthread_mutex_destroy(&srv->keyed_mu);
+    free(srv);
+}
