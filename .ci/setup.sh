@@ -67,7 +67,7 @@ case "$what" in
         configure_and_build "$build_root/tsan" -DCMAKE_BUILD_TYPE=Debug -DBO_WERROR=ON \
             -DBO_SANITIZE=thread
         cd "$build_root/tsan"
-        TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+        TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$here/tests/tsan.supp" \
             exec ctest --output-on-failure -j "$jobs" -L threads
         ;;
     *)

@@ -293,13 +293,34 @@ static bo_status do_build(pipe_state *ps, bo_error *err) {
     return st;
 }
 
+/* The optimizer's share of its phase done: by time when it has a time limit, else by
+ * batches when it has a batch limit, else a guess that approaches the phase's end. */
+static double optimize_fraction(const pipe_state *ps, uint32_t batch, double seconds) {
+    const bvh_optimize_config *cfg = &ps->opt.cfg;
+    double f = cfg->time_limit > 0 ? seconds / cfg->time_limit
+               : cfg->max_batches > 0 ? (double)batch / cfg->max_batches
+                                      : 1.0 - exp(-(double)batch / 200.0);
+    return f < 0 ? 0 : f > 1 ? 1 : f;
+}
+
+/* Progress reports during the optimizer at most this often (each is a store write). */
+#define PROGRESS_INTERVAL_SECONDS 0.25
+
 static bool on_batch(void *user, uint32_t batch, double seconds, double cost) {
     pipe_state *ps = user;
-    if (batch == 0 || cost < ps->best_sample) {
+    if (cost < ps->best_sample) {
         ps->best_sample = cost;
     }
-    if (ps->hooks != NULL && ps->hooks->sample != NULL) {
-        ps->hooks->sample(ps->hooks->user, seconds, batch, cost, ps->best_sample);
+    const job_pipeline_hooks *h = ps->hooks;
+    if (h != NULL && h->sample != NULL) {
+        h->sample(h->user, seconds, batch, cost, ps->best_sample);
+    }
+    double now = job__build_now_seconds();
+    if (h != NULL && h->phase != NULL && now - ps->last_progress >= PROGRESS_INTERVAL_SECONDS) {
+        ps->last_progress = now;
+        double a = phase_progress[PHASE_OPTIMIZING], b = phase_progress[PHASE_COLLAPSING];
+        h->phase(h->user, phase_names[PHASE_OPTIMIZING],
+                 a + (b - a) * optimize_fraction(ps, batch, seconds));
     }
     return !canceled(ps) && !past_deadline(ps);
 }
@@ -508,6 +529,8 @@ static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pi
     ps->t_start = job__build_now_seconds();
     ps->deadline = in->spec->wall_seconds > 0 ? ps->t_start + in->spec->wall_seconds : 0.0;
     ps->phase_now = phase_names[0];
+    ps->best_sample = INFINITY;
+    ps->last_progress = ps->t_start;
     job__build_spec_defaults(&ps->bspec);
     ps->bspec.build.builder = in->spec->builder;
     ps->bspec.build.n_bins = in->spec->bins;

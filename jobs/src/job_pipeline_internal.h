@@ -52,7 +52,8 @@ typedef struct pipe_state {
     bvh_stats stats_before;
     double cost_before_leaf_policy; /* the built tree in the spec's leaf policy */
     double cost_before_one_per_leaf;
-    double best_sample; /* lowest cost seen by the sample hook */
+    double best_sample;   /* lowest cost seen by the sample hook */
+    double last_progress; /* when the phase hook was last called from the optimizer */
 
     render_config rc;
     render_stats rstats;

@@ -470,8 +470,12 @@ static bo_status insert_job(job_store *store, const char *spec_json, int priorit
 
 bo_status job_store_submit(job_store *store, const char *spec_json, int priority,
                            const char *idempotency_key, const char *body_hash,
-                           size_t max_queue_depth, char out_id[JOB_ID_SIZE], bo_error *err) {
+                           size_t max_queue_depth, char out_id[JOB_ID_SIZE], bool *replayed,
+                           bo_error *err) {
     out_id[0] = '\0';
+    if (replayed != NULL) {
+        *replayed = false;
+    }
     if (!spec_json || !*spec_json) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "job spec is empty");
     }
@@ -496,6 +500,9 @@ bo_status job_store_submit(job_store *store, const char *spec_json, int priority
     }
     if (st == BO_OK) {
         st = job__store_commit(store, err);
+    }
+    if (st == BO_OK && replayed != NULL) {
+        *replayed = found;
     }
     if (st != BO_OK) {
         job__store_rollback(store);

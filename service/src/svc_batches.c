@@ -139,7 +139,7 @@ static bo_status queue_items(svc_server *srv, batch_item *items, size_t n, bo_er
     for (; done < n && st == BO_OK; done++) {
         char *canonical = job_spec_to_json(&items[done].spec);
         st = canonical ? job_store_submit(store, canonical, items[done].spec.priority, NULL, NULL,
-                                          srv->cfg.max_queue, items[done].id, err)
+                                          srv->cfg.max_queue, items[done].id, NULL, err)
                        : bo_error_set(err, BO_ERR_NOMEM, "out of memory");
         free(canonical);
     }

@@ -27,7 +27,6 @@
 #define SVC_JSON_BODY_MAX (64u * 1024u)
 #define SVC_RETRY_QUEUE_S "2"
 #define SVC_RETRY_DRAIN_S "5"
-#define SVC_RECENT_KEYED  256
 
 typedef struct svc_server {
     svc_config cfg;
@@ -49,12 +48,6 @@ typedef struct svc_server {
     atomic_bool draining;
     bool workers_running; /* a worker outlived the drain timeout */
     atomic_uint_fast64_t n_requests;
-    /* Keyed submissions run one at a time, and the jobs they created are remembered:
-     * job_store_submit does not say whether it created the job or found the key, and a
-     * creation time in the same millisecond cannot tell either. */
-    pthread_mutex_t keyed_mu;
-    char recent_keyed[SVC_RECENT_KEYED][JOB_ID_SIZE];
-    size_t n_recent_keyed;
     char *openapi; /* --openapi file contents, or NULL for the embedded copy */
     size_t openapi_len;
 } svc_server;

@@ -7,11 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The artifacts a job can have (job_store has no list call, so these are probed). */
-static const char *const artifact_names[] = {"image.exr", "preview.png", "reference.exr",
-                                             "diff.exr",  "report.json", "convergence.json",
-                                             "error.json"};
-
 static json_t *str_or_null(const char *s) {
     json_t *v = s ? json_string(s) : NULL;
     return v ? v : json_null();
@@ -45,26 +40,27 @@ json_t *svc_job_summary_json(const job_record *rec) {
 
 static json_t *artifacts_json(job_store *store, const job_record *rec, char *error_path,
                               size_t error_size) {
+    job_artifact *arts = NULL;
+    size_t n = 0;
+    if (job_store_list_artifacts(store, rec->id, &arts, &n, NULL) != BO_OK) {
+        return NULL;
+    }
     json_t *arr = json_array();
-    for (size_t i = 0; arr != NULL && i < sizeof artifact_names / sizeof artifact_names[0]; i++) {
-        job_artifact art;
-        memset(&art, 0, sizeof art);
-        if (job_store_get_artifact(store, rec->id, artifact_names[i], &art, NULL) != BO_OK) {
-            continue;
-        }
-        if (strcmp(artifact_names[i], "error.json") == 0 && art.path != NULL) {
-            (void)snprintf(error_path, error_size, "%s", art.path);
+    for (size_t i = 0; arr != NULL && i < n; i++) {
+        const job_artifact *art = &arts[i];
+        if (strcmp(art->name, "error.json") == 0 && art->path != NULL) {
+            (void)snprintf(error_path, error_size, "%s", art->path);
         }
         char url[128];
-        (void)snprintf(url, sizeof url, "/v1/jobs/%s/artifacts/%s", rec->id, artifact_names[i]);
-        json_t *a = json_pack("{s:s, s:s, s:I, s:s}", "name", artifact_names[i], "url", url,
-                              "bytes", (json_int_t)art.bytes, "sha256", art.sha256);
-        job_artifact_clear(&art);
+        (void)snprintf(url, sizeof url, "/v1/jobs/%s/artifacts/%s", rec->id, art->name);
+        json_t *a = json_pack("{s:s, s:s, s:I, s:s}", "name", art->name, "url", url, "bytes",
+                              (json_int_t)art->bytes, "sha256", art->sha256);
         if (json_array_append_new(arr, a) != 0) {
             json_decref(arr);
             arr = NULL;
         }
     }
+    job_artifact_array_free(arts, n);
     return arr;
 }
 

@@ -135,37 +135,15 @@ static bool key_is_valid(const char *key) {
     return true;
 }
 
-/* True when id was created by a keyed submission of this process (keyed_mu held). */
-static bool seen_keyed(const svc_server *srv, const char *id) {
-    size_t n = srv->n_recent_keyed < SVC_RECENT_KEYED ? srv->n_recent_keyed : SVC_RECENT_KEYED;
-    for (size_t i = 0; i < n; i++) {
-        if (strcmp(srv->recent_keyed[i], id) == 0) {
-            return true;
-        }
-    }
-    return false;
-}
-
-/* Whether a keyed submit found the key (a replay) rather than created the job: the job
- * is older than the submit call, or this process created it before (keyed_mu held). */
-static bool keyed_replay(svc_server *srv, const job_record *rec, long long t_submit_ms) {
-    bool replay = rec->created_at < t_submit_ms || seen_keyed(srv, rec->id);
-    if (!replay) {
-        char *slot = srv->recent_keyed[srv->n_recent_keyed++ % SVC_RECENT_KEYED];
-        svc_copy(slot, JOB_ID_SIZE, rec->id);
-    }
-    return replay;
-}
-
+/* replay: the store found the Idempotency-Key and returned the job it made before. */
 static enum MHD_Result respond_submitted(svc_request *req, job_store *store, const char *id,
-                                         const char *key, long long t_submit_ms) {
+                                         bool replay) {
     svc_server *srv = req->srv;
     job_record *rec = NULL;
     bo_error err;
     bo_error_clear(&err);
     bo_status st = job_store_get(store, id, &rec, &err);
     json_t *body = st == BO_OK ? svc_job_json(store, srv->events, rec) : NULL;
-    bool replay = st == BO_OK && key != NULL && keyed_replay(srv, rec, t_submit_ms);
     job_record_free(rec);
     if (st != BO_OK) {
         return svc_respond_error(req, st, &err);
@@ -194,18 +172,15 @@ static enum MHD_Result submit(svc_request *req, const job_spec *spec, const char
     bo_error err;
     bo_error_clear(&err);
     job_store *store = svc_dbpool_acquire(srv->db);
-    if (key != NULL) {
-        pthread_mutex_lock(&srv->keyed_mu);
-    }
-    long long t_submit_ms = svc_now_ms();
+    bool replay = false;
     bo_status st = job_store_submit(store, canonical, spec->priority, key, key ? hash : NULL,
-                                    srv->cfg.max_queue, id, &err);
+                                    srv->cfg.max_queue, id, &replay, &err);
     free(canonical);
     enum MHD_Result r;
     if (st == BO_OK) {
         svc_workers_wake(srv->workers);
         svc_log("info", "job_queued", json_pack("{s:s, s:s}", "job_id", id, "request_id", req->id));
-        r = respond_submitted(req, store, id, key, t_submit_ms);
+        r = respond_submitted(req, store, id, replay);
     } else if (st == BO_ERR_CONFLICT) {
         r = svc_respond_problem(req, 422, "idempotency-key-reused",
                                 "this Idempotency-Key was used with another request body", NULL);
@@ -213,9 +188,6 @@ static enum MHD_Result submit(svc_request *req, const job_spec *spec, const char
         r = svc_respond_problem(req, 429, "queue-full", err.message, NULL);
     } else {
         r = svc_respond_error(req, st, &err);
-    }
-    if (key != NULL) {
-        pthread_mutex_unlock(&srv->keyed_mu);
     }
     svc_dbpool_release(srv->db, store);
     return r;

@@ -34,33 +34,10 @@ enum MHD_Result svc_handle_readyz(svc_request *req) {
         return svc_respond(req, 503, resp);
     }
     return svc_respond_json(req, 200,
-                            json_pack("{s:s, s:i, s:s}", "status", "ready", "workers",
+                            json_pack("{s:s, s:i, s:s, s:s}", "status", "ready", "workers",
                                       (int)svc_workers_count(srv->workers), "version",
-                                      job_pipeline_version_bvhopt()));
-}
-
-/* Jobs per state, by paging through the store (no count query in job_store.h). */
-static bo_status count_jobs(job_store *store, uint64_t counts[JOB_STATE_COUNT], bo_error *err) {
-    char cursor[JOB_CURSOR_SIZE] = "";
-    for (;;) {
-        job_record *recs = NULL;
-        size_t n = 0;
-        char next[JOB_CURSOR_SIZE];
-        bo_status st = job_store_list(store, NULL, 1000, cursor, &recs, &n, next, err);
-        if (st != BO_OK) {
-            return st;
-        }
-        for (size_t i = 0; i < n; i++) {
-            if ((unsigned)recs[i].state < JOB_STATE_COUNT) {
-                counts[recs[i].state]++;
-            }
-        }
-        job_record_array_free(recs, n);
-        if (next[0] == '\0') {
-            return BO_OK;
-        }
-        memcpy(cursor, next, sizeof cursor);
-    }
+                                      job_pipeline_version_bvhopt(), "openimageio",
+                                      job_pipeline_warm_up()));
 }
 
 enum MHD_Result svc_handle_metrics(svc_request *req) {
@@ -73,7 +50,7 @@ enum MHD_Result svc_handle_metrics(svc_request *req) {
     bo_error err;
     bo_error_clear(&err);
     job_store *store = svc_dbpool_acquire(srv->db);
-    bo_status st = count_jobs(store, s->jobs, &err);
+    bo_status st = job_store_count_by_state(store, s->jobs, &err);
     svc_dbpool_release(srv->db, store);
     s->workers = svc_workers_count(srv->workers);
     s->workers_busy = svc_workers_busy(srv->workers);

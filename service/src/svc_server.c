@@ -2,6 +2,7 @@
  * (recover orphaned jobs), scene store, stale temp files, workers, HTTP. */
 #include "service/svc_server.h"
 
+#include "jobs/job_pipeline.h"
 #include "svc_files.h"
 #include "svc_http.h"
 #include "svc_log.h"
@@ -124,7 +125,6 @@ bo_status svc_server_create(const svc_config *cfg, svc_server **out, bo_error *e
     srv->cfg = *cfg;
     srv->listen_fd = -1;
     atomic_init(&srv->draining, false);
-    pthread_mutex_init(&srv->keyed_mu, NULL);
     atomic_init(&srv->n_requests, 0);
     job_store_options_defaults(&srv->store_opts);
     srv->store_opts.max_attempts = cfg->max_attempts;
@@ -136,6 +136,10 @@ bo_status svc_server_create(const svc_config *cfg, svc_server **out, bo_error *e
         st = recover(srv, err);
     }
     if (st == BO_OK) {
+        /* The image module's ~260 libraries load now, not inside the first job's
+         * encoding phase (half a second or more of its reported time). */
+        const char *oiio = job_pipeline_warm_up();
+        svc_log("info", "image_module", json_pack("{s:s}", "version", oiio));
         st = start_parts(srv, err);
     }
     if (st != BO_OK) {
@@ -203,6 +207,5 @@ void svc_server_destroy(svc_server *srv) {
     svc_metrics_destroy(srv->metrics);
     svc_tokens_destroy(srv->tokens);
     free(srv->openapi);
-    pthread_mutex_destroy(&srv->keyed_mu);
     free(srv);
 }

@@ -123,14 +123,15 @@ void job_store_close(job_store *store);
 
 /* Queues a job. spec_json is stored as given (non-empty). priority in 0-100.
  * idempotency_key may be NULL; when given, body_hash is required: if the key is stored
- * with the same hash, *out_id is that job and nothing is added; with another hash the
+ * with the same hash, *out_id is that job, nothing is added and *replayed (may be NULL)
+ * is true (false whenever this call inserted the job); with another hash the
  * result is BO_ERR_CONFLICT and *out_id names the job holding the key (on every other
  * failure *out_id is ""). A replay is answered even when the queue is full. max_queue_depth > 0
  * caps the number of queued jobs (BO_ERR_LIMIT when reached); 0 means no cap. */
 bo_status job_store_submit(job_store *store, const char *spec_json, int priority,
                            const char *idempotency_key, const char *body_hash,
                            size_t max_queue_depth, char out_id[JOB_ID_SIZE] /* out */,
-                           bo_error *err);
+                           bool *replayed /* out */, bo_error *err);
 
 /* Reads one job into a new record (*out, freed with job_record_free; NULL on failure). */
 bo_status job_store_get(job_store *store, const char *id, job_record **out /* out */,
@@ -184,6 +185,19 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
 bo_status job_store_add_artifact(job_store *store, const char *id, const char *name,
                                  const char *path, int64_t bytes, const char *sha256,
                                  bo_error *err);
+
+/* Every artifact of a job, oldest first: *out is a new array of *n_out records
+ * (job_artifact_array_free). BO_ERR_NOT_FOUND when the job is not stored. */
+bo_status job_store_list_artifacts(job_store *store, const char *id,
+                                   job_artifact **out /* out */, size_t *n_out /* out */,
+                                   bo_error *err);
+
+/* Frees an array from job_store_list_artifacts. NULL-safe. */
+void job_artifact_array_free(job_artifact *arts, size_t n);
+
+/* The number of jobs in each state, indexed by job_state, in one query. */
+bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_COUNT] /* out */,
+                                   bo_error *err);
 
 /* Reads one artifact record into *out (job_artifact_clear frees its strings).
  * BO_ERR_NOT_FOUND when the job or the artifact is not stored. */

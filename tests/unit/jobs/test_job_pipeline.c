@@ -294,25 +294,35 @@ static void test_failures(void) {
 }
 
 typedef struct hook_log {
-    char phases[16][16];
+    char phases[16][16]; /* distinct phases in call order */
     int n_phases;
     int n_samples;
     bool order_ok;
-    double last_best;
+    double last_best, min_cost, last_progress;
     int cancel_after_samples; /* < 0: never */
 } hook_log;
 
+/* Phases come in order, a long one possibly several times, with progress that never
+ * goes back. */
 static void on_phase(void *user, const char *name, double progress) {
     hook_log *h = user;
-    if (h->n_phases < 16) {
+    bool repeat = h->n_phases > 0 && strcmp(h->phases[h->n_phases - 1], name) == 0;
+    if (!repeat && h->n_phases < 16) {
         snprintf(h->phases[h->n_phases++], 16, "%s", name);
     }
-    (void)progress;
+    if (progress < h->last_progress || progress > 1.0) {
+        h->order_ok = false;
+    }
+    h->last_progress = progress;
 }
 
 static void on_sample(void *user, double seconds, uint32_t batch, double cost, double best) {
     hook_log *h = user;
-    if (best > cost || (h->n_samples > 0 && best > h->last_best) || seconds < 0) {
+    if (h->n_samples == 0 || cost < h->min_cost) {
+        h->min_cost = cost;
+    }
+    /* best_cost is the lowest cost so far, exactly. */
+    if (best != h->min_cost || (h->n_samples > 0 && best > h->last_best) || seconds < 0) {
         h->order_ok = false;
     }
     h->last_best = best;
@@ -342,6 +352,7 @@ static void test_hooks_cancel_and_timeout(void) {
     CHECK(h.order_ok);
     CHECK(h.n_samples >= 2);
     CHECK_EQ(h.n_phases, 7); /* reference and comparing are skipped: no phase call */
+    CHECK(h.last_best > 0);
     CHECK_STR_EQ(h.phases[0], "parsing");
     CHECK_STR_EQ(h.phases[2], "optimizing");
     CHECK_STR_EQ(h.phases[h.n_phases - 1], "reporting");

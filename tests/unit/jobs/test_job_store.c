@@ -66,7 +66,7 @@ static job_store *open_store(const char *path) {
 static void submit(job_store *s, int priority, char id[JOB_ID_SIZE]) {
     bo_error err;
     bo_error_clear(&err);
-    CHECK_OK(job_store_submit(s, SPEC, priority, NULL, NULL, 0, id, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, priority, NULL, NULL, 0, id, NULL, &err), &err);
 }
 
 /* The state of id, or -1 when it cannot be read. */
@@ -157,10 +157,10 @@ static void test_submit_get(void) {
     char other[JOB_ID_SIZE];
     submit(s, JOB_PRIORITY_DEFAULT, other);
     CHECK(strcmp(id, other) != 0);
-    CHECK_EQ(job_store_submit(s, SPEC, -1, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
-    CHECK_EQ(job_store_submit(s, SPEC, 101, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
-    CHECK_EQ(job_store_submit(s, "", 50, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
-    CHECK_EQ(job_store_submit(s, NULL, 50, NULL, NULL, 0, other, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, SPEC, -1, NULL, NULL, 0, other, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, SPEC, 101, NULL, NULL, 0, other, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, "", 50, NULL, NULL, 0, other, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, NULL, 50, NULL, NULL, 0, other, NULL, NULL), BO_ERR_INVALID_ARG);
     job_store_close(s);
 }
 
@@ -392,27 +392,31 @@ static void test_idempotency(void) {
     char a[JOB_ID_SIZE], b[JOB_ID_SIZE], c[JOB_ID_SIZE];
     bo_error err;
     bo_error_clear(&err);
-    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, a, &err), &err);
-    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, &err), &err);
+    bool replayed = true;
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, a, &replayed, &err), &err);
+    CHECK(!replayed); /* this call inserted the job */
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, &replayed, &err), &err);
+    CHECK(replayed);
     CHECK_STR_EQ(a, b);
     CHECK_EQ(count_jobs(s, NULL), 1);
-    CHECK_EQ(job_store_submit(s, "{}", 50, "key-1", "hash-B", 0, c, &err), BO_ERR_CONFLICT);
+    CHECK_EQ(job_store_submit(s, "{}", 50, "key-1", "hash-B", 0, c, NULL, &err), BO_ERR_CONFLICT);
     CHECK_CONTAINS(err.message, "key-1");
     CHECK_STR_EQ(c, a); /* the conflicting job is named */
     CHECK_EQ(count_jobs(s, NULL), 1);
     bo_error_clear(&err);
-    CHECK_OK(job_store_submit(s, SPEC, 50, "key-2", "hash-A", 0, c, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-2", "hash-A", 0, c, &replayed, &err), &err);
     CHECK(strcmp(c, a) != 0);
-    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-3", NULL, 0, c, NULL), BO_ERR_INVALID_ARG);
-    CHECK_EQ(job_store_submit(s, SPEC, 50, "", "h", 0, c, NULL), BO_ERR_INVALID_ARG);
+    CHECK(!replayed);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-3", NULL, 0, c, NULL, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "", "h", 0, c, NULL, NULL), BO_ERR_INVALID_ARG);
     /* A replay is not a new job: it is answered even when the queue is full. */
-    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 2, b, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 2, b, NULL, &err), &err);
     CHECK_STR_EQ(b, a);
-    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-4", "hash-A", 2, b, NULL), BO_ERR_LIMIT);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, "key-4", "hash-A", 2, b, NULL, NULL), BO_ERR_LIMIT);
     /* The key still identifies the job after it finished. */
     claim(s, b);
     CHECK_OK(job_store_finish(s, b, JOB_STATE_SUCCEEDED, NULL, &err), &err);
-    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, &err), &err);
+    CHECK_OK(job_store_submit(s, SPEC, 50, "key-1", "hash-A", 0, b, NULL, &err), &err);
     CHECK_STR_EQ(b, a);
     CHECK_EQ(count_jobs(s, NULL), 2);
     job_store_close(s);
@@ -424,18 +428,18 @@ static void test_queue_depth(void) {
     bo_error err;
     for (int i = 0; i < 3; ++i) {
         bo_error_clear(&err);
-        CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), &err);
+        CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL, &err), &err);
     }
     bo_error_clear(&err);
-    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), BO_ERR_LIMIT);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL, &err), BO_ERR_LIMIT);
     CHECK_STR_EQ(id, "");
     CHECK_CONTAINS(err.message, "full");
     CHECK_EQ(count_jobs(s, NULL), 3);
     claim(s, id); /* a running job no longer counts against the queue */
     bo_error_clear(&err);
-    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, &err), &err);
-    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL), BO_ERR_LIMIT);
-    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 0, id, &err), &err); /* 0: no cap */
+    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL, &err), &err);
+    CHECK_EQ(job_store_submit(s, SPEC, 50, NULL, NULL, 3, id, NULL, NULL), BO_ERR_LIMIT);
+    CHECK_OK(job_store_submit(s, SPEC, 50, NULL, NULL, 0, id, NULL, &err), &err); /* 0: no cap */
     CHECK_EQ(count_jobs(s, NULL), 5);
     job_store_close(s);
 }
@@ -516,6 +520,61 @@ static void test_artifacts(void) {
     CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "/p", -1, sha1, NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "/p", 1, "abc", NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_add_artifact(s, id, "a.exr", "", 1, sha1, NULL), BO_ERR_INVALID_ARG);
+    /* The list: every recorded name once, with its latest record. */
+    CHECK_OK(job_store_add_artifact(s, id, "report.json", "/data/b/report.json", 7, sha1, &err),
+             &err);
+    job_artifact *arts = NULL;
+    size_t n = 0;
+    CHECK_OK(job_store_list_artifacts(s, id, &arts, &n, &err), &err);
+    CHECK_EQ(n, 2);
+    bool saw_image = false, saw_report = false;
+    for (size_t i = 0; i < n; ++i) {
+        saw_image |= strcmp(arts[i].name, "image.exr") == 0 && arts[i].bytes == 99 &&
+                     strcmp(arts[i].path, "/data/b/image.exr") == 0;
+        saw_report |= strcmp(arts[i].name, "report.json") == 0 && arts[i].bytes == 7 &&
+                      strcmp(arts[i].sha256, sha1) == 0;
+    }
+    CHECK(saw_image && saw_report);
+    job_artifact_array_free(arts, n);
+    char other[JOB_ID_SIZE];
+    submit(s, 50, other);
+    CHECK_OK(job_store_list_artifacts(s, other, &arts, &n, &err), &err);
+    CHECK_EQ(n, 0);
+    job_artifact_array_free(arts, n);
+    CHECK_EQ(job_store_list_artifacts(s, "0123456789abcdef", &arts, &n, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_list_artifacts(s, "../../etc/passwd", &arts, &n, NULL), BO_ERR_INVALID_ARG);
+    CHECK(arts == NULL && n == 0);
+    job_store_close(s);
+}
+
+/* Counts per state in one query match what listing by state finds. */
+static void test_count_by_state(void) {
+    job_store *s = open_store(fresh_db());
+    uint64_t counts[JOB_STATE_COUNT];
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_count_by_state(s, counts, &err), &err);
+    for (int i = 0; i < JOB_STATE_COUNT; ++i) {
+        CHECK_EQ(counts[i], 0);
+    }
+    char ids[6][JOB_ID_SIZE], got[JOB_ID_SIZE];
+    for (int i = 0; i < 6; ++i) {
+        submit(s, 50, ids[i]);
+    }
+    claim(s, got);
+    claim(s, got);
+    CHECK_OK(job_store_finish(s, got, JOB_STATE_FAILED, "crash", &err), &err);
+    CHECK_OK(job_store_cancel(s, ids[5], NULL, &err), &err);
+    CHECK_OK(job_store_count_by_state(s, counts, &err), &err);
+    CHECK_EQ(counts[JOB_STATE_QUEUED], 3);
+    CHECK_EQ(counts[JOB_STATE_RUNNING], 1);
+    CHECK_EQ(counts[JOB_STATE_FAILED], 1);
+    CHECK_EQ(counts[JOB_STATE_CANCELED], 1);
+    CHECK_EQ(counts[JOB_STATE_SUCCEEDED], 0);
+    for (int i = 0; i < JOB_STATE_COUNT; ++i) {
+        job_state st = (job_state)i;
+        CHECK_EQ(counts[i], (uint64_t)count_jobs(s, &st));
+    }
     job_store_close(s);
 }
 
@@ -667,7 +726,7 @@ int main(int argc, char **argv) {
     const bo_test_case cases[] = {
         BO_TEST(test_wal_and_schema),  BO_TEST(test_submit_get),       BO_TEST(test_state_machine),
         BO_TEST(test_claim_order),     BO_TEST(test_concurrent_claim), BO_TEST(test_idempotency),
-        BO_TEST(test_queue_depth),     BO_TEST(test_bad_ids),          BO_TEST(test_artifacts),
+        BO_TEST(test_queue_depth),     BO_TEST(test_bad_ids),          BO_TEST(test_artifacts),  BO_TEST(test_count_by_state),
         BO_TEST(test_list_pagination), BO_TEST(test_recover_attempts),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);

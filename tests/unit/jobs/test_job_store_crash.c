@@ -67,7 +67,7 @@ static void seed(const char *path, int n) {
         char id[JOB_ID_SIZE];
         bo_error err;
         bo_error_clear(&err);
-        CHECK_OK(job_store_submit(s, SPEC, i % 5 * 20, NULL, NULL, 0, id, &err), &err);
+        CHECK_OK(job_store_submit(s, SPEC, i % 5 * 20, NULL, NULL, 0, id, NULL, &err), &err);
     }
     job_store_close(s);
 }
@@ -258,7 +258,7 @@ static void kill_during_loop(int after) {
         }
         for (int i = 0; i < 100000; ++i) {
             char line[JOB_ID_SIZE + 1];
-            if (job_store_submit(s, SPEC, i % 101, NULL, NULL, 0, line, NULL) != BO_OK) {
+            if (job_store_submit(s, SPEC, i % 101, NULL, NULL, 0, line, NULL, NULL) != BO_OK) {
                 _exit(1);
             }
             line[JOB_ID_LEN] = '\n';
