@@ -56,6 +56,7 @@ def main():
     threads = os.cpu_count() or 1
     only = set(filter(None, args.only.split(",")))
     rows = []
+    load_start = os.getloadavg()
     for name in SCENES:
         if only and name not in only:
             continue
@@ -92,6 +93,9 @@ def main():
             "render_s": statistics.median(x["timings"]["render"] for x in reports),
             "parse_s": statistics.median(x["timings"]["parse"] for x in reports),
             "build_s": statistics.median(x["timings"]["build"] for x in reports),
+            "prepare_s": statistics.median(x["timings"]["prepare"] for x in reports),
+            "write_s": statistics.median(x["timings"]["write"] for x in reports),
+            "builder": r["tree"]["builder"],
             "verdict": cmp.get("verdict", "?"), "nfail": cmp.get("nfail", "?"),
             "status": p.returncode,
         }
@@ -100,22 +104,36 @@ def main():
         print(f"{name:14s} ours {row['ours_s']:.2f} s (render {row['render_s']:.3f} s), "
               f"POV-Ray {row['povray_s']:.2f} s: {row['speedup']:.1f}x; "
               f"compare {row['verdict']} (nfail {row['nfail']})", flush=True)
+    load_end = os.getloadavg()
+    dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    builders = sorted({r["builder"] for r in rows}) or ["?"]
     with open(os.path.join(RESULTS, "povray_speed.md"), "w") as f:
         f.write("# bvhopt render against POV-Ray 3.7\n\n")
-        f.write(f"Machine: {machine()}.\n\n")
+        f.write(f"Machine: {machine()}{' (with uncommitted changes)' if dirty else ''}; "
+                f"load average (1 min) {load_start[0]:.1f} at the start, {load_end[0]:.1f} at "
+                "the end (other jobs share the machine: the timings are only comparable "
+                "within one run).\n\n")
         f.write(f"Command: `python3 bench/povray_speed.py --runs {args.runs}` (Release build). "
                 f"Scenes from `bvhopt convert SCENE.obj.gz --width {W} --height {H}` (the mesh "
                 "framed from outside, one shadow-casting light). Both programs render the "
                 f"same {W}x{H} image on {threads} threads: `bvhopt render SCENE.pov -o OUT.exr "
-                f"--threads {threads}` (sweep SAH tree, no optimization) and `povray +FE -A +Q9 "
+                f"--threads {threads}` (its default tree without optimization: "
+                f"{' and '.join(builders)} SAH) and `povray +FE -A +Q9 "
                 f"-UA -D +WT{threads} -GR -GS` with an empty POVINI; wall time of the whole "
-                "process (parse, build, render, EXR write), median of the runs. The images "
-                "are compared with the section 9 metric (verdict below).\n\n")
-        f.write("| scene | triangles | bvhopt s | of which parse / build / render s | POV-Ray s "
-                "| POV-Ray / bvhopt | images |\n|---|---:|---:|---|---:|---:|---|\n")
+                "process (parse, build, render, EXR write), median of the runs. bvhopt's "
+                "phases are from its report (medians): prepare is render_scene_create "
+                "(flattening the tree for the raycaster), write the EXR and PNG writes, "
+                "which include loading the image module when its background load has not "
+                "finished. The images are compared with the section 9 metric (verdict "
+                "below).\n\n")
+        f.write("| scene | triangles | bvhopt s | of which parse / build / prepare / render / "
+                "write s | POV-Ray s | POV-Ray / bvhopt | images |\n"
+                "|---|---:|---:|---|---:|---:|---|\n")
         for r in rows:
             f.write(f"| {r['scene']} | {r['triangles']} | {r['ours_s']:.2f} | {r['parse_s']:.3f} / "
-                    f"{r['build_s']:.3f} / {r['render_s']:.3f} | {r['povray_s']:.2f} | "
+                    f"{r['build_s']:.3f} / {r['prepare_s']:.3f} / {r['render_s']:.3f} / "
+                    f"{r['write_s']:.3f} | {r['povray_s']:.2f} | "
                     f"{r['speedup']:.1f}x | {r['verdict']} (nfail {r['nfail']}) |\n")
     print(f"wrote {os.path.join(RESULTS, 'povray_speed.md')}")
     return 0

@@ -22,8 +22,28 @@ typedef struct flat_ctx {
     const bvh_tree *tree;
     const mesh *m;
     ray_bvh *rb;
+    uint32_t node_cap;  /* nodes allocated */
+    const double *base; /* NULL, or the point subtracted from every coordinate */
     bo_error *err;
 } flat_ctx;
+
+/* (float)(v - b) in double: the move of ray__bvh_create_moved, rounded once. */
+static float moved(float v, double b) {
+    return (float)((double)v - b);
+}
+
+/* The box as flattened: moved by -base when there is one. */
+static aabb flat_box(const double *base, const aabb *b) {
+    if (!base) {
+        return *b;
+    }
+    aabb r;
+    for (int k = 0; k < 3; ++k) {
+        r.min[k] = moved(b->min[k], base[k]);
+        r.max[k] = moved(b->max[k], base[k]);
+    }
+    return r;
+}
 
 /* Writes child c of flattened node dst. */
 static void set_child(ray_bvh *rb, uint32_t dst, uint32_t c, const aabb *b, uint32_t ref,
@@ -58,7 +78,8 @@ static void set_ref(ray_bvh *rb, uint32_t dst, uint32_t c, uint32_t ref) {
 /* The children of a flattened node: the source node's two children, then, while there
  * is room, the inner child with the largest area replaced by its own two children
  * (the usual collapse of a binary tree into a wider one; the leaves stay the same). */
-static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width, uint32_t out[4]) {
+static uint32_t gather_children(const bvh_tree *t, const double *base, uint32_t src, uint32_t width,
+                                uint32_t out[4]) {
     const bvh_node *sn = &t->nodes[src];
     uint32_t n = 2;
     out[0] = sn->child[0];
@@ -68,9 +89,13 @@ static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width,
         double pick_area = -1.0;
         for (uint32_t i = 0; i < n; ++i) {
             const bvh_node *c = &t->nodes[out[i]];
-            if (!bvh__is_leaf(c) && aabb_half_area(&c->box) > pick_area) {
+            if (bvh__is_leaf(c)) {
+                continue;
+            }
+            aabb box = flat_box(base, &c->box); /* the areas the flattened boxes have */
+            if (aabb_half_area(&box) > pick_area) {
                 pick = i;
-                pick_area = aabb_half_area(&c->box);
+                pick_area = aabb_half_area(&box);
             }
         }
         if (pick == UINT32_MAX) {
@@ -88,15 +113,27 @@ static bo_status emit_leaf(flat_ctx *cx, const bvh_node *leaf, uint32_t *ref, ui
     ray_bvh *rb = cx->rb;
     *ref = rb->n_tris;
     *count = 0;
+    if (leaf->n_prims > cx->tree->n_prims - rb->n_tris) {
+        /* Only a tree whose links loop reaches a primitive twice. */
+        return bo_error_set(cx->err, BO_ERR_INVALID_ARG,
+                            "ray_bvh_create: the tree's leaves hold more than its %u primitives",
+                            cx->tree->n_prims);
+    }
     for (uint32_t i = 0; i < leaf->n_prims; ++i) {
         uint32_t p = cx->tree->prim_idx[leaf->child[0] + i];
         ray__tri *slot = &rb->tris[rb->n_tris];
         mesh_triangle(cx->m, p, slot->v, slot->v + 3, slot->v + 6);
+        if (cx->base) {
+            for (size_t c = 0; c < 9; ++c) {
+                slot->v[c] = moved(slot->v[c], cx->base[c % 3]);
+            }
+        }
         aabb tb = aabb_empty();
         for (size_t c = 0; c < 3; ++c) {
             aabb_grow_point(&tb, slot->v + 3 * c);
         }
-        if (!aabb_contains(&leaf->box, &tb)) {
+        aabb leaf_box = flat_box(cx->base, &leaf->box);
+        if (!aabb_contains(&leaf_box, &tb)) {
             return bo_error_set(cx->err, BO_ERR_INVALID_ARG,
                                 "ray_bvh_create: triangle %u lies outside the box of its leaf "
                                 "(was the tree built over another mesh?)",
@@ -121,7 +158,7 @@ static bo_status emit_inner(flat_ctx *cx, const flat_item *it, flat_item *stack,
         set_ref(rb, it->parent, it->which, dst);
     }
     uint32_t ch[4];
-    uint32_t n = gather_children(cx->tree, it->src, rb->width, ch);
+    uint32_t n = gather_children(cx->tree, cx->base, it->src, rb->width, ch);
     aabb empty = aabb_empty();
     for (uint32_t c = n; c < rb->width; ++c) {
         set_child(rb, dst, c, &empty, 0, 0);
@@ -134,12 +171,20 @@ static bo_status emit_inner(flat_ctx *cx, const flat_item *it, flat_item *stack,
             if (st != BO_OK) {
                 return st;
             }
-            set_child(rb, dst, c, &cn->box, ref, count);
+            aabb box = flat_box(cx->base, &cn->box);
+            set_child(rb, dst, c, &box, ref, count);
             if (it->depth + 1 > rb->depth) {
                 rb->depth = it->depth + 1;
             }
         } else {
-            set_child(rb, dst, c, &cn->box, BVH_NONE, RAY__INNER); /* ref patched later */
+            if (*sp > cx->tree->n_prims) {
+                /* More pending nodes than a tree has inner nodes: its links loop. */
+                return bo_error_set(cx->err, BO_ERR_INVALID_ARG,
+                                    "ray_bvh_create: the tree has more inner nodes than "
+                                    "primitives");
+            }
+            aabb box = flat_box(cx->base, &cn->box);
+            set_child(rb, dst, c, &box, BVH_NONE, RAY__INNER); /* ref patched later */
             flat_item *ci = &stack[(*sp)++];
             ci->src = ch[c];
             ci->parent = dst;
@@ -160,13 +205,45 @@ static bo_status emit_root_leaf(flat_ctx *cx) {
     if (st != BO_OK) {
         return st;
     }
-    set_child(rb, dst, 0, &sn->box, ref, count);
+    aabb box = flat_box(cx->base, &sn->box);
+    set_child(rb, dst, 0, &box, ref, count);
     aabb empty = aabb_empty();
     for (uint32_t c = 1; c < rb->width; ++c) {
         set_child(rb, dst, c, &empty, 0, 0);
     }
     rb->depth = 1;
     return BO_OK;
+}
+
+/* The number of nodes flatten will emit: a dry run of its preorder walk, which reads the
+ * source nodes only. Exact, so that the node array is allocated once at its size (an
+ * upper bound plus a shrinking copy cost the copy and the first touch of both arrays'
+ * pages). `stack` has room for n_prims + 1 entries. */
+static uint32_t count_flat_nodes(const bvh_tree *tree, const double *base, uint32_t width,
+                                 uint32_t *stack) {
+    if (bvh__is_leaf(&tree->nodes[tree->root])) {
+        return 1;
+    }
+    uint32_t n_nodes = 0;
+    size_t sp = 0;
+    stack[sp++] = tree->root;
+    while (sp > 0) {
+        uint32_t src = stack[--sp];
+        if (++n_nodes > tree->n_prims) {
+            return UINT32_MAX; /* not a valid tree: flatten reports it */
+        }
+        uint32_t ch[4];
+        uint32_t n = gather_children(tree, base, src, width, ch);
+        for (uint32_t c = 0; c < n; ++c) {
+            if (!bvh__is_leaf(&tree->nodes[ch[c]])) {
+                if (sp > tree->n_prims) {
+                    return UINT32_MAX; /* more pending than inner nodes: a loop */
+                }
+                stack[sp++] = ch[c];
+            }
+        }
+    }
+    return n_nodes;
 }
 
 static bo_status flatten(flat_ctx *cx) {
@@ -185,7 +262,7 @@ static bo_status flatten(flat_ctx *cx) {
     stack[sp++] = (flat_item){tree->root, BVH_NONE, 0, 0};
     while (sp > 0 && st == BO_OK) {
         flat_item it = stack[--sp];
-        if (cx->rb->n_nodes >= tree->n_prims) {
+        if (cx->rb->n_nodes >= cx->node_cap) {
             st = bo_error_set(cx->err, BO_ERR_INVALID_ARG,
                               "ray_bvh_create: the tree has more inner nodes than primitives");
             break;
@@ -221,6 +298,11 @@ static void set_node_mem(ray_bvh *rb, void *mem) {
 
 bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_config *cfg,
                          ray_bvh **out, bo_error *err) {
+    return ray__bvh_create_moved(tree, m, NULL, cfg, out, err);
+}
+
+bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const double *base,
+                                const ray_bvh_config *cfg, ray_bvh **out, bo_error *err) {
     *out = NULL;
     ray_bvh_config def;
     if (!cfg) {
@@ -247,12 +329,21 @@ bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_conf
         goto nomem;
     }
     rb->width = cfg->width;
-    set_node_mem(rb, alloc_nodes(rb->width, tree->n_prims)); /* >= inner nodes + 1 */
+    uint32_t *count_stack = malloc(sizeof *count_stack * ((size_t)tree->n_prims + 1));
+    if (!count_stack) {
+        goto nomem;
+    }
+    uint32_t n_alloc = count_flat_nodes(tree, base, rb->width, count_stack);
+    free(count_stack);
+    if (n_alloc > tree->n_prims) {
+        n_alloc = tree->n_prims; /* >= inner nodes + 1; flatten stops there with an error */
+    }
+    set_node_mem(rb, alloc_nodes(rb->width, n_alloc));
     rb->tris = malloc(sizeof(ray__tri) * (size_t)tree->n_prims);
     if (!node_mem(rb) || !rb->tris) {
         goto nomem;
     }
-    flat_ctx cx = {tree, m, rb, err};
+    flat_ctx cx = {tree, m, rb, n_alloc, base, err};
     st = flatten(&cx);
     if (st != BO_OK) {
         goto fail;
@@ -260,16 +351,6 @@ bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_conf
     /* The pushed entries belong to distinct inner ancestors of the current node, at most
      * width - 1 each. */
     rb->stack_need = (rb->width - 1) * rb->depth + 2;
-    /* Give back what the upper bounds over-allocated (collapsed and wide trees have far
-     * fewer inner nodes than primitives). */
-    if (rb->n_nodes < tree->n_prims / 2) {
-        void *n = alloc_nodes(rb->width, rb->n_nodes);
-        if (n) {
-            memcpy(n, node_mem(rb), node_size(rb->width) * rb->n_nodes);
-            free(node_mem(rb));
-            set_node_mem(rb, n);
-        }
-    }
     if (rb->n_tris > 0 && rb->n_tris < tree->n_prims) {
         ray__tri *t = realloc(rb->tris, sizeof(ray__tri) * rb->n_tris);
         if (t) {

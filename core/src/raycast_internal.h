@@ -68,6 +68,14 @@ typedef struct ray__entry {
     float tnear;
 } ray__entry;
 
+/* ray_bvh_create over the tree and mesh moved by -base (base NULL: not moved): every
+ * box and triangle coordinate v becomes (float)((double)v - base[axis]), which is
+ * monotonic, so boxes still contain their triangles. The same ray_bvh as
+ * ray_bvh_create over copies of both moved that way, without making the copies
+ * (render_rebase.c). */
+bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const double *base,
+                                const ray_bvh_config *cfg, ray_bvh **out /* out */, bo_error *err);
+
 /* Fills tr for a ray with a non-zero finite direction. */
 void ray__tri_setup(const float org[3], const float dir[3], ray__tri_ray *tr);
 

@@ -2,6 +2,7 @@
 #include "core/render.h"
 
 #include "core/build.h"
+#include "raycast_internal.h"
 #include "render_internal.h"
 
 #include <stdlib.h>
@@ -21,7 +22,8 @@ static double now_seconds(void) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* A BVH (sweep SAH) over the listed world triangles of rs, prim i = tris[i]. */
+/* A BVH (binned SAH: the fastest build, and hits do not depend on the tree) over the
+ * listed world triangles of rs, prim i = tris[i]. */
 static bo_status bvh_over(const render_scene *rs, const uint32_t *tris, uint32_t n,
                           const ray_bvh_config *rcfg, ray_bvh **out, bo_error *err) {
     *out = NULL;
@@ -42,7 +44,10 @@ static bo_status bvh_over(const render_scene *rs, const uint32_t *tris, uint32_t
     }
     st = mesh_create(pos, 3 * n, idx, n, &m, err);
     if (st == BO_OK) {
-        st = bvh_build_mesh(m, NULL, &tree, err);
+        bvh_build_config bc;
+        bvh_build_config_defaults(&bc);
+        bc.builder = BVH_BUILDER_BINNED;
+        st = bvh_build_mesh(m, &bc, &tree, err);
     }
     if (st == BO_OK) {
         st = ray_bvh_create(tree, m, rcfg, out, err);
@@ -146,20 +151,12 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
     rs->tri_local = malloc(nt * sizeof *rs->tri_local);
     rs->inv = malloc((s->n_instances > 0 ? s->n_instances : 1) * sizeof *rs->inv);
     bo_status st = BO_OK;
-    bvh_tree *moved_tree = NULL;
-    mesh *moved_mesh = NULL;
     if (rs->corners == NULL || rs->tri_inst == NULL || rs->tri_local == NULL || rs->inv == NULL) {
         st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u triangles", rs->n_tris);
         goto fail;
     }
-    if (render__rebase_point(world, rs->base)) {
-        st = render__rebase(tree, world, rs->base, &moved_tree, &moved_mesh, err);
-        if (st != BO_OK) {
-            goto fail;
-        }
-        tree = moved_tree;
-        world = moved_mesh;
-    }
+    /* Far from the origin, everything is moved by -base as it is copied (render_rebase.c). */
+    const double *base = render__rebase_point(world, rs->base) ? rs->base : NULL;
     uint32_t t = 0;
     for (uint32_t i = 0; i < s->n_instances; ++i) {
         if (!mat4_invert(&s->instances[i].transform, &rs->inv[i])) {
@@ -173,16 +170,15 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
             rs->tri_local[t] = k;
             float *c = rs->corners + 9 * (size_t)t;
             mesh_triangle(world, t, c, c + 3, c + 6);
+            if (base != NULL) {
+                render__rebase_corners(c, base);
+            }
         }
     }
     ray_bvh_config rcfg;
     ray_bvh_config_defaults(&rcfg);
     rcfg.width = cfg->bvh_width;
-    st = ray_bvh_create(tree, world, &rcfg, &rs->camera_bvh, err);
-    bvh_destroy(moved_tree);
-    moved_tree = NULL;
-    mesh_destroy(moved_mesh);
-    moved_mesh = NULL;
+    st = ray__bvh_create_moved(tree, world, base, &rcfg, &rs->camera_bvh, err);
     if (st != BO_OK) {
         goto fail;
     }
@@ -203,8 +199,6 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
     *out = rs;
     return BO_OK;
 fail:
-    bvh_destroy(moved_tree);
-    mesh_destroy(moved_mesh);
     render_scene_destroy(rs);
     return st;
 }

@@ -41,9 +41,8 @@ struct render_scene {
  * when it is the origin. */
 bool render__rebase_point(const mesh *world, double base[3]);
 
-/* Copies of world and tree moved by -base (rounded to float; boxes still contain their
- * triangles). Both owned by the caller; NULL on failure. */
-bo_status render__rebase(const bvh_tree *tree, const mesh *world, const double base[3],
-                         bvh_tree **tree_out /* out */, mesh **mesh_out /* out */, bo_error *err);
+/* Moves a triangle's 9 corner coordinates by -base, rounded to float as
+ * ray__bvh_create_moved moves the flattened tree's (so corners and tree agree). */
+void render__rebase_corners(float v[9], const double base[3]);
 
 #endif

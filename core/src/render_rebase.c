@@ -6,8 +6,9 @@
  * one base point, an integer near the median vertex, puts the hit points near the
  * origin, where float resolves them. Vertices near the centre move exactly (the
  * difference of two nearby floats is a float); every coordinate is rounded by the same
- * monotonic rule, so boxes still contain their triangles. */
-#include "bvh_internal.h"
+ * monotonic rule, so boxes still contain their triangles. The move is applied while
+ * copying into the render's own arrays (render__rebase_corners here, and
+ * ray__bvh_create_moved for the flattened tree), never to copies of the mesh and tree. */
 #include "core/render.h"
 #include "render_internal.h"
 
@@ -21,9 +22,50 @@ static float shift(float v, double b) {
     return (float)((double)v - b);
 }
 
-static int cmp_float(const void *a, const void *b) {
-    float x = *(const float *)a, y = *(const float *)b;
-    return (x > y) - (x < y);
+static void swap_float(float *a, float *b) {
+    float t = *a;
+    *a = *b;
+    *b = t;
+}
+
+/* The k-th smallest of c[0, n) (k < n; finite values), by quickselect with a
+ * median-of-three pivot and a three-way partition (runs of equal values end it): the
+ * value a full sort would put at c[k], in O(n) expected time instead of O(n log n).
+ * Reorders c. */
+static float select_kth(float *c, uint32_t n, uint32_t k) {
+    uint32_t lo = 0, hi = n; /* the answer lies in c[lo, hi) */
+    while (hi - lo > 1) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (c[mid] < c[lo]) {
+            swap_float(&c[mid], &c[lo]);
+        }
+        if (c[hi - 1] < c[lo]) {
+            swap_float(&c[hi - 1], &c[lo]);
+        }
+        if (c[hi - 1] < c[mid]) {
+            swap_float(&c[hi - 1], &c[mid]);
+        }
+        float pivot = c[mid];
+        /* c[lo, lt) < pivot, c[lt, i) == pivot, c[gt, hi) > pivot. */
+        uint32_t lt = lo, i = lo, gt = hi;
+        while (i < gt) {
+            if (c[i] < pivot) {
+                swap_float(&c[lt++], &c[i++]);
+            } else if (c[i] > pivot) {
+                swap_float(&c[i], &c[--gt]);
+            } else {
+                ++i;
+            }
+        }
+        if (k < lt) {
+            hi = lt;
+        } else if (k >= gt) {
+            lo = gt;
+        } else {
+            return pivot;
+        }
+    }
+    return c[lo];
 }
 
 /* The median vertex coordinate on each axis, not the centre of the bounds: a huge box
@@ -42,8 +84,7 @@ bool render__rebase_point(const mesh *world, double base[3]) {
         for (uint32_t i = 0; i < nv; ++i) {
             c[i] = p[3 * (size_t)i + (size_t)k];
         }
-        qsort(c, nv, sizeof *c, cmp_float);
-        double m = (double)c[nv / 2];
+        double m = (double)select_kth(c, nv, nv / 2);
         base[k] = isfinite(m) && fabs(m) > REBASE_MIN ? rint(m) : 0.0;
         any = any || base[k] != 0.0;
     }
@@ -51,42 +92,8 @@ bool render__rebase_point(const mesh *world, double base[3]) {
     return any;
 }
 
-bo_status render__rebase(const bvh_tree *tree, const mesh *world, const double base[3],
-                         bvh_tree **tree_out, mesh **mesh_out, bo_error *err) {
-    *tree_out = NULL;
-    *mesh_out = NULL;
-    uint32_t nv = mesh_n_vertices(world);
-    float *pos = malloc((nv > 0 ? nv : 1) * 3 * sizeof *pos);
-    if (pos == NULL) {
-        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory moving %u vertices", nv);
+void render__rebase_corners(float v[9], const double base[3]) {
+    for (size_t c = 0; c < 9; ++c) {
+        v[c] = shift(v[c], base[c % 3]);
     }
-    const float *p = mesh_positions(world);
-    for (size_t i = 0; i < (size_t)nv * 3; ++i) {
-        pos[i] = shift(p[i], base[i % 3]);
-    }
-    bo_status st =
-        mesh_create(pos, nv, mesh_indices(world), mesh_n_triangles(world), mesh_out, err);
-    free(pos);
-    if (st == BO_OK) {
-        st = bvh_clone(tree, tree_out, err);
-    }
-    if (st != BO_OK) {
-        mesh_destroy(*mesh_out);
-        *mesh_out = NULL;
-        return st;
-    }
-    bvh_tree *t = *tree_out;
-    for (uint32_t n = 0; n < t->n_nodes; ++n) {
-        for (int k = 0; k < 3; ++k) {
-            t->nodes[n].box.min[k] = shift(t->nodes[n].box.min[k], base[k]);
-            t->nodes[n].box.max[k] = shift(t->nodes[n].box.max[k], base[k]);
-        }
-    }
-    for (uint32_t i = 0; i < t->n_prims; ++i) {
-        for (int k = 0; k < 3; ++k) {
-            t->prim_boxes[i].min[k] = shift(t->prim_boxes[i].min[k], base[k]);
-            t->prim_boxes[i].max[k] = shift(t->prim_boxes[i].max[k], base[k]);
-        }
-    }
-    return BO_OK;
 }

@@ -1,6 +1,8 @@
-/* `bvhopt render SCENE.pov -o OUT.exr ...`: parse, build (sweep SAH by default),
- * optionally optimize (only when an optimizer option is given), collapse when asked,
- * render as POV-Ray does (core/render.h), write OUT.exr and the OUT.png preview; with
+/* `bvhopt render SCENE.pov -o OUT.exr ...`: parse, build (by default binned SAH, or
+ * sweep SAH when optimizing; --builder chooses), optionally optimize (only when an
+ * optimizer option is given), collapse when asked, render as POV-Ray does
+ * (core/render.h), write OUT.exr and the OUT.png preview (OpenImageIO loads on a
+ * background thread from the start, img_preload_async); with
  * --reference, render (POV-Ray) or read the reference, compare (section 9), write
  * diff.exr next to OUT and exit 1 on FAIL; --report writes the JSON report. When
  * optimizing, the initial tree renders the image too, and the two images must be
@@ -29,6 +31,7 @@ typedef struct render_options {
     job__cli_build_flags flags;
     bvh_optimize_config opt_cfg;
     bool optimize;
+    bool builder_given;     /* --builder: else binned when not optimizing, sweep when optimizing */
     const char *trace_path; /* accepted for symmetry with optimize; unused */
     const char *out_path;
     const char *reference; /* NULL, "povray" or an image path */
@@ -61,6 +64,9 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
     for (int i = 1; i < argc; ++i) {
         const char *arg = argv[i];
         const char *v = NULL;
+        if (strcmp(arg, "--builder") == 0 || strncmp(arg, "--builder=", 10) == 0) {
+            o->builder_given = true;
+        }
         int rc = job__cli_build_option(CMD, argc, argv, &i, io, &o->spec, &o->flags);
         if (rc < 0) {
             rc = job__cli_optimizer_option(argc, argv, &i, io, &o->opt_cfg, &o->trace_path);
@@ -111,6 +117,13 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
         } else if ((rc = job__cli_file_argument(CMD, io, arg, &o->spec.path)) >= 0) {
             return rc;
         }
+    }
+    if (!o->builder_given && !o->optimize) {
+        /* A tree only to render: the binned SAH build takes about two thirds of the
+         * sweep's time (crytek_sponza: 0.25 s against 0.38 s), traces within a few per
+         * cent of it, and the image does not depend on the tree (core/render.h). So
+         * --bins alone is accepted here too. */
+        o->spec.build.builder = BVH_BUILDER_BINNED;
     }
     int rc = job__cli_build_options_check(CMD, io, &o->spec, &o->flags);
     if (rc >= 0) {
@@ -372,9 +385,15 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     }
     job__build_result_init(&out->res);
     job__optimize_run_init(&out->run);
+    /* OpenImageIO's ~260 libraries load on the other core while this one parses, builds
+     * and prepares (measured on 2 cores: the 0.5 s load mostly hidden); if the thread
+     * cannot start they load on the first write, as without it. */
+    img_preload *preload = NULL;
+    (void)img_preload_async(&preload, NULL);
     bo_error err;
     bo_error_clear(&err);
     bo_status st = run_pipeline(&o, out, &err);
+    img_preload_join(preload);
     if (st == BO_OK && o.report_path != NULL) {
         st = write_report(&o, out, &err);
         if (st != BO_OK) {

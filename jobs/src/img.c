@@ -1,7 +1,8 @@
 /* img_*: loads the OpenImageIO module on the first call (see img_module.h for why) and
  * forwards to it. The module is looked for, in order: $BVHOPT_IMAGEIO_MODULE; next to
  * the running program; in ../lib/bvhopt/ from it (an installed layout); at the path the
- * build put it (tests run from their own folders). */
+ * build put it (tests run from their own folders). img_preload_async runs the same
+ * pthread_once load on a thread of its own. */
 #include "img_module.h"
 #include "jobs/img.h"
 
@@ -130,6 +131,39 @@ void img_free(float *pixels) {
     /* A buffer can only come from a loaded module. */
     if (pixels && module.free_pixels) {
         module.free_pixels(pixels);
+    }
+}
+
+struct img_preload {
+    pthread_t thread;
+};
+
+static void *preload_main(void *arg) {
+    (void)arg;
+    (void)pthread_once(&module_once, load_module);
+    return NULL;
+}
+
+bo_status img_preload_async(img_preload **out, bo_error *err) {
+    *out = NULL;
+    img_preload *p = malloc(sizeof *p);
+    if (p == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory to preload the image module");
+    }
+    int rc = pthread_create(&p->thread, NULL, preload_main, NULL);
+    if (rc != 0) {
+        free(p);
+        return bo_error_set(err, BO_ERR_EXTERNAL,
+                            "cannot start a thread to preload the image module: %s", strerror(rc));
+    }
+    *out = p;
+    return BO_OK;
+}
+
+void img_preload_join(img_preload *p) {
+    if (p != NULL) {
+        (void)pthread_join(p->thread, NULL);
+        free(p);
     }
 }
 

@@ -35,6 +35,20 @@ void img_free(float *pixels);
  * it is not loaded. Static text. */
 const char *img_library_version(void);
 
+/* Loading the module in the background: img_preload_async starts a thread that loads
+ * it (what the first img_* call would otherwise do, ~0.5 s for OpenImageIO's ~260
+ * shared libraries), so that a caller can parse, build and render meanwhile. Every
+ * img_* call waits for a load in progress, so calls may come before the join; a failed
+ * load is reported by them as without preloading. *out is the thread's handle (NULL on
+ * failure: BO_ERR_NOMEM, or BO_ERR_EXTERNAL when no thread starts; the module then
+ * loads on first use). */
+typedef struct img_preload img_preload;
+bo_status img_preload_async(img_preload **out /* out */, bo_error *err);
+
+/* Waits for the loading thread to finish and frees the handle. NULL-safe. Call it
+ * before exiting or forking. */
+void img_preload_join(img_preload *p);
+
 #ifdef __cplusplus
 }
 #endif

@@ -775,6 +775,59 @@ static void test_deep_tree(void) {
     mesh_destroy(m);
 }
 
+/* The flattened node count, from a count of its own: width 2 keeps every inner node of
+ * the source tree; width 4 folds into each node up to three more children, so a
+ * node stands for one to three source inner nodes. The node array is allocated at
+ * exactly that count (ray_bvh_create counts first), which ASan holds it to. */
+static void test_node_counts(void) {
+    mesh *m = soup_random(900, 90, 20.0, 2.0);
+    for (int w = 0; w < N_TREES; ++w) {
+        bvh_tree *t = make_tree(m, w);
+        bvh_stats st;
+        bvh_stats_compute(t, &st);
+        uint32_t inner = st.n_nodes - st.n_leaves;
+        ray_bvh *rb = flatten(t, m);
+        ray_bvh_info info;
+        ray_bvh_get_info(rb, &info);
+        if (g_width == 2) {
+            CHECK_EQ(info.n_nodes, inner);
+        } else {
+            CHECK_GE(info.n_nodes, (inner + 2) / 3);
+            CHECK_LE(info.n_nodes, inner);
+        }
+        CHECK_EQ(info.n_leaves, st.n_leaves);
+        ray_bvh_destroy(rb);
+        bvh_destroy(t);
+    }
+    mesh_destroy(m);
+}
+
+/* A tree whose links loop (not a tree: bvh_validate refuses it) is refused by
+ * ray_bvh_create too, within its allocations (ASan holds it to them), instead of being
+ * flattened until memory runs out. */
+static void test_cyclic_tree(void) {
+    mesh *m = soup_random(64, 91, 20.0, 2.0);
+    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    /* The root's second child, an inner node, gets the root as its own second child. */
+    uint32_t c = t->nodes[t->root].child[1];
+    CHECK(!bvh__is_leaf(&t->nodes[c]));
+    t->nodes[c].child[1] = t->root;
+    t->nodes[t->root].box = aabb_union(t->nodes[t->root].box, t->nodes[c].box);
+    bo_error err;
+    bo_error_clear(&err);
+    ray_bvh *rb = NULL;
+    ray_bvh_config cfg;
+    ray_bvh_config_defaults(&cfg);
+    cfg.width = g_width;
+    CHECK_EQ(ray_bvh_create(t, m, &cfg, &rb, &err), BO_ERR_INVALID_ARG);
+    CHECK(rb == NULL);
+    /* Either bound trips first: the leaves' slots or the inner nodes'. */
+    CHECK_CONTAINS(err.message, "ray_bvh_create: the tree");
+    CHECK_CONTAINS(err.message, "than");
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
 static void test_degenerate_and_args(void) {
     /* All copies of one triangle: ties everywhere, the lowest id must win. */
     mesh *same = soup_identical(50);
@@ -851,6 +904,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_watertight),      BO_TEST(test_axis_aligned_room),
         BO_TEST(test_any_hit_windows), BO_TEST(test_batch_threads),
         BO_TEST(test_deep_tree),       BO_TEST(test_degenerate_and_args),
+        BO_TEST(test_node_counts),     BO_TEST(test_cyclic_tree),
     };
     int rc = 0;
     for (uint32_t w = 4; w >= 2; w -= 2) {
