@@ -27,6 +27,8 @@ void bvh_optimize_config_defaults(bvh_optimize_config *cfg) {
     cfg->seed = 1;
     bvh_cost_params_defaults(&cfg->cost);
     cfg->accept_collapsed = true;
+    cfg->skip_settled = true;
+    cfg->random_below = 0.003;
 }
 
 static const char *const measure_names[] = {"combined", "area", "random"};
@@ -81,6 +83,8 @@ typedef struct opt_state {
      * (s->mover.cc points here then). The collapsed cost never rises, so it is exact
      * after every batch and the last tree is the best one. */
     bvh__collapsed_costs ccost;
+    double *settled;      /* the mover's settled marks (skip_settled), else NULL */
+    bvh__dirty_set dirty; /* nodes whose kept selection measure is out of date */
 } opt_state;
 
 static double cost_of(const opt_state *s) {
@@ -153,8 +157,10 @@ static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *c
         return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown selection measure %d",
                             (int)cfg->select);
     }
-    if (isnan(cfg->time_limit) || isnan(cfg->target_cost) || !(cfg->converge_rel >= 0.0)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "NaN limit in the optimizer config");
+    if (isnan(cfg->time_limit) || isnan(cfg->target_cost) || !(cfg->converge_rel >= 0.0) ||
+        !(cfg->random_below >= 0.0)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "NaN or negative limit in the optimizer config");
     }
     for (uint32_t i = 0; i < tree->n_nodes; ++i) {
         if (tree->nodes[i].n_prims > 1) {
@@ -190,9 +196,29 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     s->sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s->sel.cap = nn + 1;
     s->batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
-    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch) {
+    /* The kept selection measures, settled marks and random draws: see the selector. */
+    s->dirty.ids = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    s->dirty.mark = calloc((size_t)nn + 1, sizeof(uint32_t));
+    s->sel.node_measure = malloc(sizeof(double) * ((size_t)nn + 1));
+    s->sel.pick_mark = calloc((size_t)nn + 1, sizeof(uint32_t));
+    if (cfg->skip_settled) {
+        s->settled = malloc(sizeof(double) * ((size_t)nn + 1));
+    }
+    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch ||
+        !s->dirty.ids || !s->dirty.mark || !s->sel.node_measure || !s->sel.pick_mark ||
+        (cfg->skip_settled && !s->settled)) {
         return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
                             "nodes", nn);
+    }
+    s->dirty.stamp = 1;
+    s->dirty.all = true;
+    s->sel.dirty = &s->dirty;
+    if (s->settled) {
+        for (uint32_t i = 0; i <= nn; ++i) {
+            s->settled[i] = -1.0;
+        }
+        s->mover.settled = s->settled;
+        s->sel.settled = s->settled;
     }
     if (cfg->track_collapsed) {
         if (cfg->track_collapsed->max_leaf_size < 1) {
@@ -231,6 +257,11 @@ static void state_free(opt_state *s) {
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
     free(s->batch);
+    free(s->sel.pick_mark);
+    free(s->sel.node_measure);
+    free(s->dirty.mark);
+    free(s->dirty.ids);
+    free(s->settled);
     free(s->sel.cand);
     free(s->sel.measure);
     free(s->mover.heap.items);
@@ -244,6 +275,8 @@ typedef struct run_progress {
     double collapsed;      /* collapsed cost after the last batch (NaN if not sampled) */
     double last_collapsed; /* the last sampled one */
     uint32_t since_best;
+    double prev_judged; /* the judged cost after the previous batch */
+    double max_drop;    /* the largest drop of it in one batch */
     uint32_t batch;
     bvh_select_measure mode;
     uint64_t rng;
@@ -291,10 +324,17 @@ static bool run_moves(opt_state *s, uint32_t n_sel, uint32_t *moved, bvh_optimiz
     return true;
 }
 
-/* The test-build check after a batch: a valid tree, an exact running sum and, when
- * moves are judged by it, a kept collapsed cost equal to one computed from scratch. */
-static bo_status validate_batch(const opt_state *s, uint32_t batch, bo_error *err) {
+/* The test-build check after a batch: a valid tree, up-to-date kept selection measures,
+ * an exact running sum and, when moves are judged by it, a kept collapsed cost equal to
+ * one computed from scratch. */
+static bo_status validate_batch(const opt_state *s, uint32_t batch, bvh_select_measure mode,
+                                bo_error *err) {
     bo_status st = bvh_validate(s->tree, err);
+    uint32_t bad = 0;
+    if (st == BO_OK && !bvh__select_check_kept(s->tree, &s->sel, mode, &bad)) {
+        st = bo_error_set(err, BO_ERR_INTERNAL, "kept selection measure of node %u is stale "
+                          "after batch %u", bad, batch);
+    }
     double exact = bvh__inner_area_sum(s->tree);
     if (st == BO_OK && !(fabs(exact - s->inner_sum) <= 1e-9 * exact)) {
         st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs from the "
@@ -321,7 +361,15 @@ static bool update_stall(const bvh_optimize_config *cfg, run_progress *p, double
     } else {
         ++p->since_best;
     }
-    if (cfg->random_after && p->mode != BVH_SELECT_RANDOM && p->since_best >= cfg->random_after) {
+    double drop = p->prev_judged - judged;
+    p->prev_judged = judged;
+    p->max_drop = drop > p->max_drop ? drop : p->max_drop;
+    /* A measure-based batch that gains less than random_below of the largest batch gain
+     * so far: the measure's best moves are spent (it would go on, but greedily: it
+     * leads to worse final costs than random picks from here). */
+    bool spent = cfg->random_below > 0.0 && p->batch > 1 && drop < cfg->random_below * p->max_drop;
+    if (cfg->random_after && p->mode != BVH_SELECT_RANDOM &&
+        (p->since_best >= cfg->random_after || spent)) {
         /* The measure has reached its fixed point; random picks find what it cannot.
          * The stall count restarts so convergence is judged afresh. */
         p->mode = BVH_SELECT_RANDOM;
@@ -351,6 +399,8 @@ static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result 
     bool stopped = false;
     while (!stopped && !stop_before_batch(s, p, res)) {
         uint32_t n_sel = bvh__select_batch(s->tree, &s->sel, p->mode, k, &p->rng, s->batch);
+        /* Only a measure-based selection reads the dirty set. */
+        s->mover.dirty = s->sel.dirty && p->mode != BVH_SELECT_RANDOM ? s->sel.dirty : NULL;
         if (n_sel == 0) {
             res->stop_reason = BVH_STOP_NOTHING_TO_DO;
             break;
@@ -363,7 +413,7 @@ static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result 
             s->inner_sum = bvh__inner_area_sum(s->tree);
         }
         if (cfg->validate_each_batch) {
-            bo_status st = validate_batch(s, p->batch, err);
+            bo_status st = validate_batch(s, p->batch, p->mode, err);
             if (st != BO_OK) {
                 return st;
             }
@@ -426,6 +476,7 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     if (s.mover.cc) {
         p.best_for_stall = p.collapsed;
     }
+    p.prev_judged = p.best_for_stall;
     p.mode = cfg.select;
     p.rng = cfg.seed;
     st = record(trace, 0, 0.0, p.cost, p.cost, 0, p.collapsed, err);

@@ -57,29 +57,62 @@ static inline double union_half_area(const aabb *a, const aabb *b) {
 
 uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
                              double *cost) {
+    return bvh__find_insertion_from(tree, x, BVH_NONE, heap, cost);
+}
+
+/* Induced plus direct cost (half areas) of inserting x next to node y, summed top-down
+ * in the order the search sums it, so that a tie with the search's value is exact. The
+ * heap's array holds the path meanwhile. */
+static double cost_at(const bvh_tree *tree, const aabb *x, uint32_t y, bvh__search_heap *heap) {
+    uint32_t n = 0;
+    for (uint32_t a = tree->nodes[y].parent; a != BVH_NONE; a = tree->nodes[a].parent) {
+        heap->items[n++].node = a;
+    }
+    double induced = 0.0;
+    while (n-- > 0) {
+        const aabb *b = &tree->nodes[heap->items[n].node].box;
+        induced = (induced + union_half_area(b, x)) - aabb_half_area(b);
+    }
+    return induced + union_half_area(&tree->nodes[y].box, x);
+}
+
+uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
+                                  bvh__search_heap *heap, double *cost) {
     /* The search runs on half areas (every node's box is non-empty here), and reports
      * the growth in full-area units like the rest of the optimizer. */
     const double area_x = aabb_half_area(x);
     double best = INFINITY;
     uint32_t best_node = tree->root;
+    /* While the hint holds the best value, a node that ties with it still wins (as the
+     * first one found would without a hint): ties are common on flat geometry, and
+     * keeping the subtree in place on every tie was measured to cost conference 0.3%. */
+    bool hint_best = false;
+    if (hint != BVH_NONE) {
+        best = cost_at(tree, x, hint, heap);
+        best_node = hint;
+        hint_best = true;
+    }
     heap->n = 0;
     heap_push(heap, 0.0, tree->root);
     while (heap->n) {
         bvh__heap_entry e = heap_pop(heap);
         /* SA(x) bounds the direct cost at any node from below, and the induced cost
          * only grows downwards: nothing left in the queue can win. */
-        if (e.induced + area_x >= best) {
+        double bound = e.induced + area_x;
+        if (bound > best || (bound == best && !hint_best)) {
             break;
         }
         const bvh_node *y = &tree->nodes[e.node];
         double total = e.induced + union_half_area(&y->box, x);
-        if (total < best) {
+        if (total < best || (total == best && hint_best)) {
             best = total;
             best_node = e.node;
+            hint_best = false;
         }
         if (!bvh__is_leaf(y)) {
             double child_induced = total - aabb_half_area(&y->box);
-            if (child_induced + area_x < best) {
+            double child_bound = child_induced + area_x;
+            if (child_bound < best || (child_bound == best && hint_best)) {
                 heap_push(heap, child_induced, y->child[0]);
                 heap_push(heap, child_induced, y->child[1]);
             }
@@ -124,11 +157,12 @@ static void replace_child(bvh_tree *tree, uint32_t parent, uint32_t old_child,
     tree->nodes[new_child].parent = parent;
 }
 
-/* Puts subtree x under the free node f, next to the best node; returns the area
- * change. */
-static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_t f) {
+/* Puts subtree x under the free node f, next to the best node (hint unless another is
+ * strictly better); returns the area change. */
+static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_t f,
+                             uint32_t hint) {
     double growth;
-    uint32_t y = bvh__find_insertion(tree, &tree->nodes[x].box, &mv->heap, &growth);
+    uint32_t y = bvh__find_insertion_from(tree, &tree->nodes[x].box, hint, &mv->heap, &growth);
     uint32_t yp = tree->nodes[y].parent;
     save_links(mv, tree, y);
     save_links(mv, tree, yp);
@@ -310,10 +344,12 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
         x1 = r;
         x2 = l;
     }
-    delta += insert_subtree(tree, mv, x1, p);
-    delta += insert_subtree(tree, mv, x2, n_idx);
+    /* The places they were taken from: x1 next to s (in p's old place), x2 next to x1,
+     * which rebuilds the tree as it was; the searches start with those as bounds. */
+    delta += insert_subtree(tree, mv, x1, p, s);
+    delta += insert_subtree(tree, mv, x2, n_idx, x1);
     *applied = true;
-    bool worse = delta > 0.0;
+    bool worse = delta > 0.0, better = delta < 0.0;
     if (mv->cc) {
         /* The tree's root box cannot change (same primitives), so the area-weighted
          * costs at the root compare directly. */
@@ -321,13 +357,38 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
         ccost_update_logged(mv->cc, tree, mv);
         double after = mv->cc->cost[tree->root];
         worse = after > before || (after == before && delta > 0.0);
+        better = after < before || (after == before && delta < 0.0);
+    }
+    if (mv->dirty && !worse) {
+        /* Walked in the tree as it now stands, so every listed node's ancestors are
+         * listed too (a later walk may stop at it). */
+        if (tree->root != old_root) {
+            mv->dirty->all = true;
+        }
+        for (uint32_t k = 0; k < mv->n_undo; ++k) {
+            bvh__dirty_add_path(mv->dirty, tree, mv->undo[k].node);
+        }
     }
     if (worse) {
         undo_move(tree, mv, old_root);
+        if (mv->dirty) {
+            bvh__dirty_add_path(mv->dirty, tree, n_idx); /* its settled mark changes */
+        }
         if (mv->cc) {
             bvh__ccost_restore(mv->cc);
         }
+        if (mv->settled) {
+            mv->settled[n_idx] = bvh__node_area(&tree->nodes[n_idx]);
+        }
         return 0.0;
+    }
+    if (mv->settled) {
+        /* n and p head other subtrees after a move that gained; after one that changed
+         * nothing, n is settled where it is. */
+        mv->settled[n_idx] = better ? -1.0 : bvh__node_area(&tree->nodes[n_idx]);
+        if (better) {
+            mv->settled[p] = -1.0;
+        }
     }
     *kept = true;
     return delta;

@@ -86,6 +86,20 @@ typedef struct bvh_optimize_config {
      * tree is the best one, and random_after / converge_batches count batches without a
      * new best collapsed cost. Without track_collapsed it has no effect. true */
     bool accept_collapsed;
+    /* The measure-based selection (combined, area) passes over "settled" nodes: those
+     * whose last move changed nothing (undone, or put back where they were) and whose
+     * box has not changed since. Without it the measure picks the same immovable top
+     * nodes batch after batch until random selection takes over; with it, it works
+     * down the ranking (sibenik from the sweep start: 90% of the run's drop after 19
+     * batches instead of 96). When every candidate is settled, all are ranked again.
+     * Random selection ignores it. true */
+    bool skip_settled;
+    /* Also switch to random selection (when random_after is on) after a measure-based
+     * batch whose drop of the judged cost is below this share of the largest one-batch
+     * drop so far; 0 = off. 0.003 (sibenik, sweep start, seeds 1-4: 113.40 on
+     * average; 0.01: 113.47; off: the measure phase runs on to worse final costs, e.g.
+     * conference 78.50 instead of 78.43) */
+    double random_below;
 } bvh_optimize_config;
 
 void bvh_optimize_config_defaults(bvh_optimize_config *cfg);

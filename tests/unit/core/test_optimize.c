@@ -685,6 +685,128 @@ static void test_accept_collapsed(void) {
     mesh_destroy(m);
 }
 
+/* The search started from a hint is as exact as the one without, whatever the hint. */
+static void test_search_from_hint_exact(void) {
+    uint64_t s = 91;
+    for (int trial = 0; trial < 100; ++trial) {
+        uint32_t n = 2 + (uint32_t)(bo_test_rand01(&s) * 60);
+        mesh *m = trial % 4 == 3 ? soup_grid(6, 0.5, 0.0) : soup_random(n, 900 + (uint64_t)trial,
+                                                                          10.0, 2.0);
+        bvh_tree *t = build(m, (bvh_builder)(trial % 3));
+        bvh__search_heap heap;
+        heap.items = malloc(sizeof(bvh__heap_entry) * bvh_n_nodes(t));
+        heap.cap = bvh_n_nodes(t);
+        for (int q = 0; q < 10; ++q) {
+            aabb x;
+            for (int k = 0; k < 3; ++k) {
+                float a = (float)(bo_test_rand01(&s) * 12 - 1);
+                float w = (float)(bo_test_rand01(&s) * (q < 5 ? 1.0 : 8.0));
+                x.min[k] = a;
+                x.max[k] = trial % 4 == 3 && k == 2 ? a : a + w; /* flat boxes tie often */
+            }
+            double plain, hinted;
+            bvh__find_insertion(t, &x, &heap, &plain);
+            uint32_t hint = (uint32_t)(bo_test_rand01(&s) * bvh_n_nodes(t)) % bvh_n_nodes(t);
+            uint32_t y = bvh__find_insertion_from(t, &x, hint, &heap, &hinted);
+            CHECK_NEAR(hinted, plain, 1e-12);
+            CHECK_NEAR(insertion_cost_exhaustive(t, y, &x), plain, 1e-12);
+        }
+        free(heap.items);
+        bvh_destroy(t);
+        mesh_destroy(m);
+    }
+}
+
+/* Random batches drawn by node id: distinct candidates, the same for the same seed. */
+static void test_random_batch_by_id(void) {
+    mesh *m = soup_random(4000, 31, 50.0, 3.0);
+    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    uint32_t nn = bvh_n_nodes(t);
+    bvh__selector sel = {0};
+    sel.measure = malloc(sizeof(double) * nn);
+    sel.cand = malloc(sizeof(uint32_t) * nn);
+    sel.cap = nn;
+    sel.pick_mark = calloc(nn, sizeof(uint32_t));
+    uint32_t *out = malloc(sizeof(uint32_t) * nn);
+    uint32_t *seen = calloc(nn, sizeof(uint32_t));
+    uint64_t rng = 5;
+    for (uint32_t round = 1; round <= 20; ++round) {
+        uint32_t k = bvh__select_batch(t, &sel, BVH_SELECT_RANDOM, 40, &rng, out);
+        CHECK_EQ(k, 40);
+        for (uint32_t i = 0; i < k; ++i) {
+            CHECK(!bvh_node_is_leaf(t, out[i]));
+            uint32_t parent = bvh_node_parent(t, out[i]);
+            CHECK(parent != BVH_NONE && bvh_node_parent(t, parent) != BVH_NONE);
+            CHECK(seen[out[i]] != round); /* no node twice in a batch */
+            seen[out[i]] = round;
+        }
+    }
+    free(seen);
+    free(out);
+    free(sel.pick_mark);
+    free(sel.cand);
+    free(sel.measure);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+/* Skipping settled nodes: every batch valid (with kept measures checked against fresh
+ * ones by validate_each_batch); with the measure alone it gets further than the measure's
+ * fixed point; and the random_below switch comes no later than without it. */
+static void test_skip_settled_and_random_below(void) {
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    mesh *soups[3] = {soup_random(3000, 41, 50.0, 3.0), soup_grid(30, 0.5, 0.0),
+                      soup_stadium(3000, 42)};
+    for (int i = 0; i < 3; ++i) {
+        double after[2];
+        for (int skip = 0; skip < 2; ++skip) {
+            bvh_tree *t = build(soups[i], i == 2 ? BVH_BUILDER_MEDIAN : BVH_BUILDER_SWEEP);
+            bvh_optimize_config c = test_config();
+            c.track_collapsed = &cc;
+            c.skip_settled = skip == 1;
+            c.random_after = 0; /* the measure alone */
+            c.converge_batches = 5;
+            c.max_batches = 200;
+            bvh_optimize_result r;
+            bo_error err;
+            bo_error_clear(&err);
+            CHECK_OK(bvh_optimize(t, &c, &r, NULL, &err), &err);
+            CHECK_OK(bvh_validate_mesh(t, soups[i], &err), &err);
+            after[skip] = r.collapsed_after;
+            bvh_destroy(t);
+        }
+        if (i == 0) {
+            CHECK_DBL_LT(after[1], after[0]);
+        } else {
+            CHECK_DBL_LE(after[1], after[0] * (1 + 1e-9));
+        }
+        uint32_t sw[2];
+        for (int rb = 0; rb < 2; ++rb) {
+            bvh_tree *t = build(soups[i], BVH_BUILDER_MEDIAN);
+            bvh_optimize_config c = test_config();
+            c.track_collapsed = &cc;
+            c.random_below = rb ? 0.05 : 0.0;
+            c.max_batches = 60;
+            bvh_optimize_result r;
+            CHECK_OK(bvh_optimize(t, &c, &r, NULL, NULL), (bo_error *)NULL);
+            sw[rb] = r.switched_to_random ? r.switch_batch : 1000;
+            bvh_destroy(t);
+        }
+        CHECK_LE(sw[1], sw[0]);
+        mesh_destroy(soups[i]);
+    }
+    bvh_optimize_config c = test_config();
+    mesh *m = soup_random(100, 43, 10.0, 2.0);
+    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    c.random_below = NAN;
+    CHECK_EQ(bvh_optimize(t, &c, NULL, NULL, NULL), BO_ERR_INVALID_ARG);
+    c.random_below = -0.5;
+    CHECK_EQ(bvh_optimize(t, &c, NULL, NULL, NULL), BO_ERR_INVALID_ARG);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
 static void test_trace_decimate(void) {
     bvh_trace *tr = NULL;
     CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
@@ -722,6 +844,9 @@ int main(int argc, char **argv) {
         BO_TEST(test_collapsed_tracking),
         BO_TEST(test_collapsed_sampling_schedule),
         BO_TEST(test_accept_collapsed),
+        BO_TEST(test_search_from_hint_exact),
+        BO_TEST(test_random_batch_by_id),
+        BO_TEST(test_skip_settled_and_random_below),
         BO_TEST(test_trace_decimate)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
