@@ -14,6 +14,8 @@ void render_config_defaults(render_config *cfg) {
     cfg->height = 240;
     cfg->n_threads = 1;
     cfg->bvh_width = 4;
+    cfg->cancel = NULL;
+    cfg->cancel_user = NULL;
 }
 
 static double now_seconds(void) {

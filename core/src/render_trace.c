@@ -23,6 +23,9 @@ typedef struct job {
     uint32_t w, h, blocks_x, n_blocks;
     float *rgb;
     atomic_uint next;
+    atomic_bool stop; /* the caller's cancel said so: every thread ends after its block */
+    bool (*cancel)(void *user);
+    void *cancel_user;
 } job;
 
 typedef struct worker {
@@ -31,6 +34,7 @@ typedef struct worker {
     render_stats st;
     pthread_t thread;
     bool started;
+    bool polls_cancel; /* the calling thread: the only one that asks cancel */
 } worker;
 
 static double now_seconds(void) {
@@ -353,12 +357,15 @@ static void render_block(job *jb, worker *wk, uint32_t b) {
 static void *worker_main(void *arg) {
     worker *wk = arg;
     job *jb = wk->jb;
-    for (;;) {
+    while (!atomic_load_explicit(&jb->stop, memory_order_relaxed)) {
         uint32_t b = atomic_fetch_add_explicit(&jb->next, 1u, memory_order_relaxed);
         if (b >= jb->n_blocks) {
             break;
         }
         render_block(jb, wk, b);
+        if (wk->polls_cancel && jb->cancel != NULL && jb->cancel(jb->cancel_user)) {
+            atomic_store_explicit(&jb->stop, true, memory_order_relaxed);
+        }
     }
     return NULL;
 }
@@ -408,6 +415,9 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
     jb.n_blocks = jb.blocks_x * ((jb.h + BLOCK - 1) / BLOCK);
     jb.rgb = rgb;
     atomic_init(&jb.next, 0u);
+    atomic_init(&jb.stop, false);
+    jb.cancel = cfg->cancel;
+    jb.cancel_user = cfg->cancel_user;
     uint32_t nw = cfg->n_threads;
     size_t nl = rs->s->n_lights > 0 ? rs->s->n_lights : 1;
     worker *w = calloc(nw, sizeof *w);
@@ -421,6 +431,7 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
         w[i].jb = &jb;
         w[i].cache = caches + (size_t)i * nl;
     }
+    w[0].polls_cancel = true;
     for (uint32_t i = 1; i < nw; ++i) {
         w[i].started = pthread_create(&w[i].thread, NULL, worker_main, &w[i]) == 0;
     }
@@ -439,6 +450,9 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
     if (stats != NULL) {
         stats_add(stats, &sum);
         stats->trace_seconds = now_seconds() - t0;
+    }
+    if (atomic_load(&jb.stop)) {
+        return bo_error_set(err, BO_ERR_CANCELLED, "render: canceled");
     }
     return BO_OK;
 }

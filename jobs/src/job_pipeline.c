@@ -380,9 +380,18 @@ static bo_status do_collapse(pipe_state *ps, bo_error *err) {
     return st;
 }
 
+/* Asked by the renderer after each block of the calling thread: a large render stops
+ * within a block of a cancel or of the wall limit. */
+static bool render_should_stop(void *user) {
+    pipe_state *ps = user;
+    return canceled(ps) || past_deadline(ps);
+}
+
 static bo_status do_render(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_RENDERING);
+    ps->rc.cancel = render_should_stop;
+    ps->rc.cancel_user = ps;
     bo_status st = job__render_tree(ps->s, ps->build.mesh, ps->build.tree, &ps->rc, &ps->img,
                                     &ps->rstats, err);
     if (st == BO_OK) {
@@ -587,6 +596,13 @@ bo_status job_pipeline_run(const job_pipeline_input *in, const job_pipeline_hook
         if (st == BO_OK && (ps->canceled || ps->timed_out)) {
             st = check_continue(ps, err);
         }
+    }
+    if (st == BO_ERR_CANCELLED && ps->timed_out && !ps->canceled) {
+        /* The renderer stopped for the wall limit: say so, not "canceled". */
+        bo_error_clear(err);
+        (void)bo_error_set(err, BO_ERR_LIMIT, "wall-time limit of %g s passed during %s",
+                           in->spec->wall_seconds, ps->phase_now);
+        st = BO_ERR_LIMIT;
     }
     if (st != BO_OK) {
         res->fail_reason = fail_reason(ps, st);

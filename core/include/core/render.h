@@ -61,6 +61,7 @@
 #include "core/scene.h"
 #include "core/status.h"
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -74,6 +75,11 @@ typedef struct render_config {
     uint32_t n_threads;     /* >= 1, at most 1024; threads are started per call (the caller
                                is one of them); default 1 */
     uint32_t bvh_width;     /* ray_bvh_config.width: 2 or 4; default 4 */
+    /* Asked by the calling thread only, after each of its blocks; true stops every
+     * thread after its current block and render_image returns BO_ERR_CANCELLED (the
+     * image is then partial). NULL (default) = never. */
+    bool (*cancel)(void *user);
+    void *cancel_user;
 } render_config;
 
 void render_config_defaults(render_config *cfg);

@@ -15,11 +15,18 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #define SCENES BO_SOURCE_DIR "/scenes/files/"
 
 static char tmp_root[256];
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 static int n_dirs;
 
 static void fresh_dir(char *buf, size_t size) {
@@ -300,6 +307,7 @@ typedef struct hook_log {
     bool order_ok;
     double last_best, min_cost, last_progress;
     int cancel_after_samples; /* < 0: never */
+    bool cancel_in_render;    /* cancel once the rendering phase has begun */
 } hook_log;
 
 /* Phases come in order, a long one possibly several times, with progress that never
@@ -332,7 +340,9 @@ static void on_sample(void *user, double seconds, uint32_t batch, double cost, d
 
 static bool on_cancel(void *user) {
     hook_log *h = user;
-    return h->cancel_after_samples >= 0 && h->n_samples >= h->cancel_after_samples;
+    bool rendering = h->n_phases > 0 && strcmp(h->phases[h->n_phases - 1], "rendering") == 0;
+    return (h->cancel_after_samples >= 0 && h->n_samples >= h->cancel_after_samples) ||
+           (h->cancel_in_render && rendering);
 }
 
 static void test_hooks_cancel_and_timeout(void) {
@@ -381,6 +391,38 @@ static void test_hooks_cancel_and_timeout(void) {
     CHECK_CONTAINS(err.message, "wall-time limit of 0.3 s");
     CHECK((double)time(NULL) - t0 < 10);
     job_pipeline_result_release(&res);
+
+    /* A large render stops within a block of a cancel, and of the wall limit. */
+    s.optimize = false;
+    s.wall_seconds = 600;
+    s.width = 4096;
+    s.height = 3072;
+    memset(&h, 0, sizeof h);
+    h.order_ok = true;
+    h.cancel_after_samples = -1;
+    h.cancel_in_render = true;
+    double c0 = now();
+    CHECK_EQ(run(&s, SCENES "demo_smooth_torus.pov", dir, &hooks, lim, &res, &err),
+             BO_ERR_CANCELLED);
+    CHECK_STR_EQ(res.fail_reason, "canceled");
+    CHECK_STR_EQ(h.phases[h.n_phases - 1], "rendering");
+    double cancel_seconds = now() - c0;
+    job_pipeline_result_release(&res);
+    s.wall_seconds = 0.3;
+    c0 = now();
+    CHECK_EQ(run(&s, SCENES "demo_smooth_torus.pov", dir, NULL, lim, &res, &err), BO_ERR_LIMIT);
+    CHECK_STR_EQ(res.fail_reason, "timeout");
+    CHECK_CONTAINS(err.message, "during rendering");
+    double timeout_seconds = now() - c0;
+    job_pipeline_result_release(&res);
+    /* The full render for comparison: both stops must come well before its end. */
+    s.wall_seconds = 600;
+    c0 = now();
+    CHECK_OK(run(&s, SCENES "demo_smooth_torus.pov", dir, NULL, lim, &res, &err), &err);
+    double full_seconds = now() - c0;
+    job_pipeline_result_release(&res);
+    CHECK_DBL_LT(cancel_seconds, 0.5 * full_seconds);
+    CHECK_DBL_LT(timeout_seconds, 0.5 * full_seconds + 0.3);
     remove_dir(dir);
 }
 
