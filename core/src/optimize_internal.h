@@ -41,6 +41,11 @@ typedef struct bvh__search_heap {
  * growth. heap must have room for tree->n_nodes entries. */
 uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
                              double *cost);
+/* The same search, started with the cost at node `hint` (BVH_NONE: none) as its bound:
+ * the result is as exact, and `hint` is returned unless some node is strictly better.
+ * A good hint (the place a subtree was just taken from) prunes most of the queue. */
+uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
+                                  bvh__search_heap *heap, double *cost);
 
 /* One link record of the undo log. */
 typedef struct bvh__link_save {
@@ -82,6 +87,24 @@ void bvh__ccost_restore(bvh__collapsed_costs *cc);
 /* The collapsed cost of the tree as it stands (normalised by the root's area). */
 double bvh__ccost_value(const bvh__collapsed_costs *cc, const bvh_tree *tree);
 
+/* The nodes whose selection measure may have changed since the last measure-based
+ * selection: every node on the root path of a node a kept move relinked (their boxes,
+ * their children's boxes or their links changed), and every node whose settled mark
+ * changed. A walk up stops at a node already listed (its path to the root is). */
+typedef struct bvh__dirty_set {
+    uint32_t *ids;
+    uint32_t *mark; /* == stamp: listed */
+    uint32_t n, stamp;
+    bool all;       /* everything (at the start, and after the root changed) */
+} bvh__dirty_set;
+
+static inline void bvh__dirty_add_path(bvh__dirty_set *d, const bvh_tree *tree, uint32_t id) {
+    for (uint32_t i = id; i != BVH_NONE && d->mark[i] != d->stamp; i = tree->nodes[i].parent) {
+        d->mark[i] = d->stamp;
+        d->ids[d->n++] = i;
+    }
+}
+
 /* The remove-and-reinsert move on inner node n_idx (which needs a grandparent).
  * Returns the change of the summed inner-node area; *applied is false when the move
  * was not possible. Without cc, a move that raises the area sum is undone (returned
@@ -93,6 +116,12 @@ typedef struct bvh__mover {
     bvh__link_save undo[BVH__UNDO_MAX];
     uint32_t n_undo;
     bvh__collapsed_costs *cc; /* NULL: judge moves by the area sum alone */
+    /* By node id: the node's area when a move of it last changed nothing (undone, or
+     * kept without lowering either cost), else -1. A node whose area still equals it is
+     * "settled": the measure-based selection passes it over until its box changes.
+     * NULL: not kept. */
+    double *settled;
+    bvh__dirty_set *dirty; /* NULL: no measure-based selection to keep up to date */
 } bvh__mover;
 
 double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
@@ -107,10 +136,28 @@ typedef struct bvh__selector {
     double *measure;   /* by candidate slot */
     uint32_t *cand;    /* candidate node ids */
     uint32_t cap;
+    /* The mover's settled areas, or NULL: a measure-based selection passes over settled
+     * nodes while others are left. Random selection ignores them (retried settled
+     * nodes rarely move, but the few that do are needed for the final cost). */
+    const double *settled;
+    /* With dirty: the measure of every node kept by node id (-1: not selectable), so a
+     * measure-based selection recomputes only the dirty nodes. NULL: all every time. */
+    bvh__dirty_set *dirty;
+    double *node_measure;
+    /* With pick_mark (room for tree->n_nodes): random selection draws node ids instead
+     * of listing the candidates; pick_stamp marks the ones drawn in this batch. */
+    uint32_t *pick_mark;
+    uint32_t pick_stamp;
 } bvh__selector;
 
 uint32_t bvh__select_batch(const bvh_tree *tree, bvh__selector *sel, bvh_select_measure m,
                            uint32_t k, uint64_t *rng, uint32_t *out);
+
+/* Test builds: true when every node outside the dirty set has its kept measure equal to
+ * one computed now (selection by m; true for random selection, where nothing is kept);
+ * else false and *bad the first node that differs. */
+bool bvh__select_check_kept(const bvh_tree *tree, const bvh__selector *sel,
+                            bvh_select_measure m, uint32_t *bad);
 
 /* The combined measure of inner node n: M_sum * M_min * M_area, with the divisions
  * floored relative to SA(n). Exposed for tests. */
