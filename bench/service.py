@@ -20,6 +20,7 @@ import http.client
 import json
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -107,9 +108,22 @@ def to_ms(text):
     return float(m.group(1)) * UNIT[m.group(2)]
 
 
-def run_wrk(url, duration, threads=2, connections=200):
+def cpu_seconds(pid):
+    """User + system CPU seconds of a process so far (all its threads)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_wrk(url, duration, threads=2, connections=200, pid=None):
+    """wrk's numbers, plus the CPU time per request of the daemon (pid) and of wrk: with
+    both on the same cores, 1 / (their sum) bounds the throughput on an idle machine."""
     argv = ["wrk", f"-t{threads}", f"-c{connections}", f"-d{duration}s", "--latency", url]
+    d0 = cpu_seconds(pid) if pid else None
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(argv, capture_output=True, text=True, timeout=duration + 60)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    d1 = cpu_seconds(pid) if pid else None
     if p.returncode != 0:
         sys.exit(f"bench: {' '.join(argv)} failed: {p.stderr}")
     out = p.stdout
@@ -120,7 +134,11 @@ def run_wrk(url, duration, threads=2, connections=200):
     total = re.search(r"^\s+([0-9]+) requests in", out, re.M)
     non2xx = re.search(r"Non-2xx or 3xx responses:\s+([0-9]+)", out)
     sock = re.search(r"Socket errors:(.*)$", out, re.M)
+    n_req = max(1, int(total.group(1)))
+    wrk_cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return {"argv": argv, "p50": to_ms(lat["50"]), "p75": to_ms(lat["75"]),
+            "daemon_us": 1e6 * (d1 - d0) / n_req if pid else None,
+            "wrk_us": 1e6 * wrk_cpu / n_req,
             "p90": to_ms(lat["90"]), "p99": to_ms(lat["99"]), "rps": float(rps.group(1)),
             "requests": int(total.group(1)), "non2xx": int(non2xx.group(1)) if non2xx else 0,
             "socket_errors": sock.group(1).strip() if sock else "none", "raw": out}
@@ -206,10 +224,11 @@ def main():
         n_queued = int(float(queued.group(1))) if queued else None
         mid = all_ids[len(all_ids) // 2]
         base = f"http://127.0.0.1:{d.port}"
-        w_job = run_wrk(f"{base}/v1/jobs/{mid}", args.duration)
-        w_health = run_wrk(f"{base}/healthz", args.duration)
-        w_list = run_wrk(f"{base}/v1/jobs?limit=100", args.duration)
-        w_job10 = run_wrk(f"{base}/v1/jobs/{mid}", args.duration, connections=10)
+        pid = d.proc.pid
+        w_job = run_wrk(f"{base}/v1/jobs/{mid}", args.duration, pid=pid)
+        w_health = run_wrk(f"{base}/healthz", args.duration, pid=pid)
+        w_list = run_wrk(f"{base}/v1/jobs?limit=100", args.duration, pid=pid)
+        w_job10 = run_wrk(f"{base}/v1/jobs/{mid}", args.duration, connections=10, pid=pid)
         rss_kb = None
         with open(f"/proc/{d.proc.pid}/status") as f:
             m = re.search(r"^VmRSS:\s+([0-9]+) kB", f.read(), re.M)
@@ -289,19 +308,27 @@ def main():
               f"With the {len(all_ids):,} queued jobs stored; daemon RSS after the runs: "
               f"{rss_kb / 1024:.0f} MiB." if rss_kb else "", "",
               "| URL | command | requests | req/s | p50 ms | p75 ms | p90 ms | p99 ms | "
-              "non-2xx | socket errors |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+              "non-2xx | socket errors | daemon CPU µs/req | wrk CPU µs/req |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
     for name, w in (("/v1/jobs/{id}", w_job), ("/healthz", w_health),
                     ("/v1/jobs?limit=100", w_list), ("/v1/jobs/{id}", w_job10)):
         cmd = " ".join(w["argv"][:-1]) + " URL"
         lines.append(f"| `{name}` | `{cmd}` | {w['requests']:,} | {w['rps']:.0f} | "
                      f"{ms(w['p50'])} | {ms(w['p75'])} | {ms(w['p90'])} | {ms(w['p99'])} | "
-                     f"{w['non2xx']} | {w['socket_errors']} |")
+                     f"{w['non2xx']} | {w['socket_errors']} | {w['daemon_us']:.1f} | "
+                     f"{w['wrk_us']:.1f} |")
     lines += ["", f"Target p99 <= 5 ms on `/v1/jobs/{{id}}` at 200 connections: "
               f"{'met' if w_job['p99'] <= 5 else 'NOT met'} ({ms(w_job['p99'])} ms). "
               "wrk keeps all 200 connections busy, so the mean latency is 200 / throughput "
               "(Little's law): even a mean of 5 ms takes 40,000 requests/s, against "
               f"{w_job['rps']:.0f}/s measured on this route and {w_health['rps']:.0f}/s on "
-              "`/healthz`, which touches no database, with wrk on the same two cores.", ""]
+              "`/healthz`, which touches no database, with wrk on the same two cores. "
+              "The CPU columns do not depend on the machine's load as much as the rates do: "
+              "with the daemon and wrk alone on the two cores, throughput is at most "
+              "2 s / (daemon + wrk CPU per request), "
+              f"{2e6 / (w_job['daemon_us'] + w_job['wrk_us']):,.0f}/s on this route and "
+              f"{2e6 / (w_health['daemon_us'] + w_health['wrk_us']):,.0f}/s on `/healthz` "
+              "here.", ""]
     lines += ["## Service overhead on a small job", "",
               f"`bvhoptd --workers 1`; each job submitted {args.runs} times after one "
               "warm-up; medians (of the per-run differences for the overhead columns). "

@@ -20,6 +20,7 @@ add_library(bvhopt_service STATIC
     src/svc_events.c
     src/svc_files.c
     src/svc_http.c
+    src/svc_job_cache.c
     src/svc_job_routes.c
     src/svc_job_view.c
     src/svc_jobs.c

@@ -483,13 +483,14 @@ static bo_status do_compare(pipe_state *ps, bo_error *err) {
 static bo_status do_report(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_REPORTING);
-    /* The reporting phase's own time cannot be in the report it writes: it is marked
-     * run with the time taken until the report is built. */
-    phase_run(ps, PHASE_REPORTING, t0);
-    ps->res->total_seconds = job__build_now_seconds() - ps->t_start;
+    /* The reporting phase's own time cannot include writing the report it is in: it is
+     * marked run with the time until the report is built. */
     json_t *conv = job__pipe_convergence(ps, 2000);
     bo_status st = write_json(ps, "convergence.json", conv, err);
     json_decref(conv);
+    /* Everything but writing the report itself counts in the job's reported time. */
+    phase_run(ps, PHASE_REPORTING, t0);
+    ps->res->total_seconds = job__build_now_seconds() - ps->t_start;
     if (st == BO_OK) {
         json_t *rep = job__pipe_report(ps);
         st = write_json(ps, "report.json", rep, err);

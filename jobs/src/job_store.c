@@ -113,12 +113,30 @@ static bo_status exec_sql(sqlite3 *db, const char *sql, const char *op, bo_error
     return rc == SQLITE_OK ? BO_OK : job__store_sql_fail(err, db, rc, op);
 }
 
+/* Runs a cached statement that returns no rows. */
+static bo_status step_cached(job_store *store, const char *sql, const char *op, bo_error *err) {
+    sqlite3_stmt *st = NULL;
+    bo_status status = job__store_prepare(store, sql, &st, err);
+    if (status != BO_OK) {
+        return status;
+    }
+    int rc = sqlite3_step(st);
+    if (rc != SQLITE_DONE) {
+        status = job__store_sql_fail(err, store->db, rc, op);
+    }
+    job__store_release(store, st);
+    return status;
+}
+
+static const char sql_begin[] = "BEGIN IMMEDIATE";
+static const char sql_commit[] = "COMMIT";
+
 bo_status job__store_begin(job_store *store, bo_error *err) {
-    return exec_sql(store->db, "BEGIN IMMEDIATE", "begin transaction", err);
+    return step_cached(store, sql_begin, "begin transaction", err);
 }
 
 bo_status job__store_commit(job_store *store, bo_error *err) {
-    return exec_sql(store->db, "COMMIT", "commit", err);
+    return step_cached(store, sql_commit, "commit", err);
 }
 
 void job__store_rollback(job_store *store) {
@@ -129,13 +147,54 @@ void job__store_rollback(job_store *store) {
 
 bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **out, bo_error *err) {
     *out = NULL;
-    int rc = sqlite3_prepare_v2(store->db, sql, -1, out, NULL);
+    job__stmt_slot *free_slot = NULL;
+    for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
+        job__stmt_slot *s = &store->cache[i];
+        if (s->sql == sql && !s->busy) {
+            s->busy = true;
+            *out = s->st;
+            return BO_OK;
+        }
+        if (s->sql == NULL && free_slot == NULL) {
+            free_slot = s;
+        }
+    }
+    /* Not cached (or the cached one is in use by an outer call): prepare; keep it when
+     * there is room and the same SQL is not already cached. */
+    bool keep = free_slot != NULL;
+    for (size_t i = 0; keep && i < JOB__STMT_CACHE_SIZE; ++i) {
+        keep = store->cache[i].sql != sql;
+    }
+    int rc =
+        sqlite3_prepare_v3(store->db, sql, -1, keep ? SQLITE_PREPARE_PERSISTENT : 0, out, NULL);
     if (rc != SQLITE_OK) {
         sqlite3_finalize(*out);
         *out = NULL;
         return job__store_sql_fail(err, store->db, rc, "prepare");
     }
+    if (keep) {
+        free_slot->sql = sql;
+        free_slot->st = *out;
+        free_slot->busy = true;
+    }
     return BO_OK;
+}
+
+void job__store_release(job_store *store, sqlite3_stmt *st) {
+    if (st == NULL) {
+        return;
+    }
+    for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
+        job__stmt_slot *s = &store->cache[i];
+        if (s->st == st && s->sql != NULL) {
+            /* reset returns the last step's error, already reported by the caller */
+            (void)sqlite3_reset(st);
+            (void)sqlite3_clear_bindings(st);
+            s->busy = false;
+            return;
+        }
+    }
+    sqlite3_finalize(st);
 }
 
 /* Runs a one-row, one-column PRAGMA and copies its text result into buf. */
@@ -245,7 +304,10 @@ void job_store_close(job_store *store) {
     if (!store) {
         return;
     }
-    (void)sqlite3_close_v2(store->db); /* every statement is finalized by its function */
+    for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
+        sqlite3_finalize(store->cache[i].st); /* NULL-safe; every other one is released */
+    }
+    (void)sqlite3_close_v2(store->db);
     free(store);
 }
 
@@ -343,7 +405,7 @@ bo_status job__store_state_of(job_store *store, const char *id, job_state *out, 
     } else {
         status = job__store_sql_fail(err, store->db, rc, "read job state");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -404,7 +466,7 @@ static bo_status idempotent_lookup(job_store *store, const char *key, const char
     } else if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "look up idempotency key");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -429,7 +491,7 @@ static bo_status check_depth(job_store *store, size_t max_depth, bo_error *err) 
     } else {
         status = job__store_sql_fail(err, store->db, rc, "count queued jobs");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -464,7 +526,7 @@ static bo_status insert_job(job_store *store, const char *spec_json, int priorit
         }
         status = job__store_sql_fail(err, store->db, rc, "insert job");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -536,7 +598,7 @@ bo_status job_store_get(job_store *store, const char *id, job_record **out, bo_e
     } else {
         status = job__store_sql_fail(err, store->db, rc, "read job");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     if (status != BO_OK) {
         free(rec);
         return status;

@@ -6,9 +6,21 @@
 
 #include <sqlite3.h>
 
+/* Prepared statements kept for the life of the connection, keyed by the address of their
+ * SQL text (every statement of the store is a string literal or a static array entry, so
+ * the address names the statement). Preparing costs more than running most of them. */
+#define JOB__STMT_CACHE_SIZE 32
+
+typedef struct job__stmt_slot {
+    const char *sql; /* NULL: free slot */
+    sqlite3_stmt *st;
+    bool busy; /* handed out by job__store_prepare, not yet released */
+} job__stmt_slot;
+
 struct job_store {
     sqlite3 *db;
     job_store_options opts;
+    job__stmt_slot cache[JOB__STMT_CACHE_SIZE];
 };
 
 /* The columns job__store_read_record expects, in order. */
@@ -25,8 +37,15 @@ bo_status job__store_begin(job_store *store, bo_error *err);
 bo_status job__store_commit(job_store *store, bo_error *err);
 void job__store_rollback(job_store *store);
 
-/* Prepares sql on the store's connection; on failure *out is NULL. */
+/* A statement for sql on the store's connection, from the statement cache when it holds
+ * one (reset, no bindings), else newly prepared (and kept when there is room). sql must
+ * have static storage: its address is the cache key. On failure *out is NULL. Every
+ * statement from here goes back through job__store_release, on all paths. */
 bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **out, bo_error *err);
+
+/* Gives back a statement from job__store_prepare (NULL-safe): a cached one is reset and
+ * its bindings cleared (so it holds no read transaction open), any other finalized. */
+void job__store_release(job_store *store, sqlite3_stmt *st);
 
 /* BO_ERR_INVALID_ARG unless job_id_is_valid(id); the message shows the id (truncated). */
 bo_status job__store_check_id(const char *id, bo_error *err);

@@ -73,7 +73,7 @@ bo_status job_store_list_artifacts(job_store *store, const char *id, job_artifac
     if (status == BO_OK && rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "list artifacts");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     if (status != BO_OK) {
         job_artifact_array_free(arts, n);
         return status;
@@ -87,8 +87,8 @@ bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_C
                                    bo_error *err) {
     memset(counts, 0, JOB_STATE_COUNT * sizeof counts[0]);
     sqlite3_stmt *st = NULL;
-    bo_status status = job__store_prepare(
-        store, "SELECT state, count(*) FROM jobs GROUP BY state", &st, err);
+    bo_status status =
+        job__store_prepare(store, "SELECT state, count(*) FROM jobs GROUP BY state", &st, err);
     if (status != BO_OK) {
         return status;
     }
@@ -103,6 +103,33 @@ bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_C
     if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "count jobs by state");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
+    return status;
+}
+
+bo_status job_store_get_version(job_store *store, const char *id, int64_t *version,
+                                job_state *state, bo_error *err) {
+    *version = 0;
+    *state = JOB_STATE_QUEUED;
+    bo_status status = job__store_check_id(id, err);
+    sqlite3_stmt *st = NULL;
+    if (status == BO_OK) {
+        status =
+            job__store_prepare(store, "SELECT version, state FROM jobs WHERE id = ?1", &st, err);
+    }
+    if (status != BO_OK) {
+        return status;
+    }
+    int rc = sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+    rc = rc ? rc : sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        *version = sqlite3_column_int64(st, 0);
+        status = job_state_parse((const char *)sqlite3_column_text(st, 1), state, err);
+    } else if (rc == SQLITE_DONE) {
+        status = bo_error_set(err, BO_ERR_NOT_FOUND, "job %s not found", id);
+    } else {
+        status = job__store_sql_fail(err, store->db, rc, "read job version");
+    }
+    job__store_release(store, st);
     return status;
 }

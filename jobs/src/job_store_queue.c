@@ -40,7 +40,7 @@ bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
     } else if (status == BO_OK && !have) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "no job is queued");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     if (status != BO_OK) {
         if (have) {
             job__record_clear(rec);
@@ -70,7 +70,7 @@ static bo_status exec_count(job_store *store, const char *sql, size_t *n, bo_err
     } else if (n) {
         *n += (size_t)sqlite3_changes(store->db);
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -91,7 +91,7 @@ static bo_status exec_on_job(job_store *store, const char *sql, const char *id, 
     if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "update job");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
@@ -127,7 +127,7 @@ bo_status job_store_set_progress(job_store *store, const char *id, const char *p
     if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "set progress");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     if (status == BO_OK && !changed) {
         job_state now;
         status = job__store_state_of(store, id, &now, err);
@@ -140,8 +140,9 @@ bo_status job_store_set_progress(job_store *store, const char *id, const char *p
     return status;
 }
 
-bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
-                           bo_error *err) {
+/* Checks the arguments of a finish: final terminal, a reason for a failure. */
+static bo_status finish_args_ok(const char *id, job_state final, const char *reason,
+                                bo_error *err) {
     bo_status status = job__store_check_id(id, err);
     if (status != BO_OK) {
         return status;
@@ -153,6 +154,12 @@ bo_status job_store_finish(job_store *store, const char *id, job_state final, co
     if (final == JOB_STATE_FAILED && (!reason || !*reason)) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "job %s: a failure needs a reason", id);
     }
+    return BO_OK;
+}
+
+/* The state change of a finish, inside the caller's transaction. */
+static bo_status finish_in_txn(job_store *store, const char *id, job_state final,
+                               const char *reason, bo_error *err) {
     static const char *const sql[JOB_STATE_COUNT] = {
         [JOB_STATE_SUCCEEDED] = "UPDATE jobs SET state = 'succeeded', reason = ?3,"
                                 " progress = 1, updated_at = ?2, version = version + 1"
@@ -163,10 +170,7 @@ bo_status job_store_finish(job_store *store, const char *id, job_state final, co
                                " updated_at = ?2, version = version + 1 WHERE id = ?1",
     };
     job_state now = JOB_STATE_QUEUED;
-    status = job__store_begin(store, err);
-    if (status == BO_OK) {
-        status = job__store_state_of(store, id, &now, err);
-    }
+    bo_status status = job__store_state_of(store, id, &now, err);
     if (status == BO_OK && !is_active(now)) {
         status = bo_error_set(err, BO_ERR_CONFLICT,
                               "job %s is %s; only a running or cancel_requested job can "
@@ -176,13 +180,12 @@ bo_status job_store_finish(job_store *store, const char *id, job_state final, co
     if (status == BO_OK) {
         status = exec_on_job(store, sql[final], id, reason, err);
     }
-    if (status == BO_OK) {
-        status = job__store_commit(store, err);
-    }
-    if (status != BO_OK) {
-        job__store_rollback(store);
-    }
     return status;
+}
+
+bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
+                           bo_error *err) {
+    return job_store_finish_with_artifacts(store, id, final, reason, NULL, 0, err);
 }
 
 bo_status job_store_cancel(job_store *store, const char *id, job_state *out_state, bo_error *err) {
@@ -353,7 +356,7 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
     if (status == BO_OK && rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "list jobs");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     if (status != BO_OK) {
         job_record_array_free(recs, n);
         return status;
@@ -417,23 +420,31 @@ static bo_status artifact_upsert(job_store *store, const char *id, const char *n
     if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "record artifact");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }
 
-bo_status job_store_add_artifact(job_store *store, const char *id, const char *name,
-                                 const char *path, int64_t bytes, const char *sha256,
-                                 bo_error *err) {
-    bo_status status = job__store_check_id(id, err);
-    if (status != BO_OK) {
-        return status;
-    }
+static bo_status artifact_args_ok(const char *id, const char *name, const char *path, int64_t bytes,
+                                  const char *sha256, bo_error *err) {
     if (!artifact_name_ok(name) || !path || !*path || bytes < 0 || !sha256_ok(sha256)) {
         return bo_error_set(err, BO_ERR_INVALID_ARG,
                             "job %s: bad artifact record (name '%.64s', %lld bytes, sha256 "
                             "'%.70s')",
                             id, name ? name : "(null)", (long long)bytes,
                             sha256 ? sha256 : "(null)");
+    }
+    return BO_OK;
+}
+
+bo_status job_store_add_artifact(job_store *store, const char *id, const char *name,
+                                 const char *path, int64_t bytes, const char *sha256,
+                                 bo_error *err) {
+    bo_status status = job__store_check_id(id, err);
+    if (status == BO_OK) {
+        status = artifact_args_ok(id, name, path, bytes, sha256, err);
+    }
+    if (status != BO_OK) {
+        return status;
     }
     job_state now;
     status = job__store_begin(store, err);
@@ -448,6 +459,35 @@ bo_status job_store_add_artifact(job_store *store, const char *id, const char *n
                              "UPDATE jobs SET updated_at = ?2, version = version + 1"
                              " WHERE id = ?1",
                              id, NULL, err);
+    }
+    if (status == BO_OK) {
+        status = job__store_commit(store, err);
+    }
+    if (status != BO_OK) {
+        job__store_rollback(store);
+    }
+    return status;
+}
+
+bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_state final,
+                                          const char *reason, const job_artifact_record *arts,
+                                          size_t n_arts, bo_error *err) {
+    bo_status status = finish_args_ok(id, final, reason, err);
+    for (size_t i = 0; status == BO_OK && i < n_arts; ++i) {
+        const job_artifact_record *a = &arts[i];
+        status = artifact_args_ok(id, a->name, a->path, a->bytes, a->sha256, err);
+    }
+    if (status != BO_OK) {
+        return status;
+    }
+    status = job__store_begin(store, err);
+    if (status == BO_OK) {
+        /* The state check first: nothing is recorded for a job that cannot finish. */
+        status = finish_in_txn(store, id, final, reason, err);
+    }
+    for (size_t i = 0; status == BO_OK && i < n_arts; ++i) {
+        const job_artifact_record *a = &arts[i];
+        status = artifact_upsert(store, id, a->name, a->path, a->bytes, a->sha256, err);
     }
     if (status == BO_OK) {
         status = job__store_commit(store, err);
@@ -505,6 +545,6 @@ bo_status job_store_get_artifact(job_store *store, const char *id, const char *n
     } else {
         status = job__store_sql_fail(err, store->db, rc, "read artifact");
     }
-    sqlite3_finalize(st);
+    job__store_release(store, st);
     return status;
 }

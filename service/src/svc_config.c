@@ -22,6 +22,9 @@ static const char usage_text[] =
     "  --listen       address to bind (default 127.0.0.1:8080; port 0 = ephemeral)\n"
     "  --data         state folder: jobs.db, jobs/<id>/, scenes/ (default ./bvhoptd-data)\n"
     "  --tokens       bearer tokens, one per line (required for a non-loopback --listen)\n"
+    "  --max-queue    queued jobs before 429 (default 1000; 0 = no cap)\n"
+    "  --max-body     upload bytes before 413 (default 64 MiB)\n"
+    "  --max-triangles, --max-pixels  per-job caps (default 50000000 and 8192*8192; 0 = none)\n"
     "  --drain-timeout  seconds SIGTERM waits for running jobs to stop before requeueing\n"
     "                 them and exiting anyway (default 10)\n"
     "On start, one JSON line {\"event\":\"listening\",...} is printed on stdout.\n";
@@ -43,8 +46,10 @@ void svc_config_defaults(svc_config *cfg) {
     cfg->http_threads = 2;
     cfg->max_queue = 1000;
     cfg->max_body = UINT64_C(64) * 1024 * 1024;
-    cfg->max_triangles = 0;
-    cfg->max_pixels = 16384ull * 16384ull;
+    /* Caps a shared service wants by default: 50 M triangles is ~4 GB of tree and mesh;
+     * 8192 x 8192 is 800 MB of float image. Both can be raised (0 = no cap). */
+    cfg->max_triangles = 50000000u;
+    cfg->max_pixels = 8192ull * 8192ull;
     cfg->max_connections = 256;
     cfg->per_ip_connections = 64;
     cfg->timeout_seconds = 30;

@@ -20,6 +20,12 @@
  * answer 413 to an honest client, not enough to stream forever. */
 #define DISCARD_SLACK (1u << 20)
 
+/* MHD's per-connection memory (request line, headers, read and write buffers). MHD
+ * zeroes the pool between keep-alive requests, so its size is paid on every request
+ * (128 KiB: about a third of the CPU time of a cached GET /v1/jobs/{id}); bodies are
+ * streamed in chunks, never held whole, so MHD's default of 32 KiB is enough. */
+#define SVC_CONNECTION_MEMORY (32 * 1024)
+
 static svc_request *request_new(svc_server *srv, struct MHD_Connection *conn, const char *url,
                                 const char *method) {
     svc_request *req = calloc(1, sizeof *req);
@@ -313,15 +319,8 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
     double seconds = svc_mono_seconds() - req->t0;
     unsigned status = req->status ? req->status : 500;
     svc_metrics_observe_request(srv->metrics, status, seconds);
-    json_t *f = json_pack("{s:s, s:s, s:s, s:i, s:f}", "request_id", req->id, "method", req->method,
-                          "path", req->path, "status", (int)status, "ms", seconds * 1000.0);
-    if (f != NULL && toe != MHD_REQUEST_TERMINATED_COMPLETED_OK) {
-        json_object_set_new(f, "aborted", json_integer((json_int_t)toe));
-    }
-    if (f != NULL && req->route.job_id[0] != '\0') {
-        json_object_set_new(f, "job_id", json_string(req->route.job_id));
-    }
-    svc_log("info", "request", f);
+    svc_log_request(req->id, req->method, req->path, status, seconds * 1000.0,
+                    toe != MHD_REQUEST_TERMINATED_COMPLETED_OK ? (int)toe : -1, req->route.job_id);
     request_free(req);
 }
 
@@ -381,9 +380,9 @@ bo_status svc_http__start(svc_server *srv, bo_error *err) {
         MHD_OPTION_THREAD_POOL_SIZE, (unsigned)c->http_threads, MHD_OPTION_CONNECTION_LIMIT,
         (unsigned)c->max_connections, MHD_OPTION_PER_IP_CONNECTION_LIMIT,
         (unsigned)c->per_ip_connections, MHD_OPTION_CONNECTION_TIMEOUT,
-        (unsigned)c->timeout_seconds, MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(128 * 1024),
-        MHD_OPTION_STRICT_FOR_CLIENT, 1, MHD_OPTION_NOTIFY_COMPLETED, on_completed, srv,
-        MHD_OPTION_UNESCAPE_CALLBACK, on_unescape, NULL, MHD_OPTION_END);
+        (unsigned)c->timeout_seconds, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+        (size_t)SVC_CONNECTION_MEMORY, MHD_OPTION_STRICT_FOR_CLIENT, 1, MHD_OPTION_NOTIFY_COMPLETED,
+        on_completed, srv, MHD_OPTION_UNESCAPE_CALLBACK, on_unescape, NULL, MHD_OPTION_END);
     if (srv->mhd == NULL) {
         close(srv->listen_fd);
         srv->listen_fd = -1;

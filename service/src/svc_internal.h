@@ -10,6 +10,7 @@
 #include "svc_auth.h"
 #include "svc_dbpool.h"
 #include "svc_events.h"
+#include "svc_job_cache.h"
 #include "svc_metrics.h"
 #include "svc_query.h"
 #include "svc_route.h"
@@ -42,6 +43,7 @@ typedef struct svc_server {
     svc_waiters *waiters;
     svc_metrics *metrics;
     svc_workers *workers;
+    svc_job_cache *job_cache; /* rendered GET /v1/jobs/{id} bodies */
     struct MHD_Daemon *mhd;
     int listen_fd;
     uint16_t port;
@@ -86,6 +88,11 @@ enum MHD_Result svc_respond(svc_request *req, unsigned status, struct MHD_Respon
 /* body is stolen. */
 enum MHD_Result svc_respond_json(svc_request *req, unsigned status, json_t *body);
 struct MHD_Response *svc_response_json(json_t *body);
+/* body (stolen) as compact JSON text with a trailing newline (malloc'd, *n bytes without
+ * the terminator), or NULL. */
+char *svc_json_text(json_t *body, size_t *n /* out */);
+/* A JSON response over text (stolen, freed by MHD; NULL gives NULL). */
+struct MHD_Response *svc_response_json_text(char *text, size_t n);
 /* A problem+json response; detail may be NULL; err (may be NULL) adds errors[] when it
  * holds a source location. 401 adds WWW-Authenticate, 429 and 503 Retry-After. */
 struct MHD_Response *svc_response_problem(svc_request *req, unsigned status, const char *slug,

@@ -29,18 +29,63 @@ static bool load_job(svc_request *req, job_store *store, job_record **rec,
     return false;
 }
 
-static enum MHD_Result respond_job(svc_request *req, job_store *store, const job_record *rec) {
-    char etag[32];
-    (void)snprintf(etag, sizeof etag, "\"%lld\"", (long long)rec->version);
-    bool not_modified =
-        svc_etag_matches(svc_header(req, MHD_HTTP_HEADER_IF_NONE_MATCH), rec->version);
-    struct MHD_Response *resp =
-        not_modified ? MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT)
-                     : svc_response_json(svc_job_json(store, req->srv->events, rec));
+/* Reads the version and state of the route's job; on failure answers itself. */
+static bool load_version(svc_request *req, job_store *store, int64_t *version, job_state *state,
+                         enum MHD_Result *answered) {
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st = job_store_get_version(store, req->route.job_id, version, state, &err);
+    if (st == BO_OK) {
+        return true;
+    }
+    *answered = st == BO_ERR_NOT_FOUND
+                    ? svc_respond_problem(req, 404, "not-found", "no job with this id", NULL)
+                    : svc_respond_error(req, st, &err);
+    return false;
+}
+
+/* A running job's resource changes with time (eta_seconds); any other one only with its
+ * version. */
+static bool cacheable(job_state state) {
+    return state != JOB_STATE_RUNNING && state != JOB_STATE_CANCEL_REQUESTED;
+}
+
+/* 200 with the resource (rendered once per version, then from the cache), or 304 when
+ * If-None-Match names the stored version. */
+static enum MHD_Result respond_job(svc_request *req, job_store *store, int64_t version,
+                                   job_state state) {
+    svc_server *srv = req->srv;
+    bool not_modified = svc_etag_matches(svc_header(req, MHD_HTTP_HEADER_IF_NONE_MATCH), version);
+    struct MHD_Response *resp = NULL;
+    if (not_modified) {
+        resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
+    } else {
+        char *text = NULL;
+        size_t n = 0;
+        if (!svc_job_cache_get(srv->job_cache, req->route.job_id, version, &text, &n)) {
+            job_record *rec = NULL;
+            enum MHD_Result r = MHD_NO;
+            if (!load_job(req, store, &rec, &r)) {
+                return r;
+            }
+            /* The record read now may be newer than the version read before: the body,
+             * the ETag and Retry-After all follow the record. */
+            version = rec->version;
+            state = rec->state;
+            text = svc_json_text(svc_job_json(store, srv->events, rec), &n);
+            if (text != NULL && cacheable(state)) {
+                svc_job_cache_put(srv->job_cache, rec->id, version, text, n);
+            }
+            job_record_free(rec);
+        }
+        resp = svc_response_json_text(text, n);
+    }
     if (resp != NULL) {
+        char etag[32];
+        (void)snprintf(etag, sizeof etag, "\"%lld\"", (long long)version);
         (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
         (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-        if (!job_state_is_terminal(rec->state)) {
+        if (!job_state_is_terminal(state)) {
             (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_RETRY_AFTER, "1");
         }
     }
@@ -49,7 +94,7 @@ static enum MHD_Result respond_job(svc_request *req, job_store *store, const job
 
 /* The first pass of a GET: parses ?wait= and fixes the version to wait away from.
  * False after answering 400. */
-static bool start_poll(svc_request *req, const job_record *rec, enum MHD_Result *answered) {
+static bool start_poll(svc_request *req, int64_t version, enum MHD_Result *answered) {
     req->poll_started = true;
     const char *wait = svc_query_arg(req, "wait");
     uint64_t seconds = 0;
@@ -58,32 +103,45 @@ static bool start_poll(svc_request *req, const job_record *rec, enum MHD_Result 
         return false;
     }
     int64_t v = svc_etag_version(svc_header(req, MHD_HTTP_HEADER_IF_NONE_MATCH));
-    req->poll_version = v >= 0 ? v : rec->version;
+    req->poll_version = v >= 0 ? v : version;
     req->poll_deadline_ms = svc_mono_ms() + (long long)seconds * 1000;
     return true;
 }
 
+/* Reads again at once when a notify raced the read this many times, then lets the
+ * waiters' timer tick end the wait. */
+#define WAIT_RETRIES 3
+
 enum MHD_Result svc_handle_get_job(svc_request *req) {
     svc_server *srv = req->srv;
-    /* Taken before reading the job: a change after the read moves the sequence, and the
-     * wait below then ends at the next timer tick instead of being missed. */
-    uint64_t seq = svc_waiters_seq(srv->waiters);
     job_store *store = svc_dbpool_acquire(srv->db);
-    job_record *rec = NULL;
     enum MHD_Result r = MHD_NO;
-    if (!load_job(req, store, &rec, &r) || (!req->poll_started && !start_poll(req, rec, &r))) {
-        job_record_free(rec);
-        svc_dbpool_release(srv->db, store);
-        return r;
+    for (int tries = 0;; tries++) {
+        /* Taken before reading the job: a change after the read moves the sequence, and
+         * the suspension below then does not happen (or ends at the next tick). */
+        uint64_t seq = svc_waiters_seq(srv->waiters);
+        int64_t version = 0;
+        job_state state = JOB_STATE_QUEUED;
+        if (!load_version(req, store, &version, &state, &r) ||
+            (!req->poll_started && !start_poll(req, version, &r))) {
+            break;
+        }
+        bool wait = !job_state_is_terminal(state) && version == req->poll_version &&
+                    svc_mono_ms() < req->poll_deadline_ms && !atomic_load(&srv->draining);
+        if (wait) {
+            svc_wait w = svc_waiters_suspend(srv->waiters, req->conn, req->route.job_id,
+                                             req->poll_deadline_ms, seq, tries < WAIT_RETRIES);
+            if (w == SVC_WAIT_RACED) {
+                continue;
+            }
+            if (w == SVC_WAIT_SUSPENDED) {
+                r = MHD_YES; /* called again when resumed */
+                break;
+            }
+        }
+        r = respond_job(req, store, version, state);
+        break;
     }
-    bool wait = !job_state_is_terminal(rec->state) && rec->version == req->poll_version &&
-                svc_mono_ms() < req->poll_deadline_ms && !atomic_load(&srv->draining);
-    if (wait && svc_waiters_suspend(srv->waiters, req->conn, rec->id, req->poll_deadline_ms, seq)) {
-        r = MHD_YES; /* called again when resumed */
-    } else {
-        r = respond_job(req, store, rec);
-    }
-    job_record_free(rec);
     svc_dbpool_release(srv->db, store);
     return r;
 }

@@ -143,12 +143,17 @@ static enum MHD_Result respond_submitted(svc_request *req, job_store *store, con
     bo_error err;
     bo_error_clear(&err);
     bo_status st = job_store_get(store, id, &rec, &err);
-    json_t *body = st == BO_OK ? svc_job_json(store, srv->events, rec) : NULL;
-    job_record_free(rec);
     if (st != BO_OK) {
         return svc_respond_error(req, st, &err);
     }
-    struct MHD_Response *resp = svc_response_json(body);
+    size_t n = 0;
+    char *text = svc_json_text(svc_job_json(store, srv->events, rec), &n);
+    if (text != NULL && rec->state == JOB_STATE_QUEUED) {
+        /* The client's first GET of the job is usually answered from here. */
+        svc_job_cache_put(srv->job_cache, rec->id, rec->version, text, n);
+    }
+    job_record_free(rec);
+    struct MHD_Response *resp = svc_response_json_text(text, n);
     if (resp != NULL) {
         char loc[64];
         (void)snprintf(loc, sizeof loc, "/v1/jobs/%s", id);

@@ -30,29 +30,43 @@ enum MHD_Result svc_respond(svc_request *req, unsigned status, struct MHD_Respon
     return r;
 }
 
-struct MHD_Response *svc_response_json(json_t *body) {
+char *svc_json_text(json_t *body, size_t *n) {
+    *n = 0;
     char *text = body ? json_dumps(body, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL;
     json_decref(body);
     if (text == NULL) {
         return NULL;
     }
-    size_t n = strlen(text);
+    size_t len = strlen(text);
     /* A trailing newline makes curl output and line-based clients happier. */
-    char *with_nl = realloc(text, n + 2);
+    char *with_nl = realloc(text, len + 2);
     if (with_nl == NULL) {
         free(text);
         return NULL;
     }
-    with_nl[n] = '\n';
-    with_nl[n + 1] = '\0';
-    struct MHD_Response *resp =
-        MHD_create_response_from_buffer(n + 1, with_nl, MHD_RESPMEM_MUST_FREE);
+    with_nl[len] = '\n';
+    with_nl[len + 1] = '\0';
+    *n = len + 1;
+    return with_nl;
+}
+
+struct MHD_Response *svc_response_json_text(char *text, size_t n) {
+    if (text == NULL) {
+        return NULL;
+    }
+    struct MHD_Response *resp = MHD_create_response_from_buffer(n, text, MHD_RESPMEM_MUST_FREE);
     if (resp == NULL) {
-        free(with_nl);
+        free(text);
         return NULL;
     }
     (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
     return resp;
+}
+
+struct MHD_Response *svc_response_json(json_t *body) {
+    size_t n = 0;
+    char *text = svc_json_text(body, &n);
+    return svc_response_json_text(text, n);
 }
 
 enum MHD_Result svc_respond_json(svc_request *req, unsigned status, json_t *body) {

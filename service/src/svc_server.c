@@ -11,6 +11,9 @@
 #include <string.h>
 #include <unistd.h>
 
+/* Job resources kept rendered: about 1 KiB each. */
+#define SVC_JOB_CACHE_SLOTS 4096
+
 /* Folders under DATA. */
 static bo_status make_layout(svc_server *srv, bo_error *err) {
     const char *data = srv->cfg.data_dir;
@@ -90,6 +93,9 @@ static bo_status start_parts(svc_server *srv, bo_error *err) {
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory at start-up");
     }
     bo_status st = svc_waiters_create(&srv->waiters, err);
+    if (st == BO_OK) {
+        st = svc_job_cache_create(SVC_JOB_CACHE_SLOTS, &srv->job_cache, err);
+    }
     if (st == BO_OK) {
         /* One connection per HTTP thread, plus slack for the SSE readers. */
         st = svc_dbpool_create(srv->db_path, &srv->store_opts, srv->cfg.http_threads + 2u, &srv->db,
@@ -203,6 +209,7 @@ void svc_server_destroy(svc_server *srv) {
     svc_workers_destroy(srv->workers);
     svc_waiters_destroy(srv->waiters);
     svc_dbpool_destroy(srv->db);
+    svc_job_cache_destroy(srv->job_cache);
     svc_events_destroy(srv->events);
     svc_metrics_destroy(srv->metrics);
     svc_tokens_destroy(srv->tokens);

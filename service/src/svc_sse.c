@@ -137,8 +137,8 @@ static ssize_t sse_reader(void *cls, uint64_t pos, char *buf, size_t max) {
             continue;
         }
         if (atomic_load(&srv->draining) ||
-            !svc_waiters_suspend(srv->waiters, sse->req->conn, sse->req->route.job_id,
-                                 sse->keepalive_ms, seq)) {
+            svc_waiters_suspend(srv->waiters, sse->req->conn, sse->req->route.job_id,
+                                sse->keepalive_ms, seq, false) != SVC_WAIT_SUSPENDED) {
             sse->done = true;
             continue;
         }

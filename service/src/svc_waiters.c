@@ -130,9 +130,14 @@ uint64_t svc_waiters_seq(svc_waiters *w) {
     return s;
 }
 
-bool svc_waiters_suspend(svc_waiters *w, struct MHD_Connection *conn, const char *job_id,
-                         long long deadline_ms, uint64_t seen_seq) {
+svc_wait svc_waiters_suspend(svc_waiters *w, struct MHD_Connection *conn, const char *job_id,
+                             long long deadline_ms, uint64_t seen_seq, bool retry_on_race) {
     pthread_mutex_lock(&w->mu);
+    bool raced = w->seq != seen_seq;
+    if (raced && retry_on_race) {
+        pthread_mutex_unlock(&w->mu);
+        return SVC_WAIT_RACED;
+    }
     bool ok = !w->closing;
     if (ok && w->n == w->cap) {
         size_t cap = w->cap ? w->cap * 2 : 32;
@@ -148,11 +153,11 @@ bool svc_waiters_suspend(svc_waiters *w, struct MHD_Connection *conn, const char
         waiter *x = &w->list[w->n++];
         x->conn = conn;
         svc_copy(x->job_id, sizeof x->job_id, job_id);
-        x->deadline_ms = w->seq == seen_seq ? deadline_ms : 0;
+        x->deadline_ms = raced ? 0 : deadline_ms;
         MHD_suspend_connection(conn);
     }
     pthread_mutex_unlock(&w->mu);
-    return ok;
+    return ok ? SVC_WAIT_SUSPENDED : SVC_WAIT_REFUSED;
 }
 
 void svc_waiters_notify(svc_waiters *w, const char *job_id) {

@@ -91,13 +91,14 @@ static void record_artifact(svc_worker *wk, const char *name, const char *path, 
 }
 
 /* error.json: why the job failed, with the source location of a parse error, so the job
- * resource and the report route can show file:line:column after a restart too. */
-static void write_error_artifact(svc_worker *wk, const char *out_dir, const char *reason,
-                                 bo_status st, const bo_error *err) {
-    char path[4096];
-    if (out_dir[0] == '\0' ||
-        svc_path_join(path, sizeof path, out_dir, "error.json", NULL) != BO_OK) {
-        return;
+ * resource and the report route can show file:line:column after a restart too. Written
+ * whole (temp, fsync, rename); true when *art (pointing into path and sha) may be
+ * recorded. */
+static bool write_error_artifact(svc_worker *wk, const char *out_dir, const char *reason,
+                                 bo_status st, const bo_error *err, char path[4096], char sha[65],
+                                 job_artifact_record *art) {
+    if (out_dir[0] == '\0' || svc_path_join(path, 4096, out_dir, "error.json", NULL) != BO_OK) {
+        return false;
     }
     json_t *msg = json_string(err->message);
     json_t *o =
@@ -107,15 +108,48 @@ static void write_error_artifact(svc_worker *wk, const char *out_dir, const char
     json_decref(o);
     bo_error werr;
     bo_error_clear(&werr);
+    bool ok = false;
     if (text != NULL && svc_write_atomic(path, text, strlen(text), &werr) == BO_OK) {
-        char sha[65];
         job_sha256_hex(text, strlen(text), sha);
-        record_artifact(wk, "error.json", path, (int64_t)strlen(text), sha);
+        *art = (job_artifact_record){
+            .name = "error.json", .path = path, .bytes = (int64_t)strlen(text), .sha256 = sha};
+        ok = true;
     } else if (text != NULL) {
         svc_log("error", "error_artifact_failed",
                 json_pack("{s:s, s:s}", "job_id", wk->job_id, "error", werr.message));
     }
     free(text);
+    return ok;
+}
+
+/* The artifacts and the final state in one transaction (one version change, one commit).
+ * When that fails, the old way: each artifact on its own (a bad record is logged and
+ * skipped), then the state, unless the job is no longer ours to finish (BO_ERR_CONFLICT:
+ * it changed state under us). A job left running for the drain gets its artifacts. */
+static void record_and_finish(svc_worker *wk, const char *id, bool finish, job_state final,
+                              const char *reason, const job_artifact_record *arts, size_t n) {
+    bo_status st = BO_OK;
+    if (finish) {
+        bo_error ferr;
+        bo_error_clear(&ferr);
+        st = job_store_finish_with_artifacts(wk->store, id, final, reason, arts, n, &ferr);
+        if (st == BO_OK) {
+            return;
+        }
+        svc_log("error", "finish_failed",
+                json_pack("{s:s, s:s}", "job_id", id, "error", ferr.message));
+    }
+    for (size_t i = 0; i < n; i++) {
+        record_artifact(wk, arts[i].name, arts[i].path, arts[i].bytes, arts[i].sha256);
+    }
+    if (finish && st != BO_ERR_CONFLICT) {
+        bo_error ferr;
+        bo_error_clear(&ferr);
+        if (job_store_finish(wk->store, id, final, reason, &ferr) != BO_OK) {
+            svc_log("error", "finish_failed",
+                    json_pack("{s:s, s:s}", "job_id", id, "error", ferr.message));
+        }
+    }
 }
 
 /* Error locations name files relative to the scene's folder: a client uploaded
@@ -241,26 +275,32 @@ void svc_worker__run(svc_worker *wk, const job_record *rec) {
             .user = wk, .phase = hook_phase, .sample = hook_sample, .cancel = hook_cancel};
         st = job_pipeline_run(&in, &hooks, &res, &err);
         fail_reason = res.fail_reason;
-        for (size_t i = 0; i < res.n_artifacts; i++) {
-            const job_pipeline_artifact *a = &res.artifacts[i];
-            record_artifact(wk, a->name, a->path, a->bytes, a->sha256);
-        }
     }
     const char *reason = NULL;
     bool finish = true;
     job_state final = decide(wk, st, fail_reason, &reason, &finish);
+    /* The pipeline's artifacts (written whole before it returned) and error.json. */
+    job_artifact_record *arts = calloc(res.n_artifacts + 1, sizeof *arts);
+    size_t n_arts = 0;
+    for (size_t i = 0; arts != NULL && i < res.n_artifacts; i++) {
+        const job_pipeline_artifact *a = &res.artifacts[i];
+        arts[n_arts++] = (job_artifact_record){
+            .name = a->name, .path = a->path, .bytes = a->bytes, .sha256 = a->sha256};
+    }
+    char error_path[4096], error_sha[65];
     if (final == JOB_STATE_FAILED) {
         relativize(&err, scene_path);
-        write_error_artifact(wk, out_dir, reason, st, &err);
-    }
-    if (finish) {
-        bo_error ferr;
-        bo_error_clear(&ferr);
-        if (job_store_finish(wk->store, rec->id, final, reason, &ferr) != BO_OK) {
-            svc_log("error", "finish_failed",
-                    json_pack("{s:s, s:s}", "job_id", rec->id, "error", ferr.message));
+        if (write_error_artifact(wk, out_dir, reason, st, &err, error_path, error_sha,
+                                 arts ? &arts[n_arts] : &(job_artifact_record){0})) {
+            n_arts += arts ? 1u : 0u;
         }
     }
+    if (arts == NULL && res.n_artifacts > 0) {
+        svc_log("error", "artifacts_not_recorded",
+                json_pack("{s:s, s:s}", "job_id", rec->id, "error", "out of memory"));
+    }
+    record_and_finish(wk, rec->id, finish, final, reason, arts, n_arts);
+    free(arts);
     job_pipeline_result_release(&res);
     end(wk, rec->id, final, reason, finish, svc_mono_seconds() - t0);
 }

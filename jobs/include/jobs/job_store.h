@@ -153,6 +153,22 @@ bo_status job_store_set_progress(job_store *store, const char *id, const char *p
 bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
                            bo_error *err);
 
+/* An artifact to record: strings borrowed for the call; rules as job_store_add_artifact. */
+typedef struct job_artifact_record {
+    const char *name;
+    const char *path;
+    int64_t bytes;
+    const char *sha256;
+} job_artifact_record;
+
+/* job_store_finish and the records of n_arts artifacts (arts may be NULL when n_arts is 0)
+ * in one transaction: all of it is stored, or nothing (a bad record is BO_ERR_INVALID_ARG
+ * and a job that cannot finish BO_ERR_CONFLICT, before anything changes). The version
+ * goes up by one. Record only files already written whole (temp, fsync, rename). */
+bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_state final,
+                                          const char *reason, const job_artifact_record *arts,
+                                          size_t n_arts, bo_error *err);
+
 /* Cancels: queued -> canceled, running -> cancel_requested, cancel_requested stays.
  * *out_state (may be NULL) is the state after the call. A terminal job is
  * BO_ERR_CONFLICT, and *out_state is its state. */
@@ -188,9 +204,8 @@ bo_status job_store_add_artifact(job_store *store, const char *id, const char *n
 
 /* Every artifact of a job, oldest first: *out is a new array of *n_out records
  * (job_artifact_array_free). BO_ERR_NOT_FOUND when the job is not stored. */
-bo_status job_store_list_artifacts(job_store *store, const char *id,
-                                   job_artifact **out /* out */, size_t *n_out /* out */,
-                                   bo_error *err);
+bo_status job_store_list_artifacts(job_store *store, const char *id, job_artifact **out /* out */,
+                                   size_t *n_out /* out */, bo_error *err);
 
 /* Frees an array from job_store_list_artifacts. NULL-safe. */
 void job_artifact_array_free(job_artifact *arts, size_t n);
@@ -198,6 +213,11 @@ void job_artifact_array_free(job_artifact *arts, size_t n);
 /* The number of jobs in each state, indexed by job_state, in one query. */
 bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_COUNT] /* out */,
                                    bo_error *err);
+
+/* The version and state of one job, without reading the rest of the row: a cheap check
+ * whether a copy made at some version is still current. */
+bo_status job_store_get_version(job_store *store, const char *id, int64_t *version /* out */,
+                                job_state *state /* out */, bo_error *err);
 
 /* Reads one artifact record into *out (job_artifact_clear frees its strings).
  * BO_ERR_NOT_FOUND when the job or the artifact is not stored. */

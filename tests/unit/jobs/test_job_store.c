@@ -722,12 +722,130 @@ static void test_recover_attempts(void) {
     job_store_close(s);
 }
 
+/* Artifacts and the final state in one transaction: all or nothing, one version step. */
+static void test_finish_with_artifacts(void) {
+    job_store *s = open_store(fresh_db());
+    const char *sha1 = "a3f0000000000000000000000000000000000000000000000000000000000001";
+    const char *sha2 = "b3f0000000000000000000000000000000000000000000000000000000000002";
+    char id[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(s, 50, id);
+    bo_error err;
+    bo_error_clear(&err);
+    job_artifact_record arts[] = {
+        {.name = "image.exr", .path = "/d/image.exr", .bytes = 10, .sha256 = sha1},
+        {.name = "report.json", .path = "/d/report.json", .bytes = 3, .sha256 = sha2},
+    };
+    /* Queued: cannot finish, and nothing is recorded. */
+    CHECK_EQ(job_store_finish_with_artifacts(s, id, JOB_STATE_SUCCEEDED, NULL, arts, 2, NULL),
+             BO_ERR_CONFLICT);
+    job_artifact *list = NULL;
+    size_t n = 9;
+    CHECK_OK(job_store_list_artifacts(s, id, &list, &n, &err), &err);
+    CHECK_EQ(n, 0);
+    job_artifact_array_free(list, n);
+    claim(s, got);
+    CHECK_STR_EQ(got, id);
+    int64_t v0 = version_of(s, id);
+    /* A bad record anywhere in the list: nothing changes. */
+    job_artifact_record bad[] = {arts[0],
+                                 {.name = "../x", .path = "/d/x", .bytes = 1, .sha256 = sha1}};
+    CHECK_EQ(job_store_finish_with_artifacts(s, id, JOB_STATE_SUCCEEDED, NULL, bad, 2, NULL),
+             BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_finish_with_artifacts(s, id, JOB_STATE_FAILED, NULL, arts, 2, NULL),
+             BO_ERR_INVALID_ARG); /* a failure needs a reason */
+    CHECK_EQ(state_of(s, id), JOB_STATE_RUNNING);
+    CHECK_EQ(version_of(s, id), v0);
+    CHECK_OK(job_store_list_artifacts(s, id, &list, &n, &err), &err);
+    CHECK_EQ(n, 0);
+    job_artifact_array_free(list, n);
+    /* The real one: both records, succeeded, one version step. */
+    CHECK_OK(job_store_finish_with_artifacts(s, id, JOB_STATE_SUCCEEDED, NULL, arts, 2, &err),
+             &err);
+    CHECK_EQ(state_of(s, id), JOB_STATE_SUCCEEDED);
+    CHECK_EQ(version_of(s, id), v0 + 1);
+    job_artifact art;
+    CHECK_OK(job_store_get_artifact(s, id, "report.json", &art, &err), &err);
+    CHECK_STR_EQ(art.path, "/d/report.json");
+    CHECK_EQ(art.bytes, 3);
+    CHECK_STR_EQ(art.sha256, sha2);
+    job_artifact_clear(&art);
+    CHECK_OK(job_store_list_artifacts(s, id, &list, &n, &err), &err);
+    CHECK_EQ(n, 2);
+    job_artifact_array_free(list, n);
+    /* Terminal now: a second finish is a conflict and records nothing more. */
+    job_artifact_record more = {
+        .name = "diff.exr", .path = "/d/diff.exr", .bytes = 1, .sha256 = sha1};
+    CHECK_EQ(job_store_finish_with_artifacts(s, id, JOB_STATE_FAILED, "x", &more, 1, NULL),
+             BO_ERR_CONFLICT);
+    CHECK_EQ(job_store_get_artifact(s, id, "diff.exr", &art, NULL), BO_ERR_NOT_FOUND);
+    /* No artifacts at all is a plain finish. */
+    char b[JOB_ID_SIZE];
+    submit(s, 50, b);
+    claim(s, got);
+    CHECK_OK(job_store_finish_with_artifacts(s, b, JOB_STATE_FAILED, "timeout", NULL, 0, &err),
+             &err);
+    CHECK_EQ(state_of(s, b), JOB_STATE_FAILED);
+    job_store_close(s);
+}
+
+/* The cheap version read follows every change; statements reused from the cache see
+ * the changes of other connections. */
+static void test_get_version(void) {
+    const char *path = fresh_db();
+    job_store *s = open_store(path);
+    job_store *other = open_store(path);
+    char id[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(s, 50, id);
+    bo_error err;
+    bo_error_clear(&err);
+    int64_t v = 0;
+    job_state st = JOB_STATE_CANCELED;
+    CHECK_OK(job_store_get_version(s, id, &v, &st, &err), &err);
+    CHECK_EQ(v, 1);
+    CHECK_EQ(st, JOB_STATE_QUEUED);
+    claim(other, got);
+    CHECK_OK(job_store_set_progress(other, id, "parsing", 0.5, &err), &err);
+    for (int i = 0; i < 3; ++i) { /* the same cached statement, reset in between */
+        CHECK_OK(job_store_get_version(s, id, &v, &st, &err), &err);
+        CHECK_EQ(v, 3);
+        CHECK_EQ(st, JOB_STATE_RUNNING);
+        CHECK_EQ(v, version_of(s, id));
+    }
+    CHECK_OK(job_store_finish(other, id, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    CHECK_OK(job_store_get_version(s, id, &v, &st, &err), &err);
+    CHECK_EQ(v, 4);
+    CHECK_EQ(st, JOB_STATE_SUCCEEDED);
+    CHECK_EQ(job_store_get_version(s, "0123456789abcdef", &v, &st, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_get_version(s, "../x", &v, &st, NULL), BO_ERR_INVALID_ARG);
+    /* A checkpoint can run: no cached statement keeps a read transaction open. */
+    sqlite3 *db = NULL;
+    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+    CHECK_EQ(sqlite3_exec(db, "SELECT count(*) FROM jobs", NULL, NULL, NULL), SQLITE_OK);
+    int log = -1, done = -1;
+    CHECK_EQ(sqlite3_wal_checkpoint_v2(db, NULL, SQLITE_CHECKPOINT_TRUNCATE, &log, &done),
+             SQLITE_OK);
+    CHECK_EQ(log, 0);
+    sqlite3_close(db);
+    job_store_close(other);
+    job_store_close(s);
+}
+
 int main(int argc, char **argv) {
     const bo_test_case cases[] = {
-        BO_TEST(test_wal_and_schema),  BO_TEST(test_submit_get),       BO_TEST(test_state_machine),
-        BO_TEST(test_claim_order),     BO_TEST(test_concurrent_claim), BO_TEST(test_idempotency),
-        BO_TEST(test_queue_depth),     BO_TEST(test_bad_ids),          BO_TEST(test_artifacts),  BO_TEST(test_count_by_state),
-        BO_TEST(test_list_pagination), BO_TEST(test_recover_attempts),
+        BO_TEST(test_wal_and_schema),
+        BO_TEST(test_submit_get),
+        BO_TEST(test_state_machine),
+        BO_TEST(test_claim_order),
+        BO_TEST(test_concurrent_claim),
+        BO_TEST(test_idempotency),
+        BO_TEST(test_queue_depth),
+        BO_TEST(test_bad_ids),
+        BO_TEST(test_artifacts),
+        BO_TEST(test_count_by_state),
+        BO_TEST(test_list_pagination),
+        BO_TEST(test_recover_attempts),
+        BO_TEST(test_finish_with_artifacts),
+        BO_TEST(test_get_version),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     if (db_path[0]) {

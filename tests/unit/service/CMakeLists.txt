@@ -1,7 +1,7 @@
 # Unit tests of the service's pure pieces (white-box: they include service/src headers),
 # and a smoke test of the real bvhoptd.
 bo_add_test(test_service_status SOURCES test_svc_status.c LIBS bvhopt_service LABELS unit)
-foreach(t route query problem auth metrics config)
+foreach(t route query problem auth metrics config job_cache log)
     bo_add_test(test_service_${t} SOURCES test_svc_${t}.c LIBS bvhopt_service LABELS unit)
     target_include_directories(test_service_${t} PRIVATE ${CMAKE_SOURCE_DIR}/service/src)
     target_compile_definitions(test_service_${t} PRIVATE _POSIX_C_SOURCE=200809L)
