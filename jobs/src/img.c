@@ -34,8 +34,11 @@ static void *try_open(const char *path, char *tried, size_t tried_size) {
     if (!h) {
         size_t n = strlen(tried);
         const char *why = dlerror();
-        snprintf(tried + n, tried_size - n, "%s%s (%s)", n ? "; " : "", path,
-                 why ? why : "not loadable");
+        /* The list of tries is a message: cut short when it is full, on purpose. */
+        if (snprintf(tried + n, tried_size - n, "%s%s (%s)", n ? "; " : "", path,
+                     why ? why : "not loadable") < 0) {
+            tried[n] = '\0';
+        }
     }
     return h;
 }

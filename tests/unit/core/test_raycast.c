@@ -119,8 +119,12 @@ static ray gen_ray(const mesh *m, const bvh_tree *t, const aabb *b, uint64_t *s,
     double o[3], d[3], ext[3];
     for (int k = 0; k < 3; ++k) {
         ext[k] = (double)b->max[k] - (double)b->min[k];
+    }
+    /* A flat box: its zero extents borrow the largest, so rays still spread around it. */
+    double widest = fmax(fmax(ext[0], ext[1]), ext[2]);
+    for (int k = 0; k < 3; ++k) {
         if (ext[k] == 0.0) {
-            ext[k] = fmax(fmax(ext[0], ext[1]), ext[2]);
+            ext[k] = widest;
         }
         o[k] = (double)b->min[k] + (bo_test_rand01(s) * 1.4 - 0.2) * ext[k];
         d[k] = bo_test_rand01(s) * 2 - 1;

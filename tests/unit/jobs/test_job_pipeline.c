@@ -43,8 +43,9 @@ static void remove_dir(const char *dir) {
     char path[600];
     while ((e = readdir(d)) != NULL) {
         if (e->d_name[0] != '.') {
-            snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-            remove(path);
+            if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path) {
+                remove(path);
+            }
         }
     }
     closedir(d);
