@@ -8,15 +8,20 @@
 #include <string.h>
 #include <time.h>
 
+/* CLOCK_REALTIME ms from now, as pthread_cond_timedwait wants it. */
+static void deadline_after_ms(long ms, struct timespec *ts) {
+    clock_gettime(CLOCK_REALTIME, ts);
+    ts->tv_sec += ms / 1000;
+    ts->tv_nsec += (ms % 1000) * 1000000L;
+    if (ts->tv_nsec >= 1000000000L) {
+        ts->tv_sec++;
+        ts->tv_nsec -= 1000000000L;
+    }
+}
+
 static void timed_wait(svc_workers *p, unsigned seen_seq, long ms) {
     struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    ts.tv_sec += ms / 1000;
-    ts.tv_nsec += (ms % 1000) * 1000000L;
-    if (ts.tv_nsec >= 1000000000L) {
-        ts.tv_sec++;
-        ts.tv_nsec -= 1000000000L;
-    }
+    deadline_after_ms(ms, &ts);
     pthread_mutex_lock(&p->mu);
     /* The sequence number catches a wake that came between the claim and here. */
     if (!atomic_load(&p->stopping) && p->wake_seq == seen_seq) {
@@ -139,13 +144,7 @@ static bool all_exited(const svc_workers *w) {
 
 bool svc_workers_stop(svc_workers *w, long timeout_ms) {
     struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    ts.tv_sec += timeout_ms / 1000;
-    ts.tv_nsec += (timeout_ms % 1000) * 1000000L;
-    if (ts.tv_nsec >= 1000000000L) {
-        ts.tv_sec++;
-        ts.tv_nsec -= 1000000000L;
-    }
+    deadline_after_ms(timeout_ms, &ts);
     pthread_mutex_lock(&w->mu);
     atomic_store(&w->stopping, true);
     pthread_cond_broadcast(&w->cv);
