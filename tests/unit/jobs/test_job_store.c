@@ -8,6 +8,7 @@
 #include <errno.h>
 #include <pthread.h>
 #include <signal.h>
+#include <stdbool.h>
 #include <sqlite3.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -289,6 +290,7 @@ static void test_claim_order(void) {
 #define N_CONCURRENT 200
 
 static pthread_barrier_t start_line;
+static pthread_barrier_t first_claims;
 
 typedef struct claimer {
     const char *path;
@@ -304,9 +306,19 @@ static void *claim_loop(void *arg) {
         c->errors++;
     }
     (void)pthread_barrier_wait(&start_line); /* both connections open, then race */
-    for (; s;) {
+    if (!s) {
+        (void)pthread_barrier_wait(&first_claims); /* the other thread must not wait forever */
+        return NULL;
+    }
+    for (bool first = true; s; first = false) {
         job_record *r = NULL;
         bo_status st = job_store_claim(s, &r, NULL);
+        if (first) {
+            /* SQLite's busy handler backs off in growing sleeps, so a connection that lost
+               the first race can sleep through every later claim; meeting again after one
+               claim each makes both connections take part, and the rest stays a race. */
+            (void)pthread_barrier_wait(&first_claims);
+        }
         if (st == BO_ERR_NOT_FOUND) {
             break;
         }
@@ -338,6 +350,7 @@ static void test_concurrent_claim(void) {
     static claimer c[2];
     pthread_t th[2];
     CHECK_EQ(pthread_barrier_init(&start_line, NULL, 2), 0);
+    CHECK_EQ(pthread_barrier_init(&first_claims, NULL, 2), 0);
     for (int t = 0; t < 2; ++t) {
         memset(&c[t], 0, sizeof c[t]);
         c[t].path = path;
@@ -348,6 +361,7 @@ static void test_concurrent_claim(void) {
         CHECK_EQ(c[t].errors, 0);
     }
     CHECK_EQ(pthread_barrier_destroy(&start_line), 0);
+    CHECK_EQ(pthread_barrier_destroy(&first_claims), 0);
     CHECK_EQ(c[0].n + c[1].n, N_CONCURRENT);
     CHECK_GT(c[0].n, 0); /* both connections really claimed */
     CHECK_GT(c[1].n, 0);
