@@ -18,6 +18,7 @@ add_library(bvhopt_service STATIC
     src/svc_config.c
     src/svc_dbpool.c
     src/svc_events.c
+    src/svc_events_stored.c
     src/svc_files.c
     src/svc_http.c
     src/svc_job_cache.c

@@ -388,8 +388,11 @@ paths:
       description: |
         Events are kept in memory for the last 128 jobs run by this daemon process;
         samples are decimated (append-only: the sampling stride doubles every 2048 kept
-        samples, at most 16384 per job). For other jobs (queued, or run before a restart)
-        the list holds one `state` event made from the stored record.
+        samples, at most 16384 per job). For an ended job whose log is no longer in memory
+        (older, or run before a restart) the events are rebuilt from its stored report and
+        convergence series: a `phase` event per phase that ran (t from the phases' seconds),
+        a `sample` per point of convergence.json (at most 2000), then the `state` event
+        (t 0). A queued job has the `state` event alone.
         With `Accept: text/event-stream` the answer is a Server-Sent Events stream: every
         event as `event: <type>` + `data: <json>`, new ones as they happen, comments
         (`: keep-alive`) every 15 s, ending after the `state` event of a terminal state.

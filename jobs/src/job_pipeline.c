@@ -83,6 +83,15 @@ static bo_status check_continue(pipe_state *ps, bo_error *err) {
     return BO_OK;
 }
 
+double job_pipeline_phase_progress(const char *phase) {
+    for (int i = 0; phase != NULL && i < PHASE_COUNT; ++i) {
+        if (strcmp(phase, phase_names[i]) == 0) {
+            return phase_progress[i];
+        }
+    }
+    return -1.0;
+}
+
 static void phase_begin(pipe_state *ps, pipe_phase_id id) {
     ps->phase_now = phase_names[id];
     if (ps->hooks != NULL && ps->hooks->phase != NULL) {

@@ -2,6 +2,7 @@
  * Server-Sent Events stream. The stream's content reader sends what the event log
  * holds, then suspends the connection until the job's next notify or the keep-alive
  * deadline; it ends after a terminal state. */
+#include "svc_events_stored.h"
 #include "svc_internal.h"
 #include "svc_log.h"
 
@@ -26,13 +27,6 @@ void svc_sse_free(svc_sse *sse) {
     }
     free(sse->pending);
     free(sse);
-}
-
-/* A state event made from the stored record, for a job whose log is not in memory. */
-static json_t *state_event(const job_record *rec) {
-    return json_pack("{s:s, s:f, s:s, s:o}", "type", "state", "t", 0.0, "state",
-                     job_state_name(rec->state), "reason",
-                     rec->reason ? json_string(rec->reason) : json_null());
 }
 
 /* Appends "event: T\ndata: JSON\n\n" for every event of arr to the pending text. */
@@ -77,14 +71,13 @@ static bool refill_from_store(svc_sse *sse, bool *terminal) {
     job_store *store = svc_dbpool_acquire(srv->db);
     job_record *rec = NULL;
     bool ok = job_store_get(store, sse->req->route.job_id, &rec, NULL) == BO_OK;
-    svc_dbpool_release(srv->db, store);
     *terminal = ok && job_state_is_terminal(rec->state);
     if (*terminal) {
-        json_t *arr = json_array();
-        json_array_append_new(arr, state_event(rec));
-        ok = format_events(sse, arr);
+        json_t *arr = svc_events_from_store(store, rec);
+        ok = arr != NULL && format_events(sse, arr);
         json_decref(arr);
     }
+    svc_dbpool_release(srv->db, store);
     job_record_free(rec);
     return ok;
 }
@@ -164,15 +157,12 @@ static enum MHD_Result start_stream(svc_request *req) {
     return svc_respond(req, 200, resp);
 }
 
-static enum MHD_Result respond_array(svc_request *req, const job_record *rec) {
+static enum MHD_Result respond_array(svc_request *req, job_store *store, const job_record *rec) {
     json_t *arr = NULL;
     size_t next = 0;
     bool ended = false;
     if (!svc_events_read(req->srv->events, rec->id, 0, &arr, &next, &ended)) {
-        arr = json_array();
-        if (arr != NULL) {
-            json_array_append_new(arr, state_event(rec));
-        }
+        arr = svc_events_from_store(store, rec);
     }
     return svc_respond_json(req, 200, arr);
 }
@@ -184,7 +174,6 @@ enum MHD_Result svc_handle_events(svc_request *req) {
     bo_error err;
     bo_error_clear(&err);
     bo_status st = job_store_get(store, req->route.job_id, &rec, &err);
-    svc_dbpool_release(srv->db, store);
     enum MHD_Result r;
     if (st == BO_ERR_NOT_FOUND) {
         r = svc_respond_problem(req, 404, "not-found", "no job with this id", NULL);
@@ -193,8 +182,9 @@ enum MHD_Result svc_handle_events(svc_request *req) {
     } else if (svc_accepts_event_stream(svc_header(req, MHD_HTTP_HEADER_ACCEPT))) {
         r = start_stream(req);
     } else {
-        r = respond_array(req, rec);
+        r = respond_array(req, store, rec);
     }
+    svc_dbpool_release(srv->db, store);
     job_record_free(rec);
     return r;
 }

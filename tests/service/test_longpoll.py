@@ -222,6 +222,66 @@ class Events(unittest.TestCase):
         self.assertEqual(self.d.job(jid)["state"], "succeeded")
 
 
+class EventsAfterRestart(unittest.TestCase):
+    """A job's events outlive the daemon's in-memory log: after a restart they are rebuilt
+    from the job's report.json and convergence.json."""
+
+    def read_sse(self, d, jid):
+        conn = d.connection(timeout=30)
+        conn.request("GET", f"/v1/jobs/{jid}/events", headers={"Accept": "text/event-stream"})
+        resp = conn.getresponse()
+        self.assertEqual(resp.status, 200)
+        events, data = [], None
+        for raw in resp:  # ends when the daemon ends the stream
+            line = raw.decode("utf-8").rstrip("\r\n")
+            if line.startswith("data: "):
+                data = line[6:]
+            elif line == "" and data is not None:
+                events.append(json.loads(data))
+                data = None
+        conn.close()
+        return events
+
+    def test_events_rebuilt_after_restart(self):
+        d = Daemon(workers=1)
+        try:
+            d.start()
+            spec = small_spec(time_limit=0.3)
+            spec["bvh"] = {"converge": 0}
+            jid = d.submit_id(spec)
+            d.wait_state(jid, daemon.TERMINAL, timeout=60)
+            live = d.get(f"/v1/jobs/{jid}/events").json()
+            conv = json.loads(d.get(f"/v1/jobs/{jid}/artifacts/convergence.json").body)
+            report = d.get(f"/v1/jobs/{jid}/report").json()
+            d.restart()
+            for stored in (d.get(f"/v1/jobs/{jid}/events").json(), self.read_sse(d, jid)):
+                self.assertEqual(stored[-1], {"type": "state", "t": 0.0, "state": "succeeded",
+                                              "reason": None})
+                phases = [e["phase"] for e in stored if e["type"] == "phase"]
+                self.assertEqual(phases, [e["phase"] for e in live if e["type"] == "phase"])
+                self.assertEqual(phases, [p["name"] for p in report["phases"]
+                                          if p["status"] == "run"])
+                cols = conv["columns"]
+                samples = [e for e in stored if e["type"] == "sample"]
+                points = conv["points"]
+                self.assertEqual([e["batch"] for e in samples],
+                                 [p[cols.index("batch")] for p in points])
+                for e, p in zip(samples, points):  # the daemon prints 12 digits
+                    self.assertAlmostEqual(e["cost"], p[cols.index("cost")], delta=1e-9 * e["cost"])
+                    self.assertAlmostEqual(e["best_cost"], p[cols.index("best_cost")],
+                                           delta=1e-9 * e["cost"])
+                self.assertGreater(len(samples), 10)
+                ts = [e["t"] for e in stored[:-1]]
+                self.assertEqual(ts, sorted(ts), "events out of order")
+                opt = next(e for e in stored if e.get("phase") == "optimizing")
+                self.assertGreaterEqual(samples[0]["t"], opt["t"])
+                for e in stored:
+                    if e["type"] == "phase":
+                        self.assertTrue(0 <= e["progress"] <= 1, e)
+        finally:
+            d.close()
+
+
 class StopWithWaiters(unittest.TestCase):
     def test_sigterm_resumes_suspended_long_polls(self):
         d = Daemon(workers=1)

@@ -102,6 +102,10 @@ void job_pipeline_result_release(job_pipeline_result *res);
 bo_status job_pipeline_run(const job_pipeline_input *input, const job_pipeline_hooks *hooks,
                            job_pipeline_result *res /* out */, bo_error *err);
 
+/* The share of a job's progress (0-1) at the start of the named phase, as the phase hook
+ * passes it; -1 for a name that is not a phase. */
+double job_pipeline_phase_progress(const char *phase);
+
 /* "bvhopt 0.x", "OpenImageIO 2.4.x" (or "not loaded"), "POV-Ray 3.7.x" (or "not
  * found"): for reports and /readyz. Static text, computed once. */
 const char *job_pipeline_version_bvhopt(void);
