@@ -109,10 +109,11 @@ def to_ms(text):
 
 
 def cpu_seconds(pid):
-    """User + system CPU seconds of a process so far (all its threads)."""
+    """(user, system) CPU seconds of a process so far (all its threads)."""
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    tck = os.sysconf("SC_CLK_TCK")
+    return int(fields[11]) / tck, int(fields[12]) / tck
 
 
 def run_wrk(url, duration, threads=2, connections=200, pid=None):
@@ -137,7 +138,10 @@ def run_wrk(url, duration, threads=2, connections=200, pid=None):
     n_req = max(1, int(total.group(1)))
     wrk_cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return {"argv": argv, "p50": to_ms(lat["50"]), "p75": to_ms(lat["75"]),
-            "daemon_us": 1e6 * (d1 - d0) / n_req if pid else None,
+            "daemon_us": 1e6 * (sum(d1) - sum(d0)) / n_req if pid else None,
+            "daemon_user_us": 1e6 * (d1[0] - d0[0]) / n_req if pid else None,
+            "daemon_sys_us": 1e6 * (d1[1] - d0[1]) / n_req if pid else None,
+            "mean_ms": to_ms(re.search(r"^\s+Latency\s+(\S+)", out, re.M).group(1)),
             "wrk_us": 1e6 * wrk_cpu / n_req,
             "p90": to_ms(lat["90"]), "p99": to_ms(lat["99"]), "rps": float(rps.group(1)),
             "requests": int(total.group(1)), "non2xx": int(non2xx.group(1)) if non2xx else 0,
@@ -308,14 +312,16 @@ def main():
               f"With the {len(all_ids):,} queued jobs stored; daemon RSS after the runs: "
               f"{rss_kb / 1024:.0f} MiB." if rss_kb else "", "",
               "| URL | command | requests | req/s | p50 ms | p75 ms | p90 ms | p99 ms | "
-              "non-2xx | socket errors | daemon CPU µs/req | wrk CPU µs/req |",
+              "non-2xx | socket errors | daemon CPU µs/req (user + system) | "
+              "wrk CPU µs/req |",
               "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
     for name, w in (("/v1/jobs/{id}", w_job), ("/healthz", w_health),
                     ("/v1/jobs?limit=100", w_list), ("/v1/jobs/{id}", w_job10)):
         cmd = " ".join(w["argv"][:-1]) + " URL"
         lines.append(f"| `{name}` | `{cmd}` | {w['requests']:,} | {w['rps']:.0f} | "
                      f"{ms(w['p50'])} | {ms(w['p75'])} | {ms(w['p90'])} | {ms(w['p99'])} | "
-                     f"{w['non2xx']} | {w['socket_errors']} | {w['daemon_us']:.1f} | "
+                     f"{w['non2xx']} | {w['socket_errors']} | {w['daemon_us']:.1f} "
+                     f"({w['daemon_user_us']:.1f} + {w['daemon_sys_us']:.1f}) | "
                      f"{w['wrk_us']:.1f} |")
     lines += ["", f"Target p99 <= 5 ms on `/v1/jobs/{{id}}` at 200 connections: "
               f"{'met' if w_job['p99'] <= 5 else 'NOT met'} ({ms(w_job['p99'])} ms). "
@@ -328,7 +334,16 @@ def main():
               "2 s / (daemon + wrk CPU per request), "
               f"{2e6 / (w_job['daemon_us'] + w_job['wrk_us']):,.0f}/s on this route and "
               f"{2e6 / (w_health['daemon_us'] + w_health['wrk_us']):,.0f}/s on `/healthz` "
-              "here.", ""]
+              "here. A floor that no change in the daemon's own code can lower: its system "
+              f"time on `/healthz` ({w_health['daemon_sys_us']:.1f} µs/req: the kernel's "
+              "receive, send and epoll for one request on loopback) plus wrk's CPU bound the "
+              f"throughput at {2e6 / (w_health['daemon_sys_us'] + w_health['wrk_us']):,.0f}/s "
+              "even with no user-space work in the daemon at all, a mean latency of "
+              f"{200e3 / (2e6 / (w_health['daemon_sys_us'] + w_health['wrk_us'])):.2f} ms at "
+              "200 connections, and with the p99 / mean ratio measured on this route "
+              f"({w_job['p99'] / w_job['mean_ms']:.2f}) a p99 of about "
+              f"{w_job['p99'] / w_job['mean_ms'] * 200e3 / (2e6 / (w_health['daemon_sys_us'] + w_health['wrk_us'])):.1f} ms. "
+              "The target needs the load client on cores of its own.", ""]
     lines += ["## Service overhead on a small job", "",
               f"`bvhoptd --workers 1`; each job submitted {args.runs} times after one "
               "warm-up; medians (of the per-run differences for the overhead columns). "
