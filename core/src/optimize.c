@@ -196,16 +196,21 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     s->sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s->sel.cap = nn + 1;
     s->batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    s->mover.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+    s->mover.cap_box = BVH__BOX_LOG_MAX;
     /* The kept selection measures, settled marks and random draws: see the selector. */
     s->dirty.ids = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s->dirty.mark = calloc((size_t)nn + 1, sizeof(uint32_t));
     s->sel.node_measure = malloc(sizeof(double) * ((size_t)nn + 1));
     s->sel.pick_mark = calloc((size_t)nn + 1, sizeof(uint32_t));
+    s->sel.above = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
+    s->sel.in_above = calloc((size_t)nn + 1, 1);
     if (cfg->skip_settled) {
         s->settled = malloc(sizeof(double) * ((size_t)nn + 1));
     }
-    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch ||
+    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch || !s->mover.box_log ||
         !s->dirty.ids || !s->dirty.mark || !s->sel.node_measure || !s->sel.pick_mark ||
+        !s->sel.above || !s->sel.in_above ||
         (cfg->skip_settled && !s->settled)) {
         return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
                             "nodes", nn);
@@ -234,16 +239,24 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
             return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");
         }
     }
+    /* Both sums in one pass, each in bvh__inner_area_sum's order. The areas are kept
+     * for the collapse plan and the first selection, in the selector's measure array,
+     * which the first selection fills only after reading them. */
+    double *area = s->sel.measure;
     for (uint32_t i = 0; i < nn; ++i) {
+        double a = bvh__node_area(&tree->nodes[i]);
+        area[i] = a;
         if (bvh__is_leaf(&tree->nodes[i])) {
-            s->leaf_area_sum += bvh__node_area(&tree->nodes[i]);
+            s->leaf_area_sum += a;
+        } else {
+            s->inner_sum += a;
         }
     }
-    s->inner_sum = bvh__inner_area_sum(tree);
+    s->sel.node_area = area;
     s->root_area = bvh__node_area(&tree->nodes[tree->root]);
     if (cfg->track_collapsed && cfg->accept_collapsed && s->root_area > 0.0 &&
         tree->n_prims >= 4) {
-        bo_status st = bvh__ccost_init(&s->ccost, tree, cfg->track_collapsed, err);
+        bo_status st = bvh__ccost_init(&s->ccost, tree, cfg->track_collapsed, area, err);
         if (st != BO_OK) {
             return st;
         }
@@ -256,7 +269,10 @@ static void state_free(opt_state *s) {
     bvh__ccost_free(&s->ccost);
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
+    free(s->mover.box_log);
     free(s->batch);
+    free(s->sel.in_above);
+    free(s->sel.above);
     free(s->sel.pick_mark);
     free(s->sel.node_measure);
     free(s->dirty.mark);

@@ -6,44 +6,91 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void heap_push(bvh__search_heap *h, double induced, uint32_t node) {
-    uint32_t i = h->n++;
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+/* The search's binary min-heap. The pushes and pops are those of a plain binary heap
+ * and must stay so: entries with equal keys (siblings always have them) leave in an
+ * order that depends on this exact algorithm, and the first of tied nodes wins. The
+ * array and its size are passed apart so they stay in registers (a store through
+ * items could otherwise alias the size). */
+static inline void heap_push(bvh__heap_entry *items, uint32_t *n, double induced, uint32_t node) {
+    uint32_t i = (*n)++;
     while (i > 0) {
         uint32_t parent = (i - 1) / 2;
-        if (h->items[parent].induced <= induced) {
+        if (items[parent].induced <= induced) {
             break;
         }
-        h->items[i] = h->items[parent];
+        items[i] = items[parent];
         i = parent;
     }
-    h->items[i].induced = induced;
-    h->items[i].node = node;
+    items[i].induced = induced;
+    items[i].node = node;
 }
 
-static bvh__heap_entry heap_pop(bvh__search_heap *h) {
-    bvh__heap_entry top = h->items[0];
-    bvh__heap_entry last = h->items[--h->n];
+static inline bvh__heap_entry heap_pop(bvh__heap_entry *items, uint32_t *n_io) {
+    bvh__heap_entry top = items[0];
+    uint32_t n = --*n_io;
+    bvh__heap_entry last = items[n];
     uint32_t i = 0;
     for (;;) {
         uint32_t c = 2 * i + 1;
-        if (c >= h->n) {
+        if (c >= n) {
             break;
         }
-        if (c + 1 < h->n && h->items[c + 1].induced < h->items[c].induced) {
+        if (c + 1 < n && items[c + 1].induced < items[c].induced) {
             ++c;
         }
-        if (last.induced <= h->items[c].induced) {
+        if (last.induced <= items[c].induced) {
             break;
         }
-        h->items[i] = h->items[c];
+        items[i] = items[c];
         i = c;
     }
-    if (h->n) {
-        h->items[i] = last;
+    if (n) {
+        items[i] = last;
     }
     return top;
 }
 
+/* The search's box arithmetic, four lanes at a time where SSE2 is there (every
+ * x86-64): the same float min/max, double differences and sums as union_half_area
+ * and aabb_half_area, so the values are bit-identical, without their branches. A box
+ * is held as two overlapping loads, lo = (min0, min1, min2, max0) and
+ * hi = (min2, max0, max1, max2), which stay inside the aabb. */
+#if defined(__SSE2__)
+typedef struct search_box {
+    __m128 lo, hi;
+} search_box;
+
+static inline search_box search_box_load(const aabb *b) {
+    search_box r = {_mm_loadu_ps(&b->min[0]), _mm_loadu_ps(&b->min[2])};
+    return r;
+}
+
+/* Half area of the box with min lanes 0..2 of lo and max lanes 1..3 of hi. */
+static inline double search_half_area(__m128 lo, __m128 hi) {
+    __m128 mx = _mm_shuffle_ps(hi, hi, _MM_SHUFFLE(0, 3, 2, 1));
+    __m128d d01 = _mm_sub_pd(_mm_cvtps_pd(mx), _mm_cvtps_pd(lo));
+    __m128d d2 = _mm_sub_sd(_mm_cvtss_sd(d01, _mm_movehl_ps(mx, mx)),
+                            _mm_cvtss_sd(d01, _mm_movehl_ps(lo, lo)));
+    double dx = _mm_cvtsd_f64(d01);
+    double dy = _mm_cvtsd_f64(_mm_unpackhi_pd(d01, d01));
+    double dz = _mm_cvtsd_f64(d2);
+    return dx * dy + dy * dz + dz * dx;
+}
+
+/* union_half_area(y, x) */
+static inline double search_union_half_area(search_box y, search_box x) {
+    return search_half_area(_mm_min_ps(y.lo, x.lo), _mm_max_ps(y.hi, x.hi));
+}
+
+/* aabb_half_area(y) */
+static inline double search_own_half_area(search_box y) {
+    return search_half_area(y.lo, y.hi);
+}
+#else
 /* Half surface area of the union of two non-empty boxes, without building it. */
 static inline double union_half_area(const aabb *a, const aabb *b) {
     double dx = (double)(a->max[0] > b->max[0] ? a->max[0] : b->max[0]) -
@@ -54,6 +101,24 @@ static inline double union_half_area(const aabb *a, const aabb *b) {
                 (double)(a->min[2] < b->min[2] ? a->min[2] : b->min[2]);
     return dx * dy + dy * dz + dz * dx;
 }
+
+typedef struct search_box {
+    const aabb *b;
+} search_box;
+
+static inline search_box search_box_load(const aabb *b) {
+    search_box r = {b};
+    return r;
+}
+
+static inline double search_union_half_area(search_box y, search_box x) {
+    return union_half_area(y.b, x.b);
+}
+
+static inline double search_own_half_area(search_box y) {
+    return aabb_half_area(y.b);
+}
+#endif
 
 uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
                              double *cost) {
@@ -68,58 +133,87 @@ static double cost_at(const bvh_tree *tree, const aabb *x, uint32_t y, bvh__sear
     for (uint32_t a = tree->nodes[y].parent; a != BVH_NONE; a = tree->nodes[a].parent) {
         heap->items[n++].node = a;
     }
+    const search_box xb = search_box_load(x);
     double induced = 0.0;
     while (n-- > 0) {
-        const aabb *b = &tree->nodes[heap->items[n].node].box;
-        induced = (induced + union_half_area(b, x)) - aabb_half_area(b);
+        search_box b = search_box_load(&tree->nodes[heap->items[n].node].box);
+        induced = (induced + search_union_half_area(b, xb)) - search_own_half_area(b);
     }
-    return induced + union_half_area(&tree->nodes[y].box, x);
+    return induced + search_union_half_area(search_box_load(&tree->nodes[y].box), xb);
+}
+
+/* The search's state between pops. */
+typedef struct search_state {
+    const bvh_node *nodes;
+    search_box xb;
+    double area_x;
+    bvh__heap_entry *items;
+    uint32_t n;
+    double best;
+    uint32_t best_node;
+} search_state;
+
+/* One pop of the search. hint_best (a constant at each call, so each phase compiles
+ * to its own loop): the hint holds the best value, and a node that ties with it
+ * still wins. Returns 0 when nothing left in the queue can win, 2 when the popped
+ * node took the best value (the hint's phase is then over), else 1. */
+static inline int search_pop(search_state *st, const bool hint_best) {
+    bvh__heap_entry e = heap_pop(st->items, &st->n);
+    /* SA(x) bounds the direct cost at any node from below, and the induced cost
+     * only grows downwards: nothing left in the queue can win. */
+    double bound = e.induced + st->area_x;
+    if (hint_best ? bound > st->best : bound >= st->best) {
+        return 0;
+    }
+    const bvh_node *y = &st->nodes[e.node];
+    search_box yb = search_box_load(&y->box);
+    double total = e.induced + search_union_half_area(yb, st->xb);
+    int took = 1;
+    if (hint_best ? total <= st->best : total < st->best) {
+        st->best = total;
+        st->best_node = e.node;
+        took = 2;
+    }
+    if (!bvh__is_leaf(y)) {
+        double child_induced = total - search_own_half_area(yb);
+        double child_bound = child_induced + st->area_x;
+        /* took: the hint no longer holds the best value. */
+        if (hint_best && took == 2 ? child_bound < st->best
+            : hint_best            ? child_bound <= st->best
+                                   : child_bound < st->best) {
+            heap_push(st->items, &st->n, child_induced, y->child[0]);
+            heap_push(st->items, &st->n, child_induced, y->child[1]);
+        }
+    }
+    return took;
 }
 
 uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
                                   bvh__search_heap *heap, double *cost) {
     /* The search runs on half areas (every node's box is non-empty here), and reports
      * the growth in full-area units like the rest of the optimizer. */
-    const double area_x = aabb_half_area(x);
-    double best = INFINITY;
-    uint32_t best_node = tree->root;
+    search_state st = {tree->nodes, search_box_load(x), aabb_half_area(x), heap->items, 0,
+                       INFINITY, tree->root};
     /* While the hint holds the best value, a node that ties with it still wins (as the
      * first one found would without a hint): ties are common on flat geometry, and
      * keeping the subtree in place on every tie was measured to cost conference 0.3%. */
     bool hint_best = false;
     if (hint != BVH_NONE) {
-        best = cost_at(tree, x, hint, heap);
-        best_node = hint;
+        st.best = cost_at(tree, x, hint, heap);
+        st.best_node = hint;
         hint_best = true;
     }
-    heap->n = 0;
-    heap_push(heap, 0.0, tree->root);
-    while (heap->n) {
-        bvh__heap_entry e = heap_pop(heap);
-        /* SA(x) bounds the direct cost at any node from below, and the induced cost
-         * only grows downwards: nothing left in the queue can win. */
-        double bound = e.induced + area_x;
-        if (bound > best || (bound == best && !hint_best)) {
-            break;
-        }
-        const bvh_node *y = &tree->nodes[e.node];
-        double total = e.induced + union_half_area(&y->box, x);
-        if (total < best || (total == best && hint_best)) {
-            best = total;
-            best_node = e.node;
-            hint_best = false;
-        }
-        if (!bvh__is_leaf(y)) {
-            double child_induced = total - aabb_half_area(&y->box);
-            double child_bound = child_induced + area_x;
-            if (child_bound < best || (child_bound == best && hint_best)) {
-                heap_push(heap, child_induced, y->child[0]);
-                heap_push(heap, child_induced, y->child[1]);
-            }
-        }
+    heap_push(st.items, &st.n, 0.0, tree->root);
+    int r = 1;
+    while (hint_best && st.n && r == 1) {
+        r = search_pop(&st, true);
     }
-    *cost = 2.0 * best;
-    return best_node;
+    while (st.n && r != 0) {
+        r = search_pop(&st, false);
+    }
+    heap->n = st.n;
+    *cost = 2.0 * st.best;
+    return st.best_node;
 }
 
 static void save_links(bvh__mover *mv, const bvh_tree *tree, uint32_t id) {
@@ -130,17 +224,36 @@ static void save_links(bvh__mover *mv, const bvh_tree *tree, uint32_t id) {
     mv->undo[mv->n_undo++] = (bvh__link_save){id, n->parent, n->child[0], n->child[1]};
 }
 
+/* Remembers node id's box before the move overwrites it. A full log stops logging
+ * (n_box = cap_box + 1), and the undo then refits instead. */
+static inline void save_box(bvh__mover *mv, const bvh_node *n, uint32_t id) {
+    if (mv->n_box < mv->cap_box) {
+        mv->box_log[mv->n_box].box = n->box;
+        mv->box_log[mv->n_box].node = id;
+        ++mv->n_box;
+    } else {
+        mv->n_box = mv->cap_box + 1;
+    }
+}
+
+/* aabb_equal, inlined: refit_up asks it once per step. */
+static inline bool same_box(const aabb *a, const aabb *b) {
+    return a->min[0] == b->min[0] && a->min[1] == b->min[1] && a->min[2] == b->min[2] &&
+           a->max[0] == b->max[0] && a->max[1] == b->max[1] && a->max[2] == b->max[2];
+}
+
 /* Recomputes boxes from `start` upwards while they change; returns the summed change
  * of their areas. */
-static double refit_up(bvh_tree *tree, uint32_t start) {
+static double refit_up(bvh_tree *tree, bvh__mover *mv, uint32_t start) {
     double delta = 0.0;
     for (uint32_t i = start; i != BVH_NONE; i = tree->nodes[i].parent) {
         bvh_node *n = &tree->nodes[i];
         aabb b = aabb_union(tree->nodes[n->child[0]].box, tree->nodes[n->child[1]].box);
-        if (aabb_equal(&b, &n->box)) {
+        if (same_box(&b, &n->box)) {
             break;
         }
-        delta += aabb_area(&b) - aabb_area(&n->box);
+        delta += bvh__box_area(&b) - bvh__box_area(&n->box);
+        save_box(mv, n, i);
         n->box = b;
     }
     return delta;
@@ -175,8 +288,9 @@ static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_
     fn->child[1] = x;
     tree->nodes[y].parent = f;
     tree->nodes[x].parent = f;
+    save_box(mv, fn, f);
     fn->box = aabb_union(tree->nodes[y].box, tree->nodes[x].box);
-    return aabb_area(&fn->box) + refit_up(tree, yp);
+    return bvh__box_area(&fn->box) + refit_up(tree, mv, yp);
 }
 
 static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
@@ -188,6 +302,13 @@ static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
         n->child[1] = s->child1;
     }
     tree->root = old_root;
+    if (mv->n_box <= mv->cap_box) {
+        /* Newest first, so a box overwritten twice ends with its value before the move. */
+        for (uint32_t k = mv->n_box; k-- > 0;) {
+            tree->nodes[mv->box_log[k].node].box = mv->box_log[k].box;
+        }
+        return;
+    }
     /* Every box that changed lies on the root path of a logged node (see the move), so
      * refitting those paths completely restores them. */
     for (uint32_t k = 0; k < mv->n_undo; ++k) {
@@ -195,10 +316,11 @@ static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
     }
 }
 
-/* One node of the collapse plan from its children's values (collapse.c's rule). */
-static void ccost_node(bvh__collapsed_costs *cc, const bvh_tree *tree, uint32_t id) {
+/* One node of the collapse plan from its children's values (collapse.c's rule), with
+ * the node's area given. */
+static inline void ccost_node_area(bvh__collapsed_costs *cc, const bvh_tree *tree, uint32_t id,
+                                   double area) {
     const bvh_node *n = &tree->nodes[id];
-    double area = aabb_area(&n->box);
     if (bvh__is_leaf(n)) {
         cc->count[id] = n->n_prims;
         cc->cost[id] = cc->ci * area * (double)n->n_prims;
@@ -212,12 +334,18 @@ static void ccost_node(bvh__collapsed_costs *cc, const bvh_tree *tree, uint32_t 
     cc->cost[id] = count <= cc->max_leaf && leaf_cost <= split_cost ? leaf_cost : split_cost;
 }
 
+static inline void ccost_node(bvh__collapsed_costs *cc, const bvh_tree *tree, uint32_t id) {
+    ccost_node_area(cc, tree, id, bvh__node_area(&tree->nodes[id]));
+}
+
 bo_status bvh__ccost_init(bvh__collapsed_costs *cc, const bvh_tree *tree,
-                          const bvh_collapse_config *cfg, bo_error *err) {
+                          const bvh_collapse_config *cfg, const double *area, bo_error *err) {
     memset(cc, 0, sizeof *cc);
     const size_t nn = (size_t)tree->n_nodes + 1;
-    cc->count = calloc(nn, sizeof(uint32_t));
-    cc->cost = calloc(nn, sizeof(double));
+    /* count and cost are written for every node of the tree below; mark must start
+     * below the first update's stamp. */
+    cc->count = malloc(sizeof(uint32_t) * nn);
+    cc->cost = malloc(sizeof(double) * nn);
     cc->mark = calloc(nn, sizeof(uint32_t));
     cc->stack = malloc(sizeof(uint32_t) * nn);
     cc->saved_count = malloc(sizeof(uint32_t) * nn);
@@ -230,12 +358,40 @@ bo_status bvh__ccost_init(bvh__collapsed_costs *cc, const bvh_tree *tree,
     cc->max_leaf = cfg->max_leaf_size;
     cc->ct = cfg->cost.ct;
     cc->ci = cfg->cost.ci;
-    /* Every node counts as changed: one update from the root covers the tree. */
+    /* The whole tree, children before parents: the update's formula without its
+     * marks and saved values (nothing is restored to before the start). */
     cc->stamp = 1;
-    for (uint32_t i = 0; i < tree->n_nodes; ++i) {
-        cc->mark[i] = 1;
+    cc->n_visited = 0;
+    /* The builders store parents before children, so the array walked backwards is
+     * such an order, and a sequential one. */
+    bool parents_first = true;
+    for (uint32_t i = tree->n_nodes; i-- > 0 && parents_first;) {
+        const bvh_node *y = &tree->nodes[i];
+        if (!bvh__is_leaf(y) && (y->child[0] <= i || y->child[1] <= i)) {
+            parents_first = false;
+        } else {
+            ccost_node_area(cc, tree, i, area ? area[i] : bvh__node_area(y));
+        }
     }
-    bvh__ccost_update(cc, tree, NULL, 0);
+    if (parents_first) {
+        return BO_OK;
+    }
+    /* Any other layout: preorder walked backwards. */
+    uint32_t *order = cc->stack, *pending = cc->saved_count;
+    uint32_t n_order = 0, sp = 0;
+    pending[sp++] = tree->root;
+    while (sp) {
+        uint32_t id = pending[--sp];
+        order[n_order++] = id;
+        const bvh_node *y = &tree->nodes[id];
+        if (!bvh__is_leaf(y)) {
+            pending[sp++] = y->child[1];
+            pending[sp++] = y->child[0];
+        }
+    }
+    for (uint32_t k = n_order; k-- > 0;) {
+        ccost_node(cc, tree, order[k]);
+    }
     return BO_OK;
 }
 
@@ -251,41 +407,35 @@ void bvh__ccost_free(bvh__collapsed_costs *cc) {
 
 void bvh__ccost_update(bvh__collapsed_costs *cc, const bvh_tree *tree, const uint32_t *nodes,
                        uint32_t n) {
-    if (n > 0) {
-        if (++cc->stamp == 0) {
-            memset(cc->mark, 0, sizeof(uint32_t) * tree->n_nodes);
-            cc->stamp = 1;
-        }
-        /* Mark the union of the root paths; a walk stops where an earlier one passed. */
-        for (uint32_t k = 0; k < n; ++k) {
-            for (uint32_t i = nodes[k]; i != BVH_NONE && cc->mark[i] != cc->stamp;
-                 i = tree->nodes[i].parent) {
-                cc->mark[i] = cc->stamp;
-            }
-        }
+    if (++cc->stamp == 0) {
+        memset(cc->mark, 0, sizeof(uint32_t) * tree->n_nodes);
+        cc->stamp = 1;
     }
-    /* The marked nodes form a subtree holding the root: list it breadth first, then
-     * compute backwards, children before parents. */
-    uint32_t n_order = 0, sp = 0;
-    uint32_t *order = cc->stack;
-    order[n_order++] = tree->root;
-    while (sp < n_order) {
-        const bvh_node *y = &tree->nodes[order[sp++]];
-        if (!bvh__is_leaf(y)) {
-            for (int c = 0; c < 2; ++c) {
-                if (cc->mark[y->child[c]] == cc->stamp) {
-                    order[n_order++] = y->child[c];
-                }
-            }
+    /* List the union of the root paths, walk by walk, each bottom-up; a walk stops
+     * where an earlier one passed. A later walk ends below a node of an earlier one,
+     * and every marked child of a node was listed by its own walk or a later one, so
+     * the walks taken last to first, each bottom-up, put children before parents. */
+    uint32_t walk_start[BVH__UNDO_MAX + 1];
+    uint32_t n_walks = 0, n_visited = 0;
+    uint32_t *visit = cc->stack;
+    for (uint32_t k = 0; k < n; ++k) {
+        walk_start[n_walks++] = n_visited;
+        for (uint32_t i = nodes[k]; i != BVH_NONE && cc->mark[i] != cc->stamp;
+             i = tree->nodes[i].parent) {
+            cc->mark[i] = cc->stamp;
+            visit[n_visited++] = i;
         }
     }
-    for (uint32_t k = n_order; k-- > 0;) {
-        uint32_t id = order[k];
-        cc->saved_count[k] = cc->count[id];
-        cc->saved_cost[k] = cc->cost[id];
-        ccost_node(cc, tree, id);
+    walk_start[n_walks] = n_visited;
+    for (uint32_t w = n_walks; w-- > 0;) {
+        for (uint32_t k = walk_start[w]; k < walk_start[w + 1]; ++k) {
+            uint32_t id = visit[k];
+            cc->saved_count[k] = cc->count[id];
+            cc->saved_cost[k] = cc->cost[id];
+            ccost_node(cc, tree, id);
+        }
     }
-    cc->n_visited = n_order;
+    cc->n_visited = n_visited;
 }
 
 void bvh__ccost_restore(bvh__collapsed_costs *cc) {
@@ -297,7 +447,7 @@ void bvh__ccost_restore(bvh__collapsed_costs *cc) {
 }
 
 double bvh__ccost_value(const bvh__collapsed_costs *cc, const bvh_tree *tree) {
-    return cc->cost[tree->root] / aabb_area(&tree->nodes[tree->root].box);
+    return cc->cost[tree->root] / bvh__box_area(&tree->nodes[tree->root].box);
 }
 
 /* The nodes a move relinked, for the collapsed-cost update. */
@@ -328,6 +478,8 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
     uint32_t s = pn->child[0] == n_idx ? pn->child[1] : pn->child[0];
     uint32_t l = n->child[0], r = n->child[1];
     mv->n_undo = 0;
+    /* Without a log, every move counts as overflowing it. */
+    mv->n_box = mv->box_log ? 0 : mv->cap_box + 1;
     save_links(mv, tree, n_idx);
     save_links(mv, tree, p);
     save_links(mv, tree, g);
@@ -337,7 +489,7 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
     /* Remove: the sibling takes the parent's place; n and p become free. */
     double delta = -(bvh__node_area(n) + bvh__node_area(pn));
     replace_child(tree, g, p, s);
-    delta += refit_up(tree, g);
+    delta += refit_up(tree, mv, g);
     /* Reinsert the larger child first, each under one of the free nodes. */
     uint32_t x1 = l, x2 = r;
     if (bvh__node_area(&tree->nodes[r]) > bvh__node_area(&tree->nodes[l])) {

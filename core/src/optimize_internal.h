@@ -5,6 +5,10 @@
 #include "bvh_internal.h"
 #include "core/optimize.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 /* splitmix64: small, seedable, and the same on every platform. */
 static inline uint64_t bvh__rng_next(uint64_t *state) {
     uint64_t z = (*state += 0x9e3779b97f4a7c15ull);
@@ -18,8 +22,31 @@ static inline uint32_t bvh__rng_below(uint64_t *state, uint32_t n) {
     return (uint32_t)(bvh__rng_next(state) % n);
 }
 
+/* aabb_area(b), bit for bit, in SSE2 lanes where there are some (every x86-64): the
+ * optimizer asks for areas in all of its loops. The box is read as two overlapping
+ * loads, (min0, min1, min2, max0) and (min2, max0, max1, max2), inside the aabb. */
+static inline double bvh__box_area(const aabb *b) {
+#if defined(__SSE2__)
+    __m128 lo = _mm_loadu_ps(&b->min[0]);
+    __m128 hi = _mm_loadu_ps(&b->min[2]);
+    __m128 mx = _mm_shuffle_ps(hi, hi, _MM_SHUFFLE(0, 3, 2, 1));
+    if (_mm_movemask_ps(_mm_cmpgt_ps(lo, mx)) & 7) {
+        return 0.0; /* empty */
+    }
+    __m128d d01 = _mm_sub_pd(_mm_cvtps_pd(mx), _mm_cvtps_pd(lo));
+    __m128d d2 = _mm_sub_sd(_mm_cvtss_sd(d01, _mm_movehl_ps(mx, mx)),
+                            _mm_cvtss_sd(d01, _mm_movehl_ps(lo, lo)));
+    double dx = _mm_cvtsd_f64(d01);
+    double dy = _mm_cvtsd_f64(_mm_unpackhi_pd(d01, d01));
+    double dz = _mm_cvtsd_f64(d2);
+    return 2.0 * (dx * dy + dy * dz + dz * dx);
+#else
+    return aabb_area(b);
+#endif
+}
+
 static inline double bvh__node_area(const bvh_node *n) {
-    return aabb_area(&n->box);
+    return bvh__box_area(&n->box);
 }
 
 /* Min-heap entry of the reinsertion search. */
@@ -54,6 +81,15 @@ typedef struct bvh__link_save {
 
 #define BVH__UNDO_MAX 16
 
+/* One box record of the undo log. */
+typedef struct bvh__box_save {
+    aabb box;
+    uint32_t node;
+} bvh__box_save;
+
+/* Room of the box log: three walks to the root and the two free nodes per move. */
+#define BVH__BOX_LOG_MAX 4096u
+
 /* The SAH leaf collapse's plan (collapse.h) kept for every node while nodes move: the
  * primitive count of each subtree and its area-weighted cost after the collapse, so the
  * collapsed cost of the whole tree is cost[root] / SA(root) at any time. A move changes
@@ -73,12 +109,13 @@ typedef struct bvh__collapsed_costs {
     double ct, ci;
 } bvh__collapsed_costs;
 
-/* Allocates the arrays for tree->n_nodes nodes and computes every node. */
+/* Allocates the arrays for tree->n_nodes nodes and computes every node. area: the
+ * nodes' areas by id, or NULL (computed). */
 bo_status bvh__ccost_init(bvh__collapsed_costs *cc, const bvh_tree *tree,
-                          const bvh_collapse_config *cfg, bo_error *err);
+                          const bvh_collapse_config *cfg, const double *area, bo_error *err);
 void bvh__ccost_free(bvh__collapsed_costs *cc);
-/* Recomputes the nodes on the root paths of nodes[0, n) (BVH_NONE entries skipped),
- * remembering their old values. */
+/* Recomputes the nodes on the root paths of nodes[0, n) (BVH_NONE entries skipped;
+ * n <= BVH__UNDO_MAX, the nodes a move relinked), remembering their old values. */
 void bvh__ccost_update(bvh__collapsed_costs *cc, const bvh_tree *tree, const uint32_t *nodes,
                        uint32_t n);
 /* Puts back the values the last update replaced: after a move is undone, the tree is
@@ -115,6 +152,13 @@ typedef struct bvh__mover {
     bvh__search_heap heap;
     bvh__link_save undo[BVH__UNDO_MAX];
     uint32_t n_undo;
+    /* The boxes the move overwrote, oldest first, so an undone move puts them back
+     * instead of refitting every logged node's root path. NULL (or a move that
+     * overflows cap_box): the undo refits, which gives the same boxes on a tree whose
+     * boxes are the unions of their children's (every builder's output, and what the
+     * moves keep). */
+    bvh__box_save *box_log;
+    uint32_t n_box, cap_box;
     bvh__collapsed_costs *cc; /* NULL: judge moves by the area sum alone */
     /* By node id: the node's area when a move of it last changed nothing (undone, or
      * kept without lowering either cost), else -1. A node whose area still equals it is
@@ -148,6 +192,20 @@ typedef struct bvh__selector {
      * of listing the candidates; pick_stamp marks the ones drawn in this batch. */
     uint32_t *pick_mark;
     uint32_t pick_stamp;
+    /* With dirty: a measure that at least k selectable nodes probably reach (0: none
+     * known). The kept selection lists only the nodes at or above it, and lists all
+     * when fewer than k are; the top k are the same either way. */
+    double list_floor;
+    /* With above (room for tree->n_nodes, and in_above zeroed): the nodes whose kept
+     * measure is at least list_floor, kept between batches so the listing reads only
+     * them (in_above: listed). NULL: every node is scanned. */
+    uint32_t *above;
+    uint8_t *in_above;
+    uint32_t n_above;
+    bool above_valid;
+    /* The nodes' areas by id, for the next recomputation of every kept measure only
+     * (then cleared: they go out of date as nodes move). NULL: computed. */
+    const double *node_area;
 } bvh__selector;
 
 uint32_t bvh__select_batch(const bvh_tree *tree, bvh__selector *sel, bvh_select_measure m,

@@ -827,6 +827,132 @@ static void test_trace_decimate(void) {
     bvh_trace_destroy(tr);
 }
 
+/* An undone move leaves every node bit for bit as it was, with the boxes put back from
+ * the mover's log, and as well when the log overflows (the undo then refits). */
+static void test_undo_restores_nodes(void) {
+    for (int b = 0; b < 3; ++b) {
+        for (int small_log = 0; small_log < 2; ++small_log) {
+            mesh *m = soup_random(2000, 61 + (uint64_t)b, 50.0, 3.0);
+            bvh_tree *t = build(m, (bvh_builder)b);
+            uint32_t nn = bvh_n_nodes(t);
+            bvh_node *before = malloc(sizeof(bvh_node) * nn);
+            bvh__mover mv = {0};
+            mv.heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
+            mv.heap.cap = nn + 1;
+            mv.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+            mv.cap_box = small_log ? 2 : BVH__BOX_LOG_MAX;
+            uint32_t n_undone = 0, n_kept = 0;
+            for (uint32_t id = 0; id < nn; ++id) {
+                memcpy(before, t->nodes, sizeof(bvh_node) * nn);
+                uint32_t root = t->root;
+                bool applied, kept;
+                bvh__move_node(t, &mv, id, &applied, &kept);
+                if (applied && !kept) {
+                    ++n_undone;
+                    CHECK_EQ(t->root, root);
+                    CHECK(memcmp(before, t->nodes, sizeof(bvh_node) * nn) == 0);
+                }
+                n_kept += kept;
+            }
+            CHECK_GT(n_undone, 0);
+            CHECK_GT(n_kept, 0);
+            bo_error err;
+            bo_error_clear(&err);
+            CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+            free(mv.box_log);
+            free(mv.heap.items);
+            free(before);
+            bvh_destroy(t);
+            mesh_destroy(m);
+        }
+    }
+}
+
+/* The measure-based selection on kept measures and the kept list of nodes above the
+ * floor picks the same batch, in the same order, as one from measures computed afresh,
+ * batch after batch of moves and for several batch sizes. */
+static void test_kept_selection_matches_fresh(void) {
+    for (int b = 0; b < 3; ++b) {
+        mesh *m = soup_random(3000, 71 + (uint64_t)b, 50.0, 3.0);
+        bvh_tree *t = build(m, (bvh_builder)b);
+        uint32_t nn = bvh_n_nodes(t);
+        double *settled = malloc(sizeof(double) * nn);
+        for (uint32_t i = 0; i < nn; ++i) {
+            settled[i] = -1.0;
+        }
+        bvh__dirty_set dirty[2];
+        bvh__selector sel[2];
+        memset(sel, 0, sizeof sel);
+        for (int s = 0; s < 2; ++s) {
+            dirty[s].ids = malloc(sizeof(uint32_t) * nn);
+            dirty[s].mark = calloc(nn, sizeof(uint32_t));
+            dirty[s].n = 0;
+            dirty[s].stamp = 1;
+            dirty[s].all = true;
+            sel[s].measure = malloc(sizeof(double) * nn);
+            sel[s].cand = malloc(sizeof(uint32_t) * nn);
+            sel[s].cap = nn;
+            sel[s].settled = settled;
+            sel[s].dirty = &dirty[s];
+            sel[s].node_measure = malloc(sizeof(double) * nn);
+        }
+        /* sel[0] keeps everything; sel[1] recomputes every measure and scans every node. */
+        sel[0].above = malloc(sizeof(uint32_t) * nn);
+        sel[0].in_above = calloc(nn, 1);
+        bvh__mover mv = {0};
+        mv.heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
+        mv.heap.cap = nn + 1;
+        mv.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+        mv.cap_box = BVH__BOX_LOG_MAX;
+        mv.settled = settled;
+        mv.dirty = &dirty[0];
+        uint32_t *out[2] = {malloc(sizeof(uint32_t) * nn), malloc(sizeof(uint32_t) * nn)};
+        uint64_t rng = 3;
+        bvh_select_measure last_measure = BVH_SELECT_COMBINED;
+        uint32_t n_list_kept = 0; /* batches after which the kept list stood */
+        for (uint32_t round = 0; round < 60; ++round) {
+            uint32_t k = round < 30 ? 12 : 5 + (round % 4) * 20;
+            bvh_select_measure measure = round % 10 == 9 ? BVH_SELECT_AREA : BVH_SELECT_COMBINED;
+            if (measure != last_measure) {
+                dirty[0].all = true; /* the kept measures are of the other kind */
+            }
+            last_measure = measure;
+            dirty[1].all = true;
+            uint32_t n0 = bvh__select_batch(t, &sel[0], measure, k, &rng, out[0]);
+            uint32_t n1 = bvh__select_batch(t, &sel[1], measure, k, &rng, out[1]);
+            n_list_kept += sel[0].above_valid;
+            CHECK_EQ(n0, n1);
+            for (uint32_t i = 0; i < n0 && i < n1; ++i) {
+                CHECK_EQ(out[0][i], out[1][i]);
+            }
+            for (uint32_t i = 0; i < n0; ++i) {
+                bool applied, kept;
+                bvh__move_node(t, &mv, out[0][i], &applied, &kept);
+            }
+        }
+        CHECK_GT(n_list_kept, 10);
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+        free(out[1]);
+        free(out[0]);
+        free(mv.box_log);
+        free(mv.heap.items);
+        free(sel[0].in_above);
+        free(sel[0].above);
+        for (int s = 0; s < 2; ++s) {
+            free(sel[s].node_measure);
+            free(sel[s].cand);
+            free(sel[s].measure);
+            free(dirty[s].mark);
+            free(dirty[s].ids);
+        }
+        free(settled);
+        bvh_destroy(t);
+        mesh_destroy(m);
+    }
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_validates_every_batch_all_measures),
@@ -847,6 +973,8 @@ int main(int argc, char **argv) {
         BO_TEST(test_search_from_hint_exact),
         BO_TEST(test_random_batch_by_id),
         BO_TEST(test_skip_settled_and_random_below),
-        BO_TEST(test_trace_decimate)};
+        BO_TEST(test_trace_decimate),
+        BO_TEST(test_undo_restores_nodes),
+        BO_TEST(test_kept_selection_matches_fresh)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
