@@ -1,5 +1,7 @@
 /* Hand-written scanner for the POV-Ray scene language (the subset in lexer.h). Hot path:
- * mesh2 data, i.e. whitespace, '<', numbers, ',' and '>'. */
+ * mesh2 data, i.e. whitespace, '<', numbers, ',' and '>': scene__lexer_vector and
+ * scene__lexer_next_lt read whole plain vectors and the separators between them, with the
+ * number conversion scene__lexer_next uses. */
 #include "lexer.h"
 
 #include <errno.h>
@@ -119,7 +121,12 @@ static bo_status lex_error(lexer *lx, const char *at, bo_error *err, const char 
 }
 
 static bool is_digit(char c) {
-    return c >= '0' && c <= '9';
+    return (unsigned char)(c - '0') < 10;
+}
+
+/* ' ', '\t', '\n', '\v', '\f', '\r' (the last five are 9..13). */
+static bool is_space(char c) {
+    return c == ' ' || (unsigned char)(c - '\t') < 5;
 }
 
 static bool is_ident_start(char c) {
@@ -134,8 +141,7 @@ static bool is_ident_char(char c) {
 static bo_status skip_space(lexer *lx, bo_error *err) {
     const char *p = lx->p, *end = lx->end;
     for (;;) {
-        while (p < end && (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n' || *p == '\f' ||
-                           *p == '\v')) {
+        while (p < end && is_space(*p)) {
             if (*p == '\n') {
                 ++lx->line;
                 lx->line_start = p + 1;
@@ -182,10 +188,131 @@ static bo_status skip_space(lexer *lx, bo_error *err) {
     return BO_OK;
 }
 
-/* Digits, optional fraction, optional exponent. Fast exact path when the significand
- * fits in 53 bits and the power of ten is exact; strtod otherwise. */
-static bo_status scan_number(lexer *lx, token *tok, bo_error *err) {
-    const char *s = lx->p, *p = s, *end = lx->end;
+typedef enum num_result {
+    NUM_OK,
+    NUM_BAD_EXPONENT, /* 'e' without digits */
+    NUM_TOO_LONG,     /* needs strtod and is longer than NUMBER_TEXT_MAX - 1 */
+    NUM_OUT_OF_RANGE  /* beyond double precision (1e400) */
+} num_result;
+
+/* strtod of the n bytes at s: the conversion for what the fast path cannot do exactly.
+ * Kept out of line so that the hot scanners stay small. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static num_result number_strtod(const char *s, size_t n, double *v) {
+    char buf[NUMBER_TEXT_MAX];
+    if (n >= sizeof buf) {
+        return NUM_TOO_LONG;
+    }
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    errno = 0;
+    *v = strtod(buf, NULL);
+    if (!isfinite(*v) || (errno == ERANGE && fabs(*v) > 1.0)) {
+        return NUM_OUT_OF_RANGE;
+    }
+    return NUM_OK;
+}
+
+#if defined(__GNUC__) && defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define SWAR_DIGITS 1
+static const uint64_t pow10_u64[9] = {1,      10,      100,      1000,     10000,
+                                      100000, 1000000, 10000000, 100000000};
+
+/* Up to 8 digits at p (p + 8 <= end) in one go: their count k (the digits p[0..k) are
+ * followed by a non-digit, or k == 8) with *m = *m * 10^k + their value. */
+static inline unsigned digits8(const char *p, uint64_t *m) {
+    uint64_t w;
+    memcpy(&w, p, 8); /* p[0] in the low byte */
+    uint64_t x = w ^ UINT64_C(0x3030303030303030); /* a digit byte becomes 0..9 */
+    /* bit 7 of each byte >= 10 (a carry out of one can only mark bytes after it) */
+    uint64_t t = ((x + UINT64_C(0x7676767676767676)) | x) & UINT64_C(0x8080808080808080);
+    unsigned k = t ? (unsigned)__builtin_ctzll(t) >> 3 : 8;
+    if (k == 0) {
+        return 0;
+    }
+    /* the k digits as the last ones of an 8-digit number (leading zeros), then the
+     * multiply-and-add conversion of 8 digits (Lemire) */
+    uint64_t d = x << (8 * (8 - k));
+    d = d * 10 + (d >> 8);
+    d = ((d & UINT64_C(0x000000FF000000FF)) * (100 + (UINT64_C(1000000) << 32)) +
+         ((d >> 16) & UINT64_C(0x000000FF000000FF)) * (1 + (UINT64_C(10000) << 32))) >>
+        32;
+    *m = *m * pow10_u64[k] + d;
+    return k;
+}
+#endif
+
+/* The digits from p: *m = *m * 10 + digit for each (wrapping past 19 digits, where the
+ * caller does not use m); returns the end of the run. */
+static inline const char *scan_digits(const char *p, const char *end, uint64_t *m) {
+#if defined(SWAR_DIGITS)
+    while (end - p >= 8) {
+        unsigned k = digits8(p, m);
+        p += k;
+        if (k < 8) {
+            return p;
+        }
+    }
+#endif
+    for (; p < end; ++p) {
+        unsigned d = (unsigned char)*p - (unsigned)'0';
+        if (d > 9) {
+            break;
+        }
+        *m = *m * 10 + d;
+    }
+    return p;
+}
+
+/* The exponent at p ('e' or 'E'): adds its value to *exp10 and returns its end, or NULL
+ * when it has no digits. */
+static inline const char *scan_exponent(const char *p, const char *end, int *exp10) {
+    const char *e = p + 1;
+    bool neg = false;
+    if (e < end && (*e == '+' || *e == '-')) {
+        neg = *e == '-';
+        ++e;
+    }
+    if (e >= end || !is_digit(*e)) {
+        return NULL;
+    }
+    int ev = 0;
+    while (e < end && is_digit(*e)) {
+        if (ev < 100000) {
+            ev = ev * 10 + (*e - '0');
+        }
+        ++e;
+    }
+    *exp10 += neg ? -ev : ev;
+    return e;
+}
+
+/* The value of the literal [s, p) with significand m (its first 19 significant digits)
+ * times 10^exp10; `slow` when digits were left out of m. Clinger's fast path is exact
+ * when m fits in 53 bits and the power of ten is exact; strtod otherwise. */
+static inline num_result number_value(const char *s, const char *p, uint64_t m, int exp10,
+                                      bool slow, double *v) {
+    if (!slow && m <= (UINT64_C(1) << 53) && exp10 >= -22 && exp10 <= 22) {
+        *v = exp10 < 0 ? (double)m / pow10_exact[-exp10] : (double)m * pow10_exact[exp10];
+        return NUM_OK;
+    }
+    if (m == 0 && !slow) {
+        *v = 0.0;
+        return NUM_OK;
+    }
+    return number_strtod(s, (size_t)(p - s), v);
+}
+
+/* number_convert for a literal of more than 19 digits: only the first 19 significant
+ * ones (leading zeros do not count) go into the significand. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static num_result number_convert_long(const char *s, const char *end, double *v,
+                                      const char **stop) {
+    const char *p = s;
     uint64_t m = 0;
     int ndig = 0, exp10 = 0;
     bool slow = false;
@@ -212,42 +339,56 @@ static bo_status scan_number(lexer *lx, token *tok, bo_error *err) {
         }
     }
     if (p < end && (*p == 'e' || *p == 'E')) {
-        const char *e = p + 1;
-        bool neg = false;
-        if (e < end && (*e == '+' || *e == '-')) {
-            neg = *e == '-';
-            ++e;
+        p = scan_exponent(p, end, &exp10);
+        if (!p) {
+            return NUM_BAD_EXPONENT;
         }
-        if (e >= end || !is_digit(*e)) {
-            return lex_error(lx, s, err, "malformed number: exponent has no digits", "");
-        }
-        int ev = 0;
-        while (e < end && is_digit(*e)) {
-            if (ev < 100000) {
-                ev = ev * 10 + (*e - '0');
-            }
-            ++e;
-        }
-        exp10 += neg ? -ev : ev;
-        p = e;
     }
-    double v;
-    if (!slow && m <= (UINT64_C(1) << 53) && exp10 >= -22 && exp10 <= 22) {
-        v = exp10 < 0 ? (double)m / pow10_exact[-exp10] : (double)m * pow10_exact[exp10];
-    } else if (m == 0 && !slow) {
-        v = 0.0;
-    } else {
-        char buf[NUMBER_TEXT_MAX];
-        size_t n = (size_t)(p - s);
-        if (n >= sizeof buf) {
-            return lex_error(lx, s, err, "number literal too long", "");
+    *stop = p;
+    return number_value(s, p, m, exp10, slow, v);
+}
+
+/* The number literal at s (a digit, or '.' and a digit) up to end: digits, optional
+ * fraction, optional exponent. *stop gets the end of the literal (unset for
+ * NUM_BAD_EXPONENT). The one conversion of the lexer: scan_number and
+ * scene__lexer_vector both use it, so both give the same doubles. With at most 19 digits
+ * every digit is significant, so the loops need no count (number_convert_long has it). */
+static inline num_result number_convert(const char *s, const char *end, double *v,
+                                        const char **stop) {
+    const char *p = s;
+    uint64_t m = 0; /* wraps beyond 19 digits: then unused */
+    p = scan_digits(p, end, &m);
+    size_t n_digits = (size_t)(p - s);
+    int exp10 = 0;
+    if (p < end && *p == '.') {
+        const char *frac = ++p;
+        p = scan_digits(p, end, &m);
+        n_digits += (size_t)(p - frac);
+        exp10 = -(int)(p - frac);
+    }
+    if (n_digits > 19) {
+        return number_convert_long(s, end, v, stop);
+    }
+    if (p < end && (*p == 'e' || *p == 'E')) {
+        p = scan_exponent(p, end, &exp10);
+        if (!p) {
+            return NUM_BAD_EXPONENT;
         }
-        memcpy(buf, s, n);
-        buf[n] = '\0';
-        errno = 0;
-        v = strtod(buf, NULL);
-        if (!isfinite(v) || (errno == ERANGE && fabs(v) > 1.0)) {
-            lx->p = s;
+    }
+    *stop = p;
+    return number_value(s, p, m, exp10, false, v);
+}
+
+static bo_status scan_number(lexer *lx, token *tok, bo_error *err) {
+    const char *s = lx->p, *p = s;
+    double v = 0.0;
+    switch (number_convert(s, lx->end, &v, &p)) {
+        case NUM_OK: break;
+        case NUM_BAD_EXPONENT:
+            return lex_error(lx, s, err, "malformed number: exponent has no digits", "");
+        case NUM_TOO_LONG: return lex_error(lx, s, err, "number literal too long", "");
+        case NUM_OUT_OF_RANGE: {
+            size_t n = (size_t)(p - s);
             char what[80];
             size_t k = n < 40 ? n : 40;
             memcpy(what, s, k);
@@ -260,6 +401,104 @@ static bo_status scan_number(lexer *lx, token *tok, bo_error *err) {
     tok->num = v;
     lx->p = p;
     return BO_OK;
+}
+
+/* A number literal starts at p: a digit, or '.' and a digit (scene__lexer_next's rule). */
+static bool starts_number(const char *p, const char *end) {
+    return p < end && (is_digit(*p) || (*p == '.' && p + 1 < end && is_digit(p[1])));
+}
+
+bool scene__lexer_vector(lexer *lx, double out[5], uint32_t *n_out) {
+    const char *p = lx->p, *end = lx->end;
+    const char *line_start = lx->line_start;
+    uint32_t line = lx->line;
+    for (uint32_t n = 0; n < 5; ++n) {
+        /* blanks and sign tokens, each '-' negating as the expression parser does */
+        bool neg = false;
+        while (!starts_number(p, end)) {
+            if (p >= end) {
+                return false;
+            }
+            if (*p == '-' || *p == '+') {
+                neg ^= *p == '-';
+            } else if (!is_space(*p)) {
+                return false;
+            } else if (*p == '\n') {
+                ++line;
+                line_start = p + 1;
+            }
+            ++p;
+        }
+        double v;
+        if (number_convert(p, end, &v, &p) != NUM_OK) {
+            return false;
+        }
+        out[n] = neg ? -v : v;
+        /* blanks, then ',' or (after two components or more) the closing '>' */
+        for (;; ++p) {
+            if (p >= end) {
+                return false;
+            }
+            if (*p == ',') {
+                break;
+            }
+            if (*p == '>' && n >= 1) {
+                lx->p = p + 1;
+                lx->line = line;
+                lx->line_start = line_start;
+                *n_out = n + 1;
+                return true;
+            }
+            if (!is_space(*p)) {
+                return false;
+            }
+            if (*p == '\n') {
+                ++line;
+                line_start = p + 1;
+            }
+        }
+        ++p;
+    }
+    return false; /* a sixth component: the parser reports it */
+}
+
+bool scene__lexer_next_lt(lexer *lx, token *tok) {
+    const char *p = lx->p, *end = lx->end;
+    const char *line_start = lx->line_start;
+    uint32_t line = lx->line;
+    bool comma = false;
+    for (;; ++p) {
+        if (p >= end) {
+            return false;
+        }
+        if (*p == '<') {
+            break;
+        }
+        if (*p == ',' && !comma) {
+            comma = true;
+            continue;
+        }
+        if (!is_space(*p)) {
+            return false;
+        }
+        if (*p == '\n') {
+            ++line;
+            line_start = p + 1;
+        }
+    }
+    /* the token scene__lexer_next gives for this '<' */
+    tok->kind = TOK_LT;
+    tok->id = 0;
+    tok->text = p;
+    tok->len = 1;
+    tok->line = line;
+    tok->col = (uint32_t)(p - line_start) + 1;
+    tok->file = lx->file;
+    tok->num = 0.0;
+    lx->p = p + 1;
+    lx->line = line;
+    lx->line_start = line_start;
+    return true;
 }
 
 static bo_status scan_string(lexer *lx, token *tok, bo_error *err) {

@@ -8,6 +8,7 @@
 #ifndef SCENES_LEXER_H
 #define SCENES_LEXER_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -93,6 +94,23 @@ void scene__lexer_init(lexer *lx, const char *src, size_t len, uint32_t file,
  * string, a character that starts no token, a malformed or out-of-range number
  * (1e400), an unknown directive. */
 bo_status scene__lexer_next(lexer *lx, token *tok /* out */, bo_error *err);
+
+/* The fast path for the vector literals of mesh data, called with lx just past a '<'
+ * token: when the text up to the closing '>' is nothing but 2 to 5 numbers, each after
+ * optional '+'/'-' signs, separated by ',' with blanks and newlines between tokens,
+ * stores the values (a '-' negating as the expression parser does, the number converted
+ * exactly as scene__lexer_next converts it), leaves lx just past the '>' and returns
+ * true. Otherwise (a comment, an identifier, an operator, a malformed or out-of-range
+ * number, a directive, the end of the buffer, 1 or 6 components, ...) returns false and
+ * leaves lx unchanged, for the general parser to read the same text token by token,
+ * errors included. Never fails. */
+bool scene__lexer_vector(lexer *lx, double out[5] /* out */, uint32_t *n /* out */);
+
+/* The separator between list entries, fast: when the text from lx is blanks and
+ * newlines, at most one ',', and then '<', reads up to that '<' (the ',' consumed), sets
+ * *tok to the '<' token exactly as scene__lexer_next would and returns true. Otherwise
+ * returns false with lx and *tok unchanged. Never fails. */
+bool scene__lexer_next_lt(lexer *lx, token *tok /* out */);
 
 /* KW_NONE when `s` is no keyword. */
 kw_id scene__keyword_lookup(const char *s, size_t len);

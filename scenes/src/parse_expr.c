@@ -228,13 +228,34 @@ static bo_status parse_call(parser *p, pvalue *out) {
 
 /* ---- primaries ---------------------------------------------------------------------------- */
 
+/* Mesh data is almost all plain literals like <1.5, -2, 3e-2>: the lexer reads those in
+ * one go (scene__lexer_vector), straight from the text after the '<'. True with *v set
+ * and the innermost file's lexer just past the '>', p->tok still the '<' (the caller
+ * fetches the next token); false, nothing consumed, for anything else or when the '<'
+ * would exceed the nesting cap (parse_vector_literal reports that). */
+static bool fast_vector(parser *p, pvalue *v) {
+    if (p->tok.kind != TOK_LT || p->depth >= p->opt.max_nesting) {
+        return false;
+    }
+    lexer *lx = &p->stack[p->n_stack - 1].lx;
+    if (lx->p != p->tok.text + 1 || lx->file != p->tok.file) {
+        return false; /* not where the '<' left it (cannot happen: tokens come in order) */
+    }
+    v->kind = VAL_VECTOR;
+    memset(v->v, 0, sizeof v->v);
+    return scene__lexer_vector(lx, v->v, &v->n);
+}
+
 static bo_status parse_vector_literal(parser *p, pvalue *out) {
     token open = p->tok;
+    if (fast_vector(p, out)) {
+        return scene__next(p);
+    }
     TRY(scene__enter(p, &open));
-    TRY(scene__next(p));
     out->kind = VAL_VECTOR;
     out->n = 0;
     memset(out->v, 0, sizeof out->v);
+    TRY(scene__next(p));
     for (;;) {
         pvalue c;
         token at = p->tok;
@@ -317,9 +338,8 @@ static bo_status parse_primary(parser *p, pvalue *out) {
     }
 }
 
-/* .x .y .z (.u .v, .red .green .blue) after a primary. */
-static bo_status parse_postfix(parser *p, pvalue *out) {
-    TRY(parse_primary(p, out));
+/* .x .y .z (.u .v, .red .green .blue) after a primary (out). */
+static bo_status postfix_tail(parser *p, pvalue *out) {
     while (p->tok.kind == TOK_DOT) {
         token dot = p->tok;
         TRY(scene__next(p));
@@ -342,6 +362,11 @@ static bo_status parse_postfix(parser *p, pvalue *out) {
         TRY(scene__next(p));
     }
     return BO_OK;
+}
+
+static bo_status parse_postfix(parser *p, pvalue *out) {
+    TRY(parse_primary(p, out));
+    return postfix_tail(p, out);
 }
 
 static bo_status parse_unary(parser *p, pvalue *out) {
@@ -406,8 +431,8 @@ static bo_status apply(parser *p, const token *op, pvalue *a, pvalue *b) {
     return all_finite(a) ? BO_OK : not_finite(p, op, "operator");
 }
 
-static bo_status parse_product(parser *p, pvalue *out) {
-    TRY(parse_unary(p, out));
+/* '*' and '/' after a first factor (out). */
+static bo_status product_tail(parser *p, pvalue *out) {
     while (p->tok.kind == TOK_STAR || p->tok.kind == TOK_SLASH) {
         token op = p->tok;
         pvalue rhs;
@@ -418,8 +443,13 @@ static bo_status parse_product(parser *p, pvalue *out) {
     return BO_OK;
 }
 
-static bo_status parse_sum(parser *p, pvalue *out) {
-    TRY(parse_product(p, out));
+static bo_status parse_product(parser *p, pvalue *out) {
+    TRY(parse_unary(p, out));
+    return product_tail(p, out);
+}
+
+/* '+' and '-' after a first term (out). */
+static bo_status sum_tail(parser *p, pvalue *out) {
     while (p->tok.kind == TOK_PLUS || p->tok.kind == TOK_MINUS) {
         token op = p->tok;
         pvalue rhs;
@@ -428,6 +458,11 @@ static bo_status parse_sum(parser *p, pvalue *out) {
         TRY(apply(p, &op, out, &rhs));
     }
     return BO_OK;
+}
+
+static bo_status parse_sum(parser *p, pvalue *out) {
+    TRY(parse_product(p, out));
+    return sum_tail(p, out);
 }
 
 /* ---- entry points ---------------------------------------------------------------------------- */
@@ -448,18 +483,52 @@ bo_status scene__parse_float(parser *p, double *out) {
     return BO_OK;
 }
 
+static bo_status vector3_result(parser *p, const token *at, const pvalue *v, double out[3]) {
+    if (v->kind == VAL_FLOAT) {
+        out[0] = out[1] = out[2] = v->v[0];
+        return BO_OK;
+    }
+    if (v->n != 3) {
+        return scene__error_at(p, at, BO_ERR_PARSE, "expected a 3-component vector, found %u "
+                               "components", v->n);
+    }
+    memcpy(out, v->v, sizeof(double) * 3);
+    return BO_OK;
+}
+
+/* The rest of parse_sum after a vector literal read by fast_vector (p->tok its '<'):
+ * the token after '>', then any postfix, product and sum operators. */
+static bo_status after_fast_vector(parser *p, pvalue *v) {
+    TRY(scene__next(p));
+    TRY(postfix_tail(p, v));
+    TRY(product_tail(p, v));
+    return sum_tail(p, v);
+}
+
 bo_status scene__parse_vector3(parser *p, double out[3]) {
     token at = p->tok;
     pvalue v;
-    TRY(parse_sum(p, &v));
-    if (v.kind == VAL_FLOAT) {
-        out[0] = out[1] = out[2] = v.v[0];
+    if (fast_vector(p, &v)) {
+        TRY(after_fast_vector(p, &v));
+    } else {
+        TRY(parse_sum(p, &v));
+    }
+    return vector3_result(p, &at, &v, out);
+}
+
+bo_status scene__parse_vector3_entry(parser *p, double out[3], bool *sep) {
+    token at = p->tok;
+    pvalue v;
+    *sep = false;
+    if (!fast_vector(p, &v)) {
+        TRY(parse_sum(p, &v));
+    } else if (v.n == 3 && scene__next_lt(p)) {
+        /* ", <" or " <" followed: the '<' of the next entry is current */
+        memcpy(out, v.v, sizeof(double) * 3);
+        *sep = true;
         return BO_OK;
+    } else {
+        TRY(after_fast_vector(p, &v));
     }
-    if (v.n != 3) {
-        return scene__error_at(p, &at, BO_ERR_PARSE, "expected a 3-component vector, found %u "
-                               "components", v.n);
-    }
-    memcpy(out, v.v, sizeof(double) * 3);
-    return BO_OK;
+    return vector3_result(p, &at, &v, out);
 }

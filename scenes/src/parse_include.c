@@ -2,17 +2,25 @@
  *
  * This is the one file of the scenes module that uses POSIX (realpath, stat): a
  * confined include has to be checked against where its path really leads, through
- * symlinks, and ISO C has no way to ask. */
+ * symlinks, and ISO C has no way to ask. It also holds the large-buffer allocator
+ * (fstat for a file's size, Linux's madvise for transparent huge pages). */
 #define _XOPEN_SOURCE 700 /* realpath is XSI */
+#if defined(__linux__)
+#define _DEFAULT_SOURCE /* madvise's MADV_HUGEPAGE (Linux) */
+#endif
 
 #include "parse_internal.h"
 
 #include <errno.h>
 #include <limits.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 char *scene__realpath(const char *path) {
     return realpath(path, NULL);
@@ -163,6 +171,53 @@ bo_status scene__include_resolve(parser *p, const token *t, const char *name, ch
                            p->opt.n_library_paths == 1 ? "" : "s");
 }
 
+#define HUGE_PAGE     ((size_t)2 << 20)
+#define HUGE_PAGE_MIN ((size_t)2 << 20)
+
+void *scene__alloc_large(size_t size) {
+#if defined(MADV_HUGEPAGE)
+    /* Each 4 KiB page costs a fault on first touch (and a TLB entry while read), which
+     * on virtual machines is as much as the parsing of its text: transparent huge pages
+     * (when the system allows them for madvise'd memory) take one fault per 2 MiB. */
+    if (size >= HUGE_PAGE_MIN && size <= SIZE_MAX - HUGE_PAGE) {
+        size_t rounded = (size + HUGE_PAGE - 1) / HUGE_PAGE * HUGE_PAGE;
+        void *p = aligned_alloc(HUGE_PAGE, rounded);
+        if (p) {
+            (void)madvise(p, rounded, MADV_HUGEPAGE); /* only advice: ignore a refusal */
+            return p;
+        }
+    }
+#endif
+    return malloc(size);
+}
+
+void *scene__realloc_large(void *p, size_t old_size, size_t new_size) {
+    if (!p) {
+        return scene__alloc_large(new_size);
+    }
+    if (new_size >= HUGE_PAGE_MIN && new_size > old_size) {
+        /* a move, not realloc: realloc would extend small pages, and glibc's realloc of
+         * an aligned_alloc block falls back to a plain malloc (no huge pages) */
+        void *n = scene__alloc_large(new_size);
+        if (n) {
+            memcpy(n, p, old_size);
+            free(p);
+        }
+        return n;
+    }
+    return realloc(p, new_size);
+}
+
+/* The size of the regular file f, for a one-time allocation; 0 when unknown. */
+static size_t size_hint(FILE *f) {
+    struct stat sb;
+    if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode) || sb.st_size <= 0 ||
+        (uintmax_t)sb.st_size >= SIZE_MAX / 4) {
+        return 0;
+    }
+    return (size_t)sb.st_size;
+}
+
 bo_status scene__read_file(const char *path, uint64_t max, char **data, size_t *len,
                            bo_error *err) {
     *data = NULL;
@@ -178,8 +233,17 @@ bo_status scene__read_file(const char *path, uint64_t max, char **data, size_t *
         return st;
     }
     bo_status st = BO_OK;
+    /* Room for the whole file (at most max + 1 bytes, enough to see it is too large) and
+     * the NUL; the loop still grows the buffer for a file that grows meanwhile. */
     size_t cap = (size_t)1 << 16, n = 0;
-    char *buf = malloc(cap + 1);
+    size_t hint = size_hint(f);
+    if (hint > 0) {
+        uint64_t want = (uint64_t)hint < max ? (uint64_t)hint : max;
+        if (want + 1 > cap && want < SIZE_MAX / 4) {
+            cap = (size_t)want + 1;
+        }
+    }
+    char *buf = scene__alloc_large(cap + 1);
     for (;;) {
         if (!buf) {
             st = bo_error_set(err, BO_ERR_NOMEM, "%s: out of memory reading it", path);

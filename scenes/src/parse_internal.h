@@ -152,6 +152,11 @@ void scene__warn_at(parser *p, uint32_t file, uint32_t line, uint32_t col, const
     __attribute__((format(printf, 5, 6)))
 #endif
     ;
+/* For the fast paths, right after a vector literal that scene__lexer_vector read (the
+ * innermost file's lexer is where that left it): when only blanks and an optional ','
+ * come before the next '<', makes that '<' current (the ',' consumed) and returns true;
+ * otherwise false, nothing consumed (the caller goes on with scene__next). */
+bool scene__next_lt(parser *p);
 bool scene__is_kw(const parser *p, kw_id kw);
 /* Consumes the current token if it is `kind`; *found says whether it was. */
 bo_status scene__accept(parser *p, tok_kind kind, bool *found);
@@ -182,6 +187,12 @@ bo_status scene__parse_value(parser *p, pvalue *out);
 bo_status scene__parse_float(parser *p, double *out);
 /* A vector of 3 (a float is promoted to <f,f,f>). */
 bo_status scene__parse_vector3(parser *p, double out[3]);
+/* scene__parse_vector3 for an entry of a list whose entries may be separated by
+ * commas: the same value, errors and tokens consumed, but when a plain <x, y, z>
+ * literal is followed by an optional ',' and the next entry's '<', it takes the ','
+ * too and sets *sep (p->tok is that '<'); with *sep false the caller accepts the
+ * optional comma itself. */
+bo_status scene__parse_vector3_entry(parser *p, double out[3], bool *sep /* out */);
 /* True when the current token can start a numeric expression. */
 bool scene__starts_expr(const parser *p);
 
@@ -241,6 +252,14 @@ bo_status scene__include_resolve(parser *p, const token *t, const char *name, ch
 /* Reads a whole file (at most max bytes). Errors name the path. */
 bo_status scene__read_file(const char *path, uint64_t max, char **data, size_t *len,
                            bo_error *err);
+/* malloc for a large buffer that is filled once and read through (file text, mesh
+ * arrays): free() it, realloc it. From 2 MiB on Linux, 2 MiB-aligned and advised to use
+ * transparent huge pages. */
+void *scene__alloc_large(size_t size);
+/* realloc for such a buffer of old_size bytes (p NULL: scene__alloc_large): one that
+ * grows to 2 MiB or more moves to a new scene__alloc_large buffer. NULL on failure, p
+ * untouched. */
+void *scene__realloc_large(void *p, size_t old_size, size_t new_size);
 /* The canonical absolute form of path, or NULL (errno set). */
 char *scene__realpath(const char *path);
 /* The folder part of path ("" for a bare name, "." is not added). */

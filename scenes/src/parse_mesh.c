@@ -23,7 +23,7 @@ bool scene__reserve(void **arr, size_t *cap, size_t need, size_t elem) {
         }
         ncap *= 2;
     }
-    void *n = realloc(*arr, ncap * elem);
+    void *n = scene__realloc_large(*arr, *cap * elem, ncap * elem);
     if (!n) {
         return false;
     }
@@ -119,22 +119,38 @@ static bo_status parse_mesh_triangle(parser *p, mesh_build *b) {
     TRY(scene__next(p));
     TRY(scene__open_block(p, &kw));
     double pt[9], nr[9];
+    /* sep: the vector before took the comma and the '<' after it (only where a comma may
+     * follow: not after the last vector) */
+    bool sep = false;
     for (int c = 0; c < 3; ++c) {
         bool comma;
-        if (c > 0) {
+        if (c > 0 && !sep) {
             TRY(scene__accept(p, TOK_COMMA, &comma));
         }
         token at = p->tok;
-        TRY(scene__parse_vector3(p, &pt[3 * c]));
-        if (!(fabs(pt[3 * c]) <= (double)FLT_MAX && fabs(pt[3 * c + 1]) <= (double)FLT_MAX &&
-              fabs(pt[3 * c + 2]) <= (double)FLT_MAX)) {
+        double *pv = pt + 3 * (size_t)c, *nv = nr + 3 * (size_t)c;
+        sep = false;
+        if (smooth || c < 2) {
+            TRY(scene__parse_vector3_entry(p, pv, &sep));
+        } else {
+            TRY(scene__parse_vector3(p, pv));
+        }
+        if (!(fabs(pv[0]) <= (double)FLT_MAX && fabs(pv[1]) <= (double)FLT_MAX &&
+              fabs(pv[2]) <= (double)FLT_MAX)) {
             return scene__error_at(p, &at, BO_ERR_PARSE, "mesh vertex beyond float range");
         }
         if (smooth) {
-            TRY(scene__accept(p, TOK_COMMA, &comma));
+            if (!sep) {
+                TRY(scene__accept(p, TOK_COMMA, &comma));
+            }
             token nt = p->tok;
-            TRY(scene__parse_vector3(p, &nr[3 * c]));
-            scene__mesh_normal(p, &nt, &nr[3 * c]);
+            sep = false;
+            if (c < 2) {
+                TRY(scene__parse_vector3_entry(p, nv, &sep));
+            } else {
+                TRY(scene__parse_vector3(p, nv));
+            }
+            scene__mesh_normal(p, &nt, nv);
         }
     }
     uint32_t mat = SCENE_MATERIAL_INHERIT;
@@ -150,9 +166,14 @@ static bo_status parse_mesh_triangle(parser *p, mesh_build *b) {
         return scene__error_at(p, &kw, BO_ERR_LIMIT, "mesh has too many triangles");
     }
     size_t t = b->n_tris;
+    /* Normals and materials are stored from the first face that has one on (the faces
+     * before it get their placeholders then): a mesh of flat, untextured triangles
+     * writes neither. */
+    bool with_nrm = smooth || b->any_smooth;
+    bool with_mat = mat != SCENE_MATERIAL_INHERIT || b->any_material;
     if (!scene__reserve((void **)&b->pos, &b->pos_cap, 9 * (t + 1), sizeof(float)) ||
-        !scene__reserve((void **)&b->nrm, &b->nrm_cap, 9 * (t + 1), sizeof(float)) ||
-        !scene__reserve((void **)&b->mat, &b->mat_cap, t + 1, sizeof(uint32_t)) ||
+        (with_nrm && !scene__reserve((void **)&b->nrm, &b->nrm_cap, 9 * (t + 1), sizeof(float))) ||
+        (with_mat && !scene__reserve((void **)&b->mat, &b->mat_cap, t + 1, sizeof(uint32_t))) ||
         !scene__reserve((void **)&b->flags, &b->flags_cap, t + 1, 1)) {
         return bo_error_set(p->err, BO_ERR_NOMEM, "out of memory (mesh of %zu triangles)", t);
     }
@@ -167,12 +188,26 @@ static bo_status parse_mesh_triangle(parser *p, mesh_build *b) {
             nr[k] = k % 3 == 0 ? 1.0 : 0.0;
         }
     }
-    for (int c = 0; c < 3; ++c) {
-        (void)to_float3(&nr[3 * c], &b->nrm[9 * t + 3 * (size_t)c]);
+    if (with_nrm && !b->any_smooth) {
+        for (size_t k = 0; k < 9 * t; ++k) {
+            b->nrm[k] = k % 3 == 0 ? 1.0f : 0.0f; /* the flat faces before this one */
+        }
+    }
+    if (with_nrm) {
+        for (size_t c = 0; c < 3; ++c) {
+            (void)to_float3(&nr[3 * c], &b->nrm[9 * t + 3 * c]);
+        }
+    }
+    if (with_mat && !b->any_material) {
+        for (size_t i = 0; i < t; ++i) {
+            b->mat[i] = SCENE_MATERIAL_INHERIT;
+        }
+    }
+    if (with_mat) {
+        b->mat[t] = mat;
     }
     b->any_smooth |= smooth;
     b->any_material |= mat != SCENE_MATERIAL_INHERIT;
-    b->mat[t] = mat;
     b->flags[t] = flat ? SCENE_TRI_FLAT : 0;
     ++b->n_tris;
     return BO_OK;
@@ -189,12 +224,12 @@ static bo_status build_finish(parser *p, mesh_build *b, uint32_t *mesh_idx) {
     m.tri_flags = b->flags;
     b->pos = NULL;
     b->flags = NULL;
-    m.indices = malloc(sizeof(uint32_t) * m.n_vertices);
+    m.indices = scene__alloc_large(sizeof(uint32_t) * m.n_vertices);
     if (b->any_smooth) {
         m.n_normals = m.n_vertices;
         m.normals = b->nrm;
         b->nrm = NULL;
-        m.normal_indices = malloc(sizeof(uint32_t) * m.n_vertices);
+        m.normal_indices = scene__alloc_large(sizeof(uint32_t) * m.n_vertices);
     }
     if (b->any_material) {
         m.materials = b->mat;

@@ -7,7 +7,9 @@
  * normal_indices the face indices are reused for normals, which needs as many normals as
  * vertices. uv data is read and dropped. Faces whose cross product is exactly zero are
  * kept but never hit (SCENE_TRI_DEGENERATE); a face whose three normals are equal is
- * flat. This is the hot path for big scenes: no allocation per entry. */
+ * flat. This is the hot path for big scenes: no allocation per entry, and a plain
+ * <x, y, z> entry followed by ',' and the next '<' is read in one go by the lexer
+ * (scene__parse_vector3_entry); anything else goes through the expression parser. */
 #include "parse_internal.h"
 
 #include <float.h>
@@ -106,7 +108,8 @@ static bo_status parse_vectors(parser *p, bool normals, float **arr, size_t *cap
         TRY(section_entry(p, &s, i));
         token at = p->tok;
         double v[3];
-        TRY(scene__parse_vector3(p, v));
+        bool sep;
+        TRY(scene__parse_vector3_entry(p, v, &sep));
         if (normals) {
             scene__mesh_normal(p, &at, v);
         } else if (!(fabs(v[0]) <= (double)FLT_MAX && fabs(v[1]) <= (double)FLT_MAX && fabs(v[2]) <= (double)FLT_MAX)) {
@@ -121,7 +124,9 @@ static bo_status parse_vectors(parser *p, bool normals, float **arr, size_t *cap
         f[1] = (float)v[1];
         f[2] = (float)v[2];
         bool comma;
-        TRY(scene__accept(p, TOK_COMMA, &comma));
+        if (!sep) {
+            TRY(scene__accept(p, TOK_COMMA, &comma));
+        }
     }
     *n_out = s.count;
     return section_end(p, &s);
@@ -164,12 +169,13 @@ static bo_status parse_texture_list(parser *p, mesh2_build *b) {
     return section_end(p, &s);
 }
 
-/* One <a, b, c> of indices into a table of n entries. */
+/* One <a, b, c> of indices into a table of n entries, then the optional comma. */
 static bo_status parse_index3(parser *p, uint32_t n, const char *what, const char *whats,
                              uint32_t out[3]) {
     token at = p->tok;
     double v[3];
-    TRY(scene__parse_vector3(p, v));
+    bool sep;
+    TRY(scene__parse_vector3_entry(p, v, &sep));
     for (int k = 0; k < 3; ++k) {
         if (!(v[k] >= 0.0 && v[k] < (double)n)) { /* also catches NaN */
             return scene__error_at(p, &at, BO_ERR_PARSE,
@@ -178,7 +184,8 @@ static bo_status parse_index3(parser *p, uint32_t n, const char *what, const cha
         }
         out[k] = (uint32_t)v[k]; /* POV-Ray truncates */
     }
-    return BO_OK;
+    bool comma;
+    return sep ? BO_OK : scene__accept(p, TOK_COMMA, &comma);
 }
 
 /* Optional texture index (or three) after a face, when there is a texture_list. */
@@ -231,9 +238,8 @@ static bo_status parse_faces(parser *p, mesh2_build *b) {
             return nomem(p);
         }
         TRY(parse_index3(p, b->n_pos, "vertex", "vertices", b->idx + 3 * (size_t)i));
-        bool comma;
-        TRY(scene__accept(p, TOK_COMMA, &comma));
         if (b->n_textures) {
+            bool comma;
             TRY(parse_face_texture(p, b, &b->mat[i]));
             b->any_material |= b->mat[i] != SCENE_MATERIAL_INHERIT;
             TRY(scene__accept(p, TOK_COMMA, &comma));
@@ -266,8 +272,6 @@ static bo_status parse_normal_indices(parser *p, mesh2_build *b) {
     for (uint32_t i = 0; i < s.count; ++i) {
         TRY(section_entry(p, &s, i));
         TRY(parse_index3(p, b->n_nrm, "normal", "normals", b->nidx + 3 * (size_t)i));
-        bool comma;
-        TRY(scene__accept(p, TOK_COMMA, &comma));
     }
     b->n_nidx = s.count;
     return section_end(p, &s);
@@ -302,7 +306,7 @@ static bo_status build_finish(parser *p, mesh2_build *b, const token *kw, uint32
                                    "normal_indices (they must then match)",
                                    b->n_nrm, b->n_pos);
         }
-        b->nidx = malloc(sizeof(uint32_t) * 3 * (size_t)b->n_faces);
+        b->nidx = scene__alloc_large(sizeof(uint32_t) * 3 * (size_t)b->n_faces);
         if (!b->nidx) {
             return nomem(p);
         }

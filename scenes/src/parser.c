@@ -273,6 +273,15 @@ bo_status scene__next(parser *p) {
     return BO_OK;
 }
 
+bool scene__next_lt(parser *p) {
+    open_file *of = &p->stack[p->n_stack - 1];
+    if (!scene__lexer_next_lt(&of->lx, &p->tok)) {
+        return false;
+    }
+    p->tok.file = of->file;
+    return true;
+}
+
 bool scene__is_kw(const parser *p, kw_id kw) {
     return p->tok.kind == TOK_KEYWORD && p->tok.id == (int)kw;
 }
@@ -511,7 +520,7 @@ bo_status scene_parse_string(const char *text, size_t len, const char *name,
     f.name = dup_n(name, strlen(name));
     f.dir = dup_n(base ? base : "", base ? strlen(base) : 0);
     /* A private copy: tokens and file data stay valid however the caller reuses text. */
-    f.data = malloc(len + 1);
+    f.data = scene__alloc_large(len + 1);
     if (!f.name || !f.dir || !f.data) {
         free_file(&f);
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory");

@@ -1,5 +1,7 @@
 /* The scene lexer (white-box, through scenes/src/lexer.h): token kinds and positions,
  * exact number conversion, nested comments, and its errors with their positions. */
+#include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -169,12 +171,171 @@ static void test_bom_skipped(void) {
     CHECK_EQ(t[0].col, 1);
 }
 
+/* scene__lexer_vector on text after a '<': the values, and the lexer left past '>' */
+static bool fast_vec(const char *after_lt, double v[5], uint32_t *n, lexer *lx) {
+    scene__lexer_init(lx, after_lt, strlen(after_lt), 0, "t.pov");
+    *n = 0;
+    return scene__lexer_vector(lx, v, n);
+}
+
+static void test_vector_fast_path(void) {
+    double v[5];
+    uint32_t n;
+    lexer lx;
+    CHECK(fast_vec("1, -2.5, 3e2> x", v, &n, &lx));
+    CHECK_EQ(n, 3);
+    CHECK_DBL_EQ(v[0], 1.0);
+    CHECK_DBL_EQ(v[1], -2.5);
+    CHECK_DBL_EQ(v[2], 300.0);
+    CHECK_EQ(*lx.p, ' '); /* just past the '>' */
+    /* blanks and newlines between tokens, sign runs as the expression parser reads them */
+    CHECK(fast_vec(" \n -.5 ,\r\n\t- -1, + - 7E-1 ,\f4,\v5\n>\n", v, &n, &lx));
+    CHECK_EQ(n, 5);
+    CHECK_DBL_EQ(v[0], -0.5);
+    CHECK_DBL_EQ(v[1], 1.0);
+    CHECK_DBL_EQ(v[2], -0.7);
+    CHECK_DBL_EQ(v[4], 5.0);
+    CHECK_EQ(lx.line, 4);
+    token t;
+    bo_error err;
+    CHECK_OK(scene__lexer_next(&lx, &t, &err), &err);
+    CHECK_EQ(t.kind, TOK_EOF);
+    CHECK_EQ(t.line, 5);
+    CHECK(fast_vec("-0, 3., .25>", v, &n, &lx));
+    CHECK(signbit(v[0]));
+    CHECK_DBL_EQ(v[1], 3.0);
+    CHECK_DBL_EQ(v[2], 0.25);
+    CHECK(fast_vec("1,2>", v, &n, &lx));
+    CHECK_EQ(n, 2);
+    /* everything else is left to the token-by-token parser, the lexer untouched */
+    static const char *const general[] = {
+        "A, 1, 2>",   "1+2, 3, 4>", "1, 2 /* c */, 3>", "(1), 2, 3>", "1e, 2, 3>",
+        "1e400, 2, 3>", "1, 2, 3, 4, 5, 6>", "5>",  "1, 2, 3",   "1.2.3, 4, 5>",
+        "1 2 3>",     "0x1, 2, 3>", "1, 2, 3 // c\n>", "1, #declare, 3>", "1, 2, 3\0>",
+        "1, 2, -x>",  "1, 2, 3*2>", ", 1, 2>",   "1,, 2>",    "1, 2, 3,>",
+        "1, 2, <3>>", "1, .x, 2>",  "",          "-",         "1e+>",
+    };
+    for (size_t i = 0; i < sizeof general / sizeof general[0]; ++i) {
+        CHECK(!fast_vec(general[i], v, &n, &lx));
+        CHECK(lx.p == general[i]);
+        CHECK_EQ(lx.line, 1);
+        CHECK(lx.line_start == general[i]);
+    }
+    /* a literal that needs strtod still takes the fast path: more than 19 digits */
+    CHECK(fast_vec("123456789012345678901234, 0.1000000000000000055511151231257827, 1>", v,
+                   &n, &lx));
+    CHECK_DBL_EQ(v[0], strtod("123456789012345678901234", NULL));
+    CHECK_DBL_EQ(v[1], 0.1);
+}
+
+/* Both readers of a number give strtod's value: digit counts across the 8-byte chunks of
+ * the fast scan and past the 19 digits of the exact path, with and without exponents,
+ * at the end of the buffer and before it. */
+static void test_vector_numbers_exact(void) {
+    uint64_t rng = 7;
+    char num[64], text[3 * 64 + 8];
+    int mismatches = 0;
+    for (int i = 0; i < 100000; ++i) {
+        uint64_t r = bo_test_rand_u64(&rng);
+        int int_digits = (int)(r % 24), frac_digits = (int)((r >> 8) % 24);
+        if (int_digits + frac_digits == 0) {
+            int_digits = 1;
+        }
+        int k = 0;
+        for (int d = 0; d < int_digits; ++d) {
+            num[k++] = (char)('0' + bo_test_rand_u64(&rng) % 10);
+        }
+        if (frac_digits > 0 || (r & (1u << 20))) {
+            num[k++] = '.';
+        }
+        for (int d = 0; d < frac_digits; ++d) {
+            num[k++] = (char)('0' + bo_test_rand_u64(&rng) % 10);
+        }
+        if (int_digits == 0 && frac_digits == 0) {
+            num[k++] = '0';
+        }
+        if (r & (1u << 21)) {
+            k += snprintf(num + k, sizeof num - (size_t)k, "%s%d", (r & (1u << 22)) ? "e" : "E",
+                          (int)((r >> 24) % 80) - 40);
+        } else {
+            num[k] = '\0';
+        }
+        double want = strtod(num, NULL);
+        snprintf(text, sizeof text, "%s,-%s,%s>", num, num, num);
+        double v[5];
+        uint32_t n = 0;
+        lexer lx;
+        bool ok = fast_vec(text, v, &n, &lx);
+        if (!ok || n != 3 || v[0] != want || v[1] != -want || v[2] != want ||
+            memcmp(&v[0], &want, sizeof want) != 0) {
+            if (mismatches++ < 5) {
+                fprintf(stderr, "vector '%s': ok %d, got %.17g want %.17g\n", text, ok, v[0],
+                        want);
+            }
+        }
+        token t;
+        bo_error err;
+        bo_error_clear(&err);
+        scene__lexer_init(&lx, num, strlen(num), 0, "n");
+        if (scene__lexer_next(&lx, &t, &err) != BO_OK || t.kind != TOK_NUMBER ||
+            memcmp(&t.num, &want, sizeof want) != 0 || t.len != strlen(num)) {
+            if (mismatches++ < 5) {
+                fprintf(stderr, "number '%s': got %.17g want %.17g\n", num, t.num, want);
+            }
+        }
+    }
+    CHECK_EQ(mismatches, 0);
+}
+
+static void test_next_lt(void) {
+    static const char *const yes[] = {"<", ",<", ", \n  <", "\n\n ,\n\t<", " <"};
+    for (size_t i = 0; i < sizeof yes / sizeof yes[0]; ++i) {
+        lexer a, b;
+        token ta, tb;
+        bo_error err;
+        scene__lexer_init(&a, yes[i], strlen(yes[i]), 3, "t.pov");
+        b = a;
+        CHECK(scene__lexer_next_lt(&a, &ta));
+        /* the same token and lexer state as the general scanner after an optional ',' */
+        CHECK_OK(scene__lexer_next(&b, &tb, &err), &err);
+        if (tb.kind == TOK_COMMA) {
+            CHECK_OK(scene__lexer_next(&b, &tb, &err), &err);
+        }
+        CHECK_EQ(ta.kind, TOK_LT);
+        CHECK_EQ(ta.kind, tb.kind);
+        CHECK_EQ(ta.id, tb.id);
+        CHECK(ta.text == tb.text);
+        CHECK_EQ(ta.len, tb.len);
+        CHECK_EQ(ta.line, tb.line);
+        CHECK_EQ(ta.col, tb.col);
+        CHECK_EQ(ta.file, tb.file);
+        CHECK_DBL_EQ(ta.num, tb.num);
+        CHECK(a.p == b.p);
+        CHECK_EQ(a.line, b.line);
+        CHECK(a.line_start == b.line_start);
+    }
+    static const char *const no[] = {"", ",", ",,<", "/* c */<", "// c\n<", "}", "x<",
+                                     "#declare A = 1; <", "\0<"};
+    for (size_t i = 0; i < sizeof no / sizeof no[0]; ++i) {
+        lexer a;
+        token t;
+        memset(&t, 0, sizeof t);
+        size_t len = i == sizeof no / sizeof no[0] - 1 ? 2 : strlen(no[i]);
+        scene__lexer_init(&a, no[i], len, 0, "t.pov");
+        CHECK(!scene__lexer_next_lt(&a, &t));
+        CHECK(a.p == no[i]);
+        CHECK_EQ(t.kind, TOK_EOF); /* untouched */
+    }
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_keyword_table_sorted), BO_TEST(test_tokens_and_positions),
         BO_TEST(test_nested_comments),      BO_TEST(test_numbers_exact),
         BO_TEST(test_errors),               BO_TEST(test_directives),
         BO_TEST(test_tiny_and_dot),         BO_TEST(test_bom_skipped),
+        BO_TEST(test_vector_fast_path),     BO_TEST(test_vector_numbers_exact),
+        BO_TEST(test_next_lt),
     };
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }

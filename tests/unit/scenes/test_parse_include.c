@@ -153,11 +153,91 @@ static void test_string_without_folder(void) {
     scene_destroy(s);
 }
 
+/* An #include in the middle of a mesh2 list (as POV-Ray allows): entries from the file
+ * between the plain ones, a list that ends in the file, errors placed in the file. */
+static void test_include_inside_list(void) {
+    put_file("s/mid.inc", ", <7, 8, 9>,\n  <10, 11, 12>\n");
+    put_file("s/bad.inc", "\n  <1, 2 3>\n");
+    char path[512];
+    snprintf(path, sizeof path, "%s/s/scene.pov", root);
+    put_file("s/scene.pov", "mesh2 { vertex_vectors { 4,\n  <1, 2, 3>\n#include \"mid.inc\"\n"
+                            "  , <4, 5, 6> }\n face_indices { 1, <0, 1, 3> } }\n");
+    scene *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(scene_parse_file(path, NULL, &s, NULL, &err), &err);
+    if (s) {
+        static const float want[12] = {1, 2, 3, 7, 8, 9, 10, 11, 12, 4, 5, 6};
+        CHECK(memcmp(s->meshes[0].positions, want, sizeof want) == 0);
+    }
+    scene_destroy(s);
+    CHECK_EQ(parse_scene("mesh2 { vertex_vectors { 3,\n  <1, 2, 3>,\n#include \"bad.inc\"\n"
+                         "  <4, 5, 6> }\n face_indices { 1, <0, 1, 2> } }\n",
+                         NULL, &err),
+             BO_ERR_PARSE);
+    CHECK_CONTAINS(err.file, "bad.inc");
+    CHECK_EQ(err.line, 2);
+    CHECK_EQ(err.column, 9);
+    CHECK_CONTAINS(err.message, "to close the vector opened at 2:3, found number '3'");
+}
+
+/* Reading the scene file: a large one (read in one piece, into huge pages where Linux
+ * has them) parses as a small one does, and max_file_bytes still cuts it off. */
+static void test_large_file_and_limit(void) {
+    enum { N_VERT = 200000 };
+    char path[512];
+    snprintf(path, sizeof path, "%s/s/big.pov", root);
+    FILE *f = fopen(path, "wb");
+    CHECK(f != NULL);
+    if (!f) {
+        return;
+    }
+    fprintf(f, "mesh2 { vertex_vectors { %d,\n", N_VERT);
+    for (int i = 0; i < N_VERT; ++i) {
+        fprintf(f, "    <%d.125, -%d.5, %de-3>,\n", i, i % 977, i % 31);
+    }
+    fprintf(f, "  }\n  face_indices { 1, <0, 1, %d> }\n}\n", N_VERT - 1);
+    long size = ftell(f);
+    CHECK_EQ(fclose(f), 0);
+    CHECK_GT(size, 4 << 20);
+    scene *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(scene_parse_file(path, NULL, &s, NULL, &err), &err);
+    if (s) {
+        const float *pos = s->meshes[0].positions;
+        int i = N_VERT - 1;
+        CHECK_EQ(s->meshes[0].n_vertices, N_VERT);
+        CHECK_DBL_EQ(pos[3 * i], (float)(i + 0.125));
+        CHECK_DBL_EQ(pos[3 * i + 1], (float)-(i % 977 + 0.5));
+        CHECK_DBL_EQ(pos[3 * i + 2], (float)((i % 31) * 1e-3));
+    }
+    scene_destroy(s);
+    scene_parse_options opt;
+    scene_parse_options_defaults(&opt);
+    opt.max_file_bytes = (uint64_t)size - 1;
+    bo_error_clear(&err);
+    CHECK_EQ(scene_parse_file(path, &opt, &s, NULL, &err), BO_ERR_LIMIT);
+    CHECK(s == NULL);
+    char want[64];
+    snprintf(want, sizeof want, "big.pov: larger than %ld bytes", size - 1);
+    CHECK_CONTAINS(err.message, want);
+    opt.max_file_bytes = (uint64_t)size;
+    bo_error_clear(&err);
+    CHECK_OK(scene_parse_file(path, &opt, &s, NULL, &err), &err);
+    scene_destroy(s);
+    opt.max_file_bytes = 100;
+    bo_error_clear(&err);
+    CHECK_EQ(scene_parse_file(path, &opt, &s, NULL, &err), BO_ERR_LIMIT);
+    CHECK_CONTAINS(err.message, "big.pov: larger than 100 bytes");
+}
+
 int main(int argc, char **argv) {
     setup();
     static const bo_test_case cases[] = {
         BO_TEST(test_search_order), BO_TEST(test_confined),          BO_TEST(test_cycle_and_depth),
         BO_TEST(test_local_scope),  BO_TEST(test_string_without_folder),
+        BO_TEST(test_include_inside_list), BO_TEST(test_large_file_and_limit),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     char cmd[300];

@@ -2,6 +2,7 @@
  * zero normals, the equal-normals flat rule at its threshold, degenerate faces. */
 #include <float.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 
 #include "parse_util.h"
@@ -127,12 +128,160 @@ static void test_huge_count_no_big_alloc(void) {
                       "says 4000000000, found 1 entry");
 }
 
+/* ---- the fast path for vector lists ------------------------------------------------- */
+
+/* The same numbers, once as plain literals (the lexer's fast path) and once each in
+ * parentheses (token by token through the expression parser), give the same floats bit
+ * for bit, and those are strtod's doubles cast to float. */
+static void test_list_fast_path_matches_general(void) {
+    static const char *const nums[] = {
+        "0",     "-0",    "1",          "-2.5",        "3e2",         "-4E-3",   ".5",
+        "6.",    "- -7",  "+8",         "-\n 9.75",    "0.1",         "1e-30",   "2.5e+30",
+        "12345678", "123456789", "1234567890123456789", "12345678901234567890",
+        "0.000000000000000000000000123", "3.4028234663852886e38", "1.00000005960464477539062501",
+        "47.6183014", "141436", "9007199254740993", "1e-400", "-1e-400",
+    };
+    size_t n = sizeof nums / sizeof nums[0];
+    char plain[4096], paren[4096];
+    size_t a = 0, b = 0;
+    a += (size_t)snprintf(plain + a, sizeof plain - a, "mesh2 { vertex_vectors { %zu,\n", n);
+    b += (size_t)snprintf(paren + b, sizeof paren - b, "mesh2 { vertex_vectors { %zu,\n", n);
+    for (size_t i = 0; i < n; ++i) {
+        const char *x = nums[i], *y = nums[(i + 1) % n], *z = nums[(i + 7) % n];
+        a += (size_t)snprintf(plain + a, sizeof plain - a, "  <%s, %s, %s>%s\n", x, y, z,
+                              i % 2 ? "," : "");
+        b += (size_t)snprintf(paren + b, sizeof paren - b, "  <(%s), (%s), (%s)>%s\n", x, y, z,
+                              i % 2 ? "," : "");
+    }
+    snprintf(plain + a, sizeof plain - a, "}\n face_indices { 1, <0, 1, 2> } }");
+    snprintf(paren + b, sizeof paren - b, "}\n face_indices { 1, <0, 1, 2> } }");
+    scene *s1 = parse_ok(plain, NULL, NULL), *s2 = parse_ok(paren, NULL, NULL);
+    if (s1 && s2) {
+        CHECK_EQ(s1->meshes[0].n_vertices, n);
+        CHECK(memcmp(s1->meshes[0].positions, s2->meshes[0].positions,
+                     sizeof(float) * 3 * n) == 0);
+        for (size_t i = 0; i < n; ++i) {
+            /* "- -7", "-\n 9.75": the signs are separate tokens */
+            const char *x = nums[i];
+            bool neg = false;
+            while (*x == '-' || *x == '+' || *x == ' ' || *x == '\n') {
+                neg ^= *x == '-';
+                ++x;
+            }
+            double d = strtod(x, NULL);
+            float want = (float)(neg ? -d : d);
+            CHECK(memcmp(&s1->meshes[0].positions[3 * i], &want, sizeof want) == 0);
+        }
+    }
+    scene_destroy(s1);
+    scene_destroy(s2);
+}
+
+/* Entries that are not plain literals take the general path, in the middle of a list of
+ * plain ones: identifiers, operators on a literal, .x, functions, #declare between
+ * entries, comments inside and between them. */
+static void test_list_expressions_and_identifiers(void) {
+    const char *src = "#declare V = <1, 2, 3>;\n#declare A = 0.5;\n"
+                      "mesh2 { vertex_vectors { 9,\n"
+                      "  V, V*2, <1,2,3>+V,\n"
+                      "  <A, -A, - -A>, <V.x, pi, 1e-2*3>,\n"
+                      "  #declare B = 2;\n"
+                      "  <B, B, B> /* c */ , // c\n"
+                      "  <1, /* in */ 2, 3>, <1,2,3>.y, <sqrt(4), -(1), 3>\n"
+                      " }\n"
+                      " face_indices { 3, <0, 1, 2> <3,4,5>, <6, 7, B*4> } }";
+    scene *s = parse_ok(src, NULL, NULL);
+    if (s) {
+        const float *p = s->meshes[0].positions;
+        static const double want[27] = {1, 2, 3,  2,   4,   6,   2,   4,    6,
+                                        0.5, -0.5, 0.5, 1, 3.1415926535897932384626, 0.03,
+                                        2, 2, 2,  1,   2,   3,   2,   2,    2,
+                                        2,   -1,  3};
+        for (int k = 0; k < 27; ++k) {
+            CHECK_DBL_EQ(p[k], (float)want[k]);
+        }
+        CHECK_EQ(s->meshes[0].indices[8], 8);
+    }
+    scene_destroy(s);
+    /* the same in a mesh's triangles and smooth_triangles */
+    s = parse_ok("#declare V = <0, 1, 0>;\nmesh { triangle { <0,0,0>, <1,0,0> V }\n"
+                 " smooth_triangle { <0,0,0>, <0,0,1>, <1,0,0>,<0,0,1> <0,1,0>, V*0+z } }",
+                 NULL, NULL);
+    if (s) {
+        CHECK_EQ(s->meshes[0].n_triangles, 2);
+        CHECK_DBL_EQ(s->meshes[0].positions[7], 1.0f);
+        CHECK_DBL_EQ(s->meshes[0].positions[16], 1.0f);
+    }
+    scene_destroy(s);
+}
+
+/* Errors inside a list, at the same place and with the same message whichever path the
+ * entries take (the positions are those of the token-by-token parser). */
+static void test_list_errors_positions(void) {
+#define VV(third) "mesh2 { vertex_vectors { 3,\n  <0, 0, 0>,\n  <1, 0, 0>,\n  " third \
+                  " }\n face_indices { 1, <0, 1, 2> } }"
+    CHECK_PARSE_ERROR(VV("<0, 1e400, 0>"), BO_ERR_PARSE, 4, 7, "number out of range");
+    CHECK_PARSE_ERROR(VV("<0, 1e, 0>"), BO_ERR_PARSE, 4, 7, "exponent has no digits");
+    CHECK_PARSE_ERROR(VV("<0, W, 0>"), BO_ERR_PARSE, 4, 7, "undeclared identifier 'W'");
+    CHECK_PARSE_ERROR(VV("<1, 0 0>"), BO_ERR_PARSE, 4, 9,
+                      "expected ',' or '>' to close the vector opened at 4:3, found number '0'");
+    CHECK_PARSE_ERROR(VV("  <1, 0>"), BO_ERR_PARSE, 4, 5, "expected a 3-component vector");
+    CHECK_PARSE_ERROR(VV("<1, 0, 0, 0, 0, 0>"), BO_ERR_PARSE, 4, 19, "at most 5 components");
+    CHECK_PARSE_ERROR(VV("<1, @, 0>"), BO_ERR_PARSE, 4, 7, "unexpected character '@'");
+    CHECK_PARSE_ERROR(VV("<1.2.3, 0, 0>"), BO_ERR_PARSE, 4, 7, "found number '.3'");
+    CHECK_PARSE_ERROR(VV("<0x10, 0, 0>"), BO_ERR_PARSE, 4, 5, "identifier 'x10'");
+    CHECK_PARSE_ERROR(VV("<0, 1e39, 0>"), BO_ERR_PARSE, 4, 3, "vertex 2 is beyond float range");
+    CHECK_PARSE_ERROR(VV("<0, 1, 0>,\n   <0, 0, 1>"), BO_ERR_PARSE, 5, 4,
+                      "says 3, but more entries follow (expected '}', found '<')");
+    CHECK_PARSE_ERROR(VV("<0, 1, 0>,,"), BO_ERR_PARSE, 4, 13, "found ','");
+    CHECK_PARSE_ERROR(VV("#macro M() 1 #end"), BO_ERR_PARSE, 4, 3, "unsupported directive");
+    CHECK_PARSE_ERROR("mesh2 { vertex_vectors { 3,\n  <0, 0, 0>,\n  <1, 0, 0>,\n  <0, 1, 0",
+                      BO_ERR_PARSE, 4, 11, "found end of file");
+    CHECK_PARSE_ERROR("mesh2 { vertex_vectors { 4,\n  <0, 0, 0>,\n  <1, 0, 0>,\n  <0, 1, 0>\n"
+                      "   }\n face_indices { 1, <0, 1, 2> } }",
+                      BO_ERR_PARSE, 5, 4, "the count at 1:26 says 4, found 3 entries");
+    CHECK_PARSE_ERROR("mesh2 { vertex_vectors { 3,\n  <0, 0, 0>,\n  <1, 0, 0>,\n  <0, 1, 0> }\n"
+                      " face_indices { 3,\n  <0, 1, 2>,\n     <0, 3, 2>,\n  <0, 1, 2> } }",
+                      BO_ERR_PARSE, 7, 6, "index out of range: 3 (the mesh2 has 3 vertices)");
+    CHECK_PARSE_ERROR("mesh2 { vertex_vectors { 3, <0, 0, 0>, <1, 0, 0>, <0, 1, 0> }\n"
+                      " face_indices { 2, <0, 1, 2>, <0, -1, 2> } }",
+                      BO_ERR_PARSE, 2, 31, "index out of range: -1");
+    /* after a mesh triangle's last vertex only '}' (or a texture) may follow */
+    CHECK_PARSE_ERROR("mesh { triangle { <0, 0, 0>, <1, 0, 0>, <0, 1, 0>, <1, 1, 1> } }",
+                      BO_ERR_PARSE, 1, 50, "expected '}' to close triangle opened at 1:8, "
+                      "found ','");
+#undef VV
+}
+
+/* The nesting cap counts a fast-path '<' as the token-by-token parser does. */
+static void test_list_nesting_cap(void) {
+    scene_parse_options opt;
+    scene_parse_options_defaults(&opt);
+    opt.max_nesting = 2; /* mesh2 { and vertex_vectors { */
+    const char *src = "mesh2 { vertex_vectors { 3,\n  <0, 0, 0>, <1, 0, 0>, <0, 1, 0> }"
+                      " face_indices { 1, <0, 1, 2> } }";
+    scene *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(scene_parse_string(src, strlen(src), "t.pov", &opt, &s, NULL, &err), BO_ERR_LIMIT);
+    CHECK(s == NULL);
+    CHECK_EQ(err.line, 2);
+    CHECK_EQ(err.column, 3);
+    CHECK_CONTAINS(err.message, "nesting deeper than 2 levels");
+    opt.max_nesting = 3;
+    bo_error_clear(&err);
+    CHECK_OK(scene_parse_string(src, strlen(src), "t.pov", &opt, &s, NULL, &err), &err);
+    scene_destroy(s);
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_normals_normalized_and_zero),  BO_TEST(test_flat_threshold),
         BO_TEST(test_float_storage_double_rounding), BO_TEST(test_degenerate_faces),
         BO_TEST(test_smooth_triangles_in_mesh),     BO_TEST(test_count_and_index_errors),
-        BO_TEST(test_huge_count_no_big_alloc),
+        BO_TEST(test_huge_count_no_big_alloc),      BO_TEST(test_list_fast_path_matches_general),
+        BO_TEST(test_list_expressions_and_identifiers), BO_TEST(test_list_errors_positions),
+        BO_TEST(test_list_nesting_cap),
     };
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
