@@ -61,7 +61,18 @@ void scene__mesh_normal(parser *p, const token *t, double n[3]) {
         n[1] = n[2] = 0.0;
         return;
     }
-    double s = 1.0 / sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    double len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    if (!isfinite(len2)) {
+        /* A component past ~1e154 overflows the square, and 1/sqrt(inf) would zero the
+           normal; scaled by its largest component first it normalizes like any other.
+           Only inputs that overflow take this path, so other normals keep their bits. */
+        double m = fmax(fabs(n[0]), fmax(fabs(n[1]), fabs(n[2])));
+        for (int k = 0; k < 3; ++k) {
+            n[k] /= m;
+        }
+        len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    }
+    double s = 1.0 / sqrt(len2);
     for (int k = 0; k < 3; ++k) {
         n[k] *= s;
     }

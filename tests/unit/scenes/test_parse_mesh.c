@@ -41,6 +41,23 @@ static void test_normals_normalized_and_zero(void) {
     scene_warnings_destroy(w);
 }
 
+/* Components whose squares overflow a double still give a unit normal, not a parse that
+ * fails with an internal "normal not unit" error. */
+static void test_normals_huge_components(void) {
+    scene *s = mesh2_with_normals("<1e200, 0, 0>, <0, -3e300, 4e300>, <1e308, 1e308, 0>", NULL);
+    if (s) {
+        const float *n = s->meshes[0].normals;
+        CHECK_DBL_EQ(n[0], 1.0f);
+        CHECK_DBL_EQ(n[1], 0.0f);
+        CHECK_DBL_EQ(n[3], 0.0f);
+        CHECK_DBL_EQ(n[4], -0.6f);
+        CHECK_DBL_EQ(n[5], 0.8f);
+        CHECK_DBL_EQ(n[6], (float)(1.0 / sqrt(2.0)));
+        CHECK_DBL_EQ(n[7], (float)(1.0 / sqrt(2.0)));
+    }
+    scene_destroy(s);
+}
+
 /* Flat when both squared differences are <= 1e-10: normals 1e-5 apart sit on the edge. */
 static void test_flat_threshold(void) {
     const double ds[2] = {0.99e-5, 1.01e-5};
@@ -281,7 +298,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_smooth_triangles_in_mesh),     BO_TEST(test_count_and_index_errors),
         BO_TEST(test_huge_count_no_big_alloc),      BO_TEST(test_list_fast_path_matches_general),
         BO_TEST(test_list_expressions_and_identifiers), BO_TEST(test_list_errors_positions),
-        BO_TEST(test_list_nesting_cap),
+        BO_TEST(test_list_nesting_cap),             BO_TEST(test_normals_huge_components),
     };
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
