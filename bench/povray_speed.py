@@ -36,6 +36,22 @@ def time_cmd(argv, cwd, env=None):
     return dt
 
 
+def image_module_load_seconds(exe, runs):
+    """Seconds to load the image module (libbvhopt_imageio.so, OpenImageIO and what it
+    links) in a fresh process, as `bvhopt render` does before writing its EXR; median of
+    runs. None when the module is not beside the binary."""
+    so = os.path.join(os.path.dirname(exe), "libbvhopt_imageio.so")
+    if not os.path.exists(so):
+        return None, 0
+    code = ("import ctypes, os, sys, time; t = time.perf_counter(); "
+            "ctypes.CDLL(sys.argv[1], mode=os.RTLD_NOW | os.RTLD_LOCAL); "
+            "print(time.perf_counter() - t)")
+    times = [float(subprocess.run([sys.executable, "-c", code, so], capture_output=True,
+                                  text=True, check=True).stdout) for _ in range(runs)]
+    libs = subprocess.run(["ldd", so], capture_output=True, text=True).stdout.count("=>")
+    return statistics.median(times), libs
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
@@ -104,6 +120,7 @@ def main():
         print(f"{name:14s} ours {row['ours_s']:.2f} s (render {row['render_s']:.3f} s), "
               f"POV-Ray {row['povray_s']:.2f} s: {row['speedup']:.1f}x; "
               f"compare {row['verdict']} (nfail {row['nfail']})", flush=True)
+    module_s, module_libs = image_module_load_seconds(exe, max(3, args.runs))
     load_end = os.getloadavg()
     dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
                            capture_output=True, text=True).stdout.strip()
@@ -135,6 +152,17 @@ def main():
                     f"{r['build_s']:.3f} / {r['prepare_s']:.3f} / {r['render_s']:.3f} / "
                     f"{r['write_s']:.3f} | {r['povray_s']:.2f} | "
                     f"{r['speedup']:.1f}x | {r['verdict']} (nfail {r['nfail']}) |\n")
+        if module_s is not None and rows:
+            f.write(f"\nImage module: loading libbvhopt_imageio.so (OpenImageIO and the "
+                    f"{module_libs} shared libraries it links) takes {module_s:.3f} s in a "
+                    f"fresh process (median of {max(3, args.runs)}; `dlopen` with RTLD_NOW "
+                    "from Python's ctypes, measured in this run). `bvhopt render` starts that "
+                    "load on a second thread at start-up and waits for it before the EXR "
+                    "write, so it overlaps parse, build and prepare but competes with them "
+                    "and with the render for the two cores. For the 10x target: ")
+            f.write("; ".join(f"{r['scene']} needs {r['povray_s'] / 10:.3f} s in all"
+                              for r in rows))
+            f.write(".\n")
     print(f"wrote {os.path.join(RESULTS, 'povray_speed.md')}")
     return 0
 
