@@ -28,14 +28,22 @@ bool bvh_builder_parse(const char *name, bvh_builder *out) {
     return false;
 }
 
-bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
-                    bvh_tree **out, bo_error *err) {
-    *out = NULL;
-    bvh_build_config defaults;
-    if (!cfg) {
-        bvh_build_config_defaults(&defaults);
-        cfg = &defaults;
+/* Where the primitive boxes come from: an array, or a mesh's triangles. */
+typedef struct box_source {
+    const aabb *boxes; /* NULL: the triangles of m */
+    const mesh *m;
+} box_source;
+
+/* Writes the boxes of src, by id, to dst (n of them). */
+static void fill_boxes(const box_source *src, aabb *dst, uint32_t n) {
+    if (src->boxes) {
+        memcpy(dst, src->boxes, sizeof(aabb) * n);
+    } else {
+        mesh_triangle_boxes(src->m, dst);
     }
+}
+
+static bo_status check_config(uint32_t n_prims, const bvh_build_config *cfg, bo_error *err) {
     if (n_prims == 0) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "cannot build a BVH over zero primitives");
     }
@@ -47,17 +55,24 @@ bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_co
         return bo_error_set(err, BO_ERR_INVALID_ARG, "bin count %u is outside 2..256",
                             cfg->n_bins);
     }
+    return BO_OK;
+}
+
+static bo_status check_boxes(const aabb *boxes, uint32_t n_prims, bo_error *err) {
     for (uint32_t i = 0; i < n_prims; ++i) {
-        if (!aabb_is_finite(&prim_boxes[i]) || aabb_is_empty(&prim_boxes[i])) {
+        if (!aabb_is_finite(&boxes[i]) || aabb_is_empty(&boxes[i])) {
             return bo_error_set(err, BO_ERR_INVALID_ARG,
                                 "primitive %u has an empty or non-finite box", i);
         }
     }
-    bvh_tree *tree = NULL;
-    bo_status st = bvh__alloc(prim_boxes, n_prims, 2 * n_prims - 1, &tree, err);
-    if (st != BO_OK) {
-        return st;
-    }
+    return BO_OK;
+}
+
+/* Runs the configured builder on a tree whose prim_boxes hold src's boxes and leaves
+ * its boxes refitted. */
+static bo_status run_builder(bvh_tree *tree, const bvh_build_config *cfg, const box_source *src,
+                             bo_error *err) {
+    bo_status st;
     switch (cfg->builder) {
         case BVH_BUILDER_MEDIAN:
             st = bvh__build_median(tree, cfg, err);
@@ -66,17 +81,48 @@ bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_co
             st = bvh__build_sweep(tree, cfg, err);
             break;
         case BVH_BUILDER_BINNED:
+            /* It refits from its slot-ordered boxes; put them back by id. */
             st = bvh__build_binned(tree, cfg, err);
-            break;
+            if (st == BO_OK) {
+                fill_boxes(src, tree->prim_boxes, tree->n_prims);
+            }
+            return st;
         default:
-            st = bo_error_set(err, BO_ERR_INVALID_ARG, "unknown builder %d", (int)cfg->builder);
-            break;
+            return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown builder %d",
+                                (int)cfg->builder);
     }
+    if (st == BO_OK) {
+        bvh__refit_topdown_order(tree);
+    }
+    return st;
+}
+
+bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
+                    bvh_tree **out, bo_error *err) {
+    *out = NULL;
+    bvh_build_config defaults;
+    if (!cfg) {
+        bvh_build_config_defaults(&defaults);
+        cfg = &defaults;
+    }
+    bo_status st = check_config(n_prims, cfg, err);
+    if (st == BO_OK) {
+        st = check_boxes(prim_boxes, n_prims, err);
+    }
+    if (st != BO_OK) {
+        return st;
+    }
+    bvh_tree *tree = NULL;
+    st = bvh__alloc(prim_boxes, n_prims, 2 * n_prims - 1, &tree, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    box_source src = {prim_boxes, NULL};
+    st = run_builder(tree, cfg, &src, err);
     if (st != BO_OK) {
         bvh_destroy(tree);
         return st;
     }
-    bvh__refit_topdown_order(tree);
     *out = tree;
     return BO_OK;
 }
@@ -88,14 +134,33 @@ bo_status bvh_build_mesh(const mesh *m, const bvh_build_config *cfg, bvh_tree **
     if (n == 0) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "cannot build a BVH over an empty mesh");
     }
-    aabb *boxes = malloc(sizeof(aabb) * n);
-    if (!boxes) {
-        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate %u triangle boxes", n);
+    bvh_build_config defaults;
+    if (!cfg) {
+        bvh_build_config_defaults(&defaults);
+        cfg = &defaults;
     }
-    mesh_triangle_boxes(m, boxes);
-    bo_status st = bvh_build(boxes, n, cfg, out, err);
-    free(boxes);
-    return st;
+    bo_status st = check_config(n, cfg, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    /* The boxes go straight into the tree: no temporary array to fill, copy and free. */
+    bvh_tree *tree = NULL;
+    st = bvh__alloc_unfilled(n, 2 * n - 1, &tree, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    box_source src = {NULL, m};
+    fill_boxes(&src, tree->prim_boxes, n);
+    st = check_boxes(tree->prim_boxes, n, err);
+    if (st == BO_OK) {
+        st = run_builder(tree, cfg, &src, err);
+    }
+    if (st != BO_OK) {
+        bvh_destroy(tree);
+        return st;
+    }
+    *out = tree;
+    return BO_OK;
 }
 
 float *bvh__centroids(const bvh_tree *tree) {

@@ -37,6 +37,15 @@ static inline float bvh__ref_centroid(const bvh__prim_ref *r, int axis) {
     return 0.5f * r->box.min[axis] + 0.5f * r->box.max[axis];
 }
 
+/* bvh__alloc without the boxes: tree->prim_boxes (room for n_prims + 1) is left for the
+ * caller to fill, prim_idx is 0..n_prims-1. Defined in bvh.c. */
+bo_status bvh__alloc_unfilled(uint32_t n_prims, uint32_t cap_nodes, bvh_tree **out /* out */,
+                              bo_error *err);
+
+/* The builders. Median and sweep leave the boxes to the caller's refit
+ * (bvh__refit_topdown_order). Binned works in place on prim_boxes and prim_idx, refits
+ * the tree itself, and leaves prim_boxes in slot order (the box of prim_idx[s] at s):
+ * the caller writes them back by id. */
 bo_status bvh__build_median(bvh_tree *tree, const bvh_build_config *cfg, bo_error *err);
 bo_status bvh__build_sweep(bvh_tree *tree, const bvh_build_config *cfg, bo_error *err);
 bo_status bvh__build_binned(bvh_tree *tree, const bvh_build_config *cfg, bo_error *err);

@@ -1,11 +1,12 @@
 /* bvh_tree storage, read access, statistics and refitting. */
+#include "build_internal.h"
 #include "bvh_internal.h"
 
 #include <stdlib.h>
 #include <string.h>
 
-bo_status bvh__alloc(const aabb *prim_boxes, uint32_t n_prims, uint32_t cap_nodes,
-                     bvh_tree **out, bo_error *err) {
+bo_status bvh__alloc_unfilled(uint32_t n_prims, uint32_t cap_nodes, bvh_tree **out,
+                              bo_error *err) {
     *out = NULL;
     bvh_tree *t = calloc(1, sizeof *t);
     if (!t) {
@@ -19,7 +20,6 @@ bo_status bvh__alloc(const aabb *prim_boxes, uint32_t n_prims, uint32_t cap_node
     if (!t->nodes || !t->prim_idx || !t->prim_boxes) {
         goto nomem;
     }
-    memcpy(t->prim_boxes, prim_boxes, sizeof(aabb) * n_prims);
     for (uint32_t i = 0; i < n_prims; ++i) {
         t->prim_idx[i] = i;
     }
@@ -29,6 +29,15 @@ bo_status bvh__alloc(const aabb *prim_boxes, uint32_t n_prims, uint32_t cap_node
 nomem:
     bvh_destroy(t);
     return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate a BVH for %u primitives", n_prims);
+}
+
+bo_status bvh__alloc(const aabb *prim_boxes, uint32_t n_prims, uint32_t cap_nodes,
+                     bvh_tree **out, bo_error *err) {
+    bo_status st = bvh__alloc_unfilled(n_prims, cap_nodes, out, err);
+    if (st == BO_OK) {
+        memcpy((*out)->prim_boxes, prim_boxes, sizeof(aabb) * n_prims);
+    }
+    return st;
 }
 
 void bvh_destroy(bvh_tree *tree) {

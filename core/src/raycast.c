@@ -93,9 +93,10 @@ static uint32_t gather_children(const bvh_tree *t, const double *base, uint32_t 
                 continue;
             }
             aabb box = flat_box(base, &c->box); /* the areas the flattened boxes have */
-            if (aabb_half_area(&box) > pick_area) {
+            double area = aabb_half_area(&box);
+            if (area > pick_area) {
                 pick = i;
-                pick_area = aabb_half_area(&box);
+                pick_area = area;
             }
         }
         if (pick == UINT32_MAX) {

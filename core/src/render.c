@@ -25,8 +25,8 @@ static double now_seconds(void) {
 }
 
 /* A BVH (binned SAH: the fastest build, and hits do not depend on the tree) over the
- * listed world triangles of rs, prim i = tris[i]. */
-static bo_status bvh_over(const render_scene *rs, const uint32_t *tris, uint32_t n,
+ * listed triangles of `world` moved by -base (base NULL: not moved), prim i = tris[i]. */
+static bo_status bvh_over(const mesh *world, const double *base, const uint32_t *tris, uint32_t n,
                           const ray_bvh_config *rcfg, ray_bvh **out, bo_error *err) {
     *out = NULL;
     float *pos = malloc((size_t)n * 9 * sizeof *pos);
@@ -39,7 +39,11 @@ static bo_status bvh_over(const render_scene *rs, const uint32_t *tris, uint32_t
         goto done;
     }
     for (uint32_t i = 0; i < n; ++i) {
-        memcpy(pos + 9 * (size_t)i, rs->corners + 9 * (size_t)tris[i], 9 * sizeof *pos);
+        float *c = pos + 9 * (size_t)i;
+        mesh_triangle(world, tris[i], c, c + 3, c + 6);
+        if (base != NULL) {
+            render__rebase_corners(c, base);
+        }
         for (uint32_t k = 0; k < 3; ++k) {
             idx[3 * (size_t)i + k] = 3 * i + k;
         }
@@ -62,33 +66,53 @@ done:
     return st;
 }
 
-static bo_status prepare_shadows(render_scene *rs, const ray_bvh_config *rcfg, bo_error *err) {
+/* The number of triangles of instance i. */
+static uint32_t instance_tris(const scene *s, uint32_t i) {
+    return s->meshes[s->instances[i].mesh_idx].n_triangles;
+}
+
+static bo_status prepare_shadows(render_scene *rs, const mesh *world, const double *base,
+                                 const ray_bvh_config *rcfg, bo_error *err) {
     const scene *s = rs->s;
     uint32_t n_obj = s->n_objects;
     rs->objects = calloc(n_obj > 0 ? n_obj : 1, sizeof *rs->objects);
-    rs->obj_tris = malloc((rs->n_tris > 0 ? rs->n_tris : 1) * sizeof *rs->obj_tris);
-    if (rs->objects == NULL || rs->obj_tris == NULL) {
+    if (rs->objects == NULL) {
         return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the shadow data");
     }
-    /* Counting sort of the casting triangles by object. */
+    /* Counting sort of the casting triangles by object, instance by instance. */
     uint32_t n_cast = 0;
-    for (uint32_t t = 0; t < rs->n_tris; ++t) {
-        const scene_instance *in = &s->instances[rs->tri_inst[t]];
+    for (uint32_t i = 0; i < s->n_instances; ++i) {
+        const scene_instance *in = &s->instances[i];
         if (!in->no_shadow) {
-            rs->objects[in->object_idx].count++;
-            n_cast++;
+            rs->objects[in->object_idx].count += instance_tris(s, i);
+            n_cast += instance_tris(s, i);
         }
     }
+    /* The one object holding every caster is traced with shadow_bvh: its triangles
+     * need no list. */
     uint32_t acc = 0;
     for (uint32_t o = 0; o < n_obj; ++o) {
-        rs->objects[o].first = acc;
-        acc += rs->objects[o].count;
-        rs->objects[o].count = 0;
+        render__object *ob = &rs->objects[o];
+        ob->all_casters = ob->count == n_cast && n_cast > RENDER__OBJECT_LOOP_MAX;
+        ob->first = acc;
+        acc += ob->all_casters ? 0 : ob->count;
+        ob->count = 0;
     }
-    for (uint32_t t = 0; t < rs->n_tris; ++t) {
-        const scene_instance *in = &s->instances[rs->tri_inst[t]];
-        if (!in->no_shadow) {
-            render__object *o = &rs->objects[in->object_idx];
+    rs->obj_tris = malloc((acc > 0 ? acc : 1) * sizeof *rs->obj_tris);
+    if (rs->obj_tris == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the shadow data");
+    }
+    for (uint32_t i = 0; i < s->n_instances; ++i) {
+        const scene_instance *in = &s->instances[i];
+        render__object *o = &rs->objects[in->object_idx];
+        if (in->no_shadow) {
+            continue;
+        }
+        if (o->all_casters) {
+            o->count += instance_tris(s, i);
+            continue;
+        }
+        for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
             rs->obj_tris[o->first + o->count++] = t;
         }
     }
@@ -101,26 +125,43 @@ static bo_status prepare_shadows(render_scene *rs, const ray_bvh_config *rcfg, b
             return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the shadow map");
         }
         uint32_t k = 0;
-        for (uint32_t t = 0; t < rs->n_tris; ++t) {
-            if (!s->instances[rs->tri_inst[t]].no_shadow) {
-                rs->shadow_map[k++] = t;
+        for (uint32_t i = 0; i < s->n_instances; ++i) {
+            if (!s->instances[i].no_shadow) {
+                for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
+                    rs->shadow_map[k++] = t;
+                }
             }
         }
-        st = bvh_over(rs, rs->shadow_map, n_cast, rcfg, &rs->shadow_bvh, err);
+        st = bvh_over(world, base, rs->shadow_map, n_cast, rcfg, &rs->shadow_bvh, err);
         if (st != BO_OK) {
             return st;
         }
     }
     for (uint32_t o = 0; o < n_obj; ++o) {
         render__object *ob = &rs->objects[o];
-        if (ob->count == n_cast && n_cast > RENDER__OBJECT_LOOP_MAX) {
-            ob->all_casters = true; /* one mesh scene: no second copy of its BVH */
-        } else if (ob->count > RENDER__OBJECT_LOOP_MAX) {
-            st = bvh_over(rs, rs->obj_tris + ob->first, ob->count, rcfg, &ob->bvh, err);
+        if (!ob->all_casters && ob->count > RENDER__OBJECT_LOOP_MAX) {
+            st = bvh_over(world, base, rs->obj_tris + ob->first, ob->count, rcfg, &ob->bvh, err);
             if (st != BO_OK) {
                 return st;
             }
         }
+    }
+    return BO_OK;
+}
+
+/* tri_slot from the flattened camera tree: degenerate triangles have no slot. */
+static bo_status map_slots(render_scene *rs, bo_error *err) {
+    rs->tri_slot = malloc((rs->n_tris > 0 ? rs->n_tris : 1) * sizeof *rs->tri_slot);
+    if (rs->tri_slot == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u triangles",
+                            rs->n_tris);
+    }
+    for (uint32_t t = 0; t < rs->n_tris; ++t) {
+        rs->tri_slot[t] = RENDER__NO_SLOT;
+    }
+    const ray_bvh *rb = rs->camera_bvh;
+    for (uint32_t k = 0; k < rb->n_tris; ++k) {
+        rs->tri_slot[rb->tris[k].prim_idx] = k;
     }
     return BO_OK;
 }
@@ -147,18 +188,14 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
     }
     rs->s = s;
     rs->n_tris = (uint32_t)n64;
-    size_t nt = rs->n_tris > 0 ? rs->n_tris : 1;
-    rs->corners = malloc(nt * 9 * sizeof *rs->corners);
-    rs->tri_inst = malloc(nt * sizeof *rs->tri_inst);
-    rs->tri_local = malloc(nt * sizeof *rs->tri_local);
+    rs->inst_first = malloc(((size_t)s->n_instances + 1) * sizeof *rs->inst_first);
     rs->inv = malloc((s->n_instances > 0 ? s->n_instances : 1) * sizeof *rs->inv);
     bo_status st = BO_OK;
-    if (rs->corners == NULL || rs->tri_inst == NULL || rs->tri_local == NULL || rs->inv == NULL) {
-        st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u triangles", rs->n_tris);
+    if (rs->inst_first == NULL || rs->inv == NULL) {
+        st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u instances",
+                          s->n_instances);
         goto fail;
     }
-    /* Far from the origin, everything is moved by -base as it is copied (render_rebase.c). */
-    const double *base = render__rebase_point(world, rs->base) ? rs->base : NULL;
     uint32_t t = 0;
     for (uint32_t i = 0; i < s->n_instances; ++i) {
         if (!mat4_invert(&s->instances[i].transform, &rs->inv[i])) {
@@ -166,21 +203,19 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
                               "render: the transform of instance %u cannot be inverted", i);
             goto fail;
         }
-        uint32_t n = s->meshes[s->instances[i].mesh_idx].n_triangles;
-        for (uint32_t k = 0; k < n; ++k, ++t) {
-            rs->tri_inst[t] = i;
-            rs->tri_local[t] = k;
-            float *c = rs->corners + 9 * (size_t)t;
-            mesh_triangle(world, t, c, c + 3, c + 6);
-            if (base != NULL) {
-                render__rebase_corners(c, base);
-            }
-        }
+        rs->inst_first[i] = t;
+        t += instance_tris(s, i);
     }
+    rs->inst_first[s->n_instances] = t;
+    /* Far from the origin, everything is moved by -base as it is copied (render_rebase.c). */
+    const double *base = render__rebase_point(world, rs->base) ? rs->base : NULL;
     ray_bvh_config rcfg;
     ray_bvh_config_defaults(&rcfg);
     rcfg.width = cfg->bvh_width;
     st = ray__bvh_create_moved(tree, world, base, &rcfg, &rs->camera_bvh, err);
+    if (st == BO_OK) {
+        st = map_slots(rs, err);
+    }
     if (st != BO_OK) {
         goto fail;
     }
@@ -190,7 +225,7 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
         }
     }
     if (rs->shadows) {
-        st = prepare_shadows(rs, &rcfg, err);
+        st = prepare_shadows(rs, world, base, &rcfg, err);
         if (st != BO_OK) {
             goto fail;
         }
@@ -222,8 +257,7 @@ void render_scene_destroy(render_scene *rs) {
     free(rs->obj_tris);
     free(rs->shadow_map);
     free(rs->inv);
-    free(rs->tri_local);
-    free(rs->tri_inst);
-    free(rs->corners);
+    free(rs->inst_first);
+    free(rs->tri_slot);
     free(rs);
 }

@@ -7,6 +7,7 @@
 #include "core/raycast.h"
 #include "core/render.h"
 #include "core/scene.h"
+#include "raycast_internal.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -24,17 +25,43 @@ struct render_scene {
     const scene *s;
     double base[3]; /* every coordinate below is world minus base (render_rebase.c) */
     uint32_t n_tris;
-    float *corners;          /* 9 floats per world triangle */
-    uint32_t *tri_inst;      /* instance of each world triangle */
-    uint32_t *tri_local;     /* its index in the instance's mesh */
+    /* Per world triangle, its slot in camera_bvh->tris, whose corners are the world
+     * triangle's moved by -base; RENDER__NO_SLOT for a degenerate one (never hit, so
+     * left out of the flattened tree). One index instead of a second copy of the 9
+     * corners: a first touch of a page costs 10-20 us on the shared machines. */
+    uint32_t *tri_slot;
+    uint32_t *inst_first;    /* n_instances + 1: each instance's first world triangle */
     mat4 *inv;               /* per instance: the inverse transform */
     ray_bvh *camera_bvh;     /* all triangles */
     bool shadows;            /* some light casts shadows */
     ray_bvh *shadow_bvh;     /* casters only; == camera_bvh when every object casts */
     uint32_t *shadow_map;    /* shadow_bvh prim -> world triangle; NULL when identity */
     render__object *objects; /* n_objects of the scene, when shadows */
-    uint32_t *obj_tris;      /* world triangles of each object, casters only */
+    uint32_t *obj_tris;      /* world triangles of each object, casters only, for the
+                                objects that are not all_casters */
 };
+
+#define RENDER__NO_SLOT UINT32_MAX
+
+/* The corners of world triangle t as traced (9 floats), or NULL when it is degenerate. */
+static inline const float *render__corners(const render_scene *rs, uint32_t t) {
+    uint32_t slot = rs->tri_slot[t];
+    return slot == RENDER__NO_SLOT ? NULL : rs->camera_bvh->tris[slot].v;
+}
+
+/* The instance holding world triangle t: the last one whose first triangle is <= t. */
+static inline uint32_t render__instance_of(const render_scene *rs, uint32_t t) {
+    uint32_t lo = 0, hi = rs->s->n_instances; /* the answer is in [lo, hi) */
+    while (hi - lo > 1) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (rs->inst_first[mid] <= t) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
 
 /* The base point for a world mesh far from the origin (on each axis, the median vertex
  * coordinate rounded to an integer when it is farther than 1024 from 0, else 0); false

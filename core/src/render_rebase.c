@@ -73,12 +73,22 @@ static float select_kth(float *c, uint32_t n, uint32_t k) {
 bool render__rebase_point(const mesh *world, double base[3]) {
     uint32_t nv = mesh_n_vertices(world);
     base[0] = base[1] = base[2] = 0.0;
+    const float *p = mesh_positions(world);
+    /* Most scenes lie within REBASE_MIN of the origin on every axis, and then so does
+     * every median: one pass over the coordinates answers without the copy and the
+     * selections. */
+    bool near = true;
+    for (size_t i = 0; i < 3 * (size_t)nv; ++i) {
+        near &= fabsf(p[i]) <= (float)REBASE_MIN;
+    }
+    if (near) {
+        return false;
+    }
     float *c = malloc((nv > 0 ? nv : 1) * sizeof *c);
     if (c == NULL || nv == 0) {
         free(c);
         return false; /* moving is an accuracy gain only: without memory, stay put */
     }
-    const float *p = mesh_positions(world);
     bool any = false;
     for (int k = 0; k < 3; ++k) {
         for (uint32_t i = 0; i < nv; ++i) {

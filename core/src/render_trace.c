@@ -101,9 +101,12 @@ static bool object_blocks(const render_scene *rs, uint32_t obj, const ray *r, ui
         if (t == self) {
             continue;
         }
-        const float *c = rs->corners + 9 * (size_t)t;
+        const float *c = render__corners(rs, t);
         ray_hit h;
         st->shadow.tri_tests++;
+        if (c == NULL) {
+            continue; /* degenerate: ray_triangle_intersect never hits it */
+        }
         if (ray_triangle_intersect(r, c, c + 3, c + 6, &h) && h.t >= r->tmin && h.t <= r->tmax) {
             return true;
         }
@@ -143,7 +146,7 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
     if (t == RAY_NO_HIT) {
         return false;
     }
-    wk->cache[l] = rs->s->instances[rs->tri_inst[t]].object_idx;
+    wk->cache[l] = rs->s->instances[render__instance_of(rs, t)].object_idx;
     wk->st.shadow_blocked++;
     return true;
 }
@@ -151,7 +154,7 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
 /* The world-space shading normal of world triangle t at barycentric (u, v), unit. */
 static void shading_normal(const render_scene *rs, uint32_t t, double u, double v, double n[3]) {
     const scene *s = rs->s;
-    uint32_t ii = rs->tri_inst[t], lt = rs->tri_local[t];
+    uint32_t ii = render__instance_of(rs, t), lt = t - rs->inst_first[ii];
     const scene_instance *in = &s->instances[ii];
     const scene_mesh *m = &s->meshes[in->mesh_idx];
     bool flat = (m->tri_flags[lt] & SCENE_TRI_FLAT) != 0 || m->n_normals == 0;
@@ -204,11 +207,12 @@ static void shading_normal(const render_scene *rs, uint32_t t, double u, double 
 
 static const scene_material *material_of(const render_scene *rs, uint32_t t) {
     const scene *s = rs->s;
-    const scene_instance *in = &s->instances[rs->tri_inst[t]];
+    uint32_t ii = render__instance_of(rs, t), lt = t - rs->inst_first[ii];
+    const scene_instance *in = &s->instances[ii];
     const scene_mesh *m = &s->meshes[in->mesh_idx];
     uint32_t mi = in->material_idx;
-    if (m->materials != NULL && m->materials[rs->tri_local[t]] != SCENE_MATERIAL_INHERIT) {
-        mi = m->materials[rs->tri_local[t]];
+    if (m->materials != NULL && m->materials[lt] != SCENE_MATERIAL_INHERIT) {
+        mi = m->materials[lt];
     }
     return &s->materials[mi];
 }
@@ -234,8 +238,9 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
     }
     wk->st.primary_hits++;
     uint32_t t = h.prim_idx;
-    /* The hit point, in double, on the plane of the world triangle. */
-    const float *c = rs->corners + 9 * (size_t)t;
+    /* The hit point, in double, on the plane of the world triangle (hit, so not
+     * degenerate: it has its corners). */
+    const float *c = render__corners(rs, t);
     double e1[3], e2[3], gn[3], rel[3];
     for (int k = 0; k < 3; ++k) {
         e1[k] = (double)c[3 + k] - (double)c[k];

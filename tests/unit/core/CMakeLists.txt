@@ -1,4 +1,4 @@
-foreach(t aabb mesh build cost degenerate scene)
+foreach(t aabb mesh build build_binned cost degenerate scene)
     bo_add_test(test_core_${t} SOURCES test_${t}.c LIBS bvhopt_core LABELS unit TIMEOUT 120)
 endforeach()
 
