@@ -16,6 +16,7 @@ add_library(bvhopt_core STATIC
     src/optimize_select.c
     src/optimize_insert.c
     src/optimize_trace.c
+    src/optimize_parallel.c
     src/mat4.c
     src/camera.c
     src/scene.c

@@ -85,6 +85,7 @@ typedef struct opt_state {
     bvh__collapsed_costs ccost;
     double *settled;      /* the mover's settled marks (skip_settled), else NULL */
     bvh__dirty_set dirty; /* nodes whose kept selection measure is out of date */
+    bvh__par *par;        /* the batch-parallel mode's threads, else NULL */
 } opt_state;
 
 static double cost_of(const opt_state *s) {
@@ -156,6 +157,9 @@ static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *c
     if ((unsigned)cfg->select > BVH_SELECT_RANDOM) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown selection measure %d",
                             (int)cfg->select);
+    }
+    if (cfg->threads > 64) {
+        return bo_error_set(err, BO_ERR_LIMIT, "optimizer: %u threads (at most 64)", cfg->threads);
     }
     if (isnan(cfg->time_limit) || isnan(cfg->target_cost) || !(cfg->converge_rel >= 0.0) ||
         !(cfg->random_below >= 0.0)) {
@@ -262,10 +266,14 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
         }
         s->mover.cc = &s->ccost;
     }
+    if (cfg->parallel || cfg->threads >= 2) {
+        return bvh__par_create(tree, cfg->threads, &s->par, err);
+    }
     return BO_OK;
 }
 
 static void state_free(opt_state *s) {
+    bvh__par_destroy(s->par);
     bvh__ccost_free(&s->ccost);
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
@@ -318,11 +326,30 @@ static bool stop_before_batch(const opt_state *s, const run_progress *p,
     return false;
 }
 
+/* The parallel mode's check between moves: the time limit. */
+static bool time_is_up(void *user) {
+    const opt_state *s = user;
+    return elapsed(s) >= s->cfg->time_limit;
+}
+
 /* One batch of moves on s->batch[0, n_sel). Returns false when the time limit struck
  * inside it (the moves done so far stand). */
 static bool run_moves(opt_state *s, uint32_t n_sel, uint32_t *moved, bvh_optimize_result *res) {
     const bvh_optimize_config *cfg = s->cfg;
     *moved = 0;
+    if (s->par) {
+        bvh__batch_stats bs = {0, 0, 0, 0.0};
+        bool go_on = bvh__par_run_batch(s->par, s->tree, &s->mover, s->batch, n_sel,
+                                        cfg->time_limit > 0.0 ? time_is_up : NULL, s, &bs);
+        res->moves_tried += bs.tried;
+        res->moves_redone += bs.redone;
+        s->inner_sum += bs.delta;
+        *moved = bs.kept;
+        if (!go_on) {
+            res->stop_reason = BVH_STOP_TIME_LIMIT;
+        }
+        return go_on;
+    }
     for (uint32_t i = 0; i < n_sel; ++i) {
         if (cfg->time_limit > 0.0 && i % TIME_CHECK_MOVES == TIME_CHECK_MOVES - 1 &&
             elapsed(s) >= cfg->time_limit) {
@@ -468,6 +495,8 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     bvh_optimize_result res_local;
     bvh_optimize_result *res = result ? result : &res_local;
     memset(res, 0, sizeof *res);
+    res->parallel = cfg.parallel || cfg.threads >= 2;
+    res->threads = res->parallel && cfg.threads > 1 ? cfg.threads : 1;
     bo_status st = check_config(tree, &cfg, err);
     if (st != BO_OK) {
         return st;

@@ -271,11 +271,15 @@ static void replace_child(bvh_tree *tree, uint32_t parent, uint32_t old_child,
 }
 
 /* Puts subtree x under the free node f, next to the best node (hint unless another is
- * strictly better); returns the area change. */
+ * strictly better), or next to `fixed` when that is not BVH_NONE (no search); returns
+ * the area change, and the node x went next to in *y_out. */
 static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_t f,
-                             uint32_t hint) {
+                             uint32_t hint, uint32_t fixed, uint32_t *y_out) {
     double growth;
-    uint32_t y = bvh__find_insertion_from(tree, &tree->nodes[x].box, hint, &mv->heap, &growth);
+    uint32_t y = fixed != BVH_NONE ? fixed
+                                   : bvh__find_insertion_from(tree, &tree->nodes[x].box, hint,
+                                                              &mv->heap, &growth);
+    *y_out = y;
     uint32_t yp = tree->nodes[y].parent;
     save_links(mv, tree, y);
     save_links(mv, tree, yp);
@@ -460,8 +464,17 @@ static void ccost_update_logged(bvh__collapsed_costs *cc, const bvh_tree *tree,
     bvh__ccost_update(cc, tree, ids, mv->n_undo);
 }
 
-double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
-                      bool *kept) {
+/* The move's targets: where x1 and x2 go (BVH_NONE: searched), and, in probe mode,
+ * where they went, and the move is always undone afterwards. */
+typedef struct move_targets {
+    uint32_t fixed[2];
+    uint32_t found[2];
+    bool probe;
+    bool identity; /* probe mode: the targets rebuild the tree as it was */
+} move_targets;
+
+static double move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, move_targets *t,
+                        bool *applied, bool *kept) {
     *applied = false;
     *kept = false;
     bvh_node *n = &tree->nodes[n_idx];
@@ -498,9 +511,15 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
     }
     /* The places they were taken from: x1 next to s (in p's old place), x2 next to x1,
      * which rebuilds the tree as it was; the searches start with those as bounds. */
-    delta += insert_subtree(tree, mv, x1, p, s);
-    delta += insert_subtree(tree, mv, x2, n_idx, x1);
+    delta += insert_subtree(tree, mv, x1, p, s, t->fixed[0], &t->found[0]);
+    delta += insert_subtree(tree, mv, x2, n_idx, x1, t->fixed[1], &t->found[1]);
     *applied = true;
+    if (t->probe) {
+        /* The tree as it was, whatever the move gained; the caller judges it later. */
+        t->identity = t->found[0] == s && t->found[1] == x1;
+        undo_move(tree, mv, old_root);
+        return delta;
+    }
     bool worse = delta > 0.0, better = delta < 0.0;
     if (mv->cc) {
         /* The tree's root box cannot change (same primitives), so the area-weighted
@@ -544,6 +563,29 @@ double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *appl
     }
     *kept = true;
     return delta;
+}
+
+double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
+                      bool *kept) {
+    move_targets t = {{BVH_NONE, BVH_NONE}, {BVH_NONE, BVH_NONE}, false, false};
+    return move_node(tree, mv, n_idx, &t, applied, kept);
+}
+
+double bvh__move_probe(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
+                       uint32_t *y1, uint32_t *y2, bool *identity) {
+    move_targets t = {{BVH_NONE, BVH_NONE}, {BVH_NONE, BVH_NONE}, true, false};
+    bool kept;
+    double d = move_node(tree, mv, n_idx, &t, applied, &kept);
+    *y1 = t.found[0];
+    *y2 = t.found[1];
+    *identity = t.identity;
+    return d;
+}
+
+double bvh__move_node_to(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, uint32_t y1,
+                         uint32_t y2, bool *applied, bool *kept) {
+    move_targets t = {{y1, y2}, {BVH_NONE, BVH_NONE}, false, false};
+    return move_node(tree, mv, n_idx, &t, applied, kept);
 }
 
 double bvh__inner_area_sum(const bvh_tree *tree) {

@@ -171,6 +171,43 @@ typedef struct bvh__mover {
 double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
                       bool *kept);
 
+/* The move of bvh__move_node, always undone: the tree (boxes, links, root) is as it
+ * was afterwards, bit for bit. *applied as there; y1, y2: where the move put the larger
+ * and the smaller child (next to which node), *identity: those rebuild the tree as it
+ * was. Returns the area change the move had. Uses mv's heap and logs only (cc, settled
+ * and dirty are not touched). */
+double bvh__move_probe(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
+                       uint32_t *y1, uint32_t *y2, bool *identity);
+/* bvh__move_node with the searches replaced by the given targets (from bvh__move_probe
+ * on a tree whose nodes on the root paths of n_idx, y1 and y2, and n_idx's children and
+ * sibling, are as they are now): judged, kept or undone as there. */
+double bvh__move_node_to(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, uint32_t y1,
+                         uint32_t y2, bool *applied, bool *kept);
+
+/* The batch-parallel mode (optimize_parallel.c): each batch's moves are searched on
+ * the tree as it was at the batch's start, on n_threads threads, and applied in the
+ * batch's order on one thread where they do not conflict with the moves applied
+ * before them (others are searched again in a further round, the last round's as
+ * bvh__move_node). The result does not depend on n_threads. */
+typedef struct bvh__par bvh__par;
+
+/* Outcome of one batch in either mode. */
+typedef struct bvh__batch_stats {
+    uint32_t tried, kept;
+    uint32_t redone; /* parallel mode: searches done again after a conflict */
+    double delta;    /* summed area change of the kept moves */
+} bvh__batch_stats;
+
+bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **out,
+                          bo_error *err);
+void bvh__par_destroy(bvh__par *par);
+/* Runs the moves of batch[0, n) on tree with mv (the run's mover) and adds to *stats.
+ * Returns false when stop() (may be NULL) returned true at one of the checks between
+ * moves of the applying pass; the moves applied so far stand and the tree is valid. */
+bool bvh__par_run_batch(bvh__par *par, bvh_tree *tree, bvh__mover *mv, const uint32_t *batch,
+                        uint32_t n, bool (*stop)(void *user), void *stop_user,
+                        bvh__batch_stats *stats);
+
 /* Sum of the areas of all inner nodes. */
 double bvh__inner_area_sum(const bvh_tree *tree);
 

@@ -97,6 +97,31 @@ static int parse_optimizer_option(int argc, char **argv, int *i, const job_cli_i
     return -1;
 }
 
+/* The optimize-only options (render has its own --threads, for rendering). */
+static const char *const parallel_usage =
+    "  --parallel       the batch-parallel optimizer: each batch's searches run on the\n"
+    "                   tree as it was at the batch's start, then the moves are applied in\n"
+    "                   order (a conflicting one is searched again); not the default\n"
+    "  --threads N      threads for it, 1..64 (default 1); N >= 2 implies --parallel. The\n"
+    "                   tree never depends on N: --parallel --threads 1 and --threads 2 give\n"
+    "                   the same result (the sequential default gives another)\n";
+
+/* --threads N: returns -1 when argv[*i] is not it, 0 when parsed, else the exit status. */
+static int parse_threads(int argc, char **argv, int *i, const job_cli_io *io,
+                         optimize_options *o) {
+    const char *v = NULL;
+    if (!job__cli_option(argc, argv, i, "--threads", &v)) {
+        return -1;
+    }
+    if (!v) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": --threads needs a value");
+    }
+    if (!job__cli_parse_u32(v, 1, 64, &o->cfg.threads)) {
+        return usage_fail(io, "--threads must be an integer in 1..64", v);
+    }
+    return 0;
+}
+
 /* Returns -1 when the options are fine, else the exit status (help included). */
 static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
                                   optimize_options *o) {
@@ -114,8 +139,15 @@ static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
             }
         } else if (strcmp(arg, "--json") == 0) {
             o->json = true;
+        } else if (strcmp(arg, "--parallel") == 0) {
+            o->cfg.parallel = true;
+        } else if ((rc = parse_threads(argc, argv, &i, io, o)) >= 0) {
+            if (rc != 0) {
+                return rc;
+            }
         } else if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
             job__cli_print_usage(io, CMD);
+            job__cli_print(io, "%s", parallel_usage);
             return JOB_CLI_EXIT_OK;
         } else if ((rc = job__cli_file_argument(CMD, io, arg, &o->spec.path)) >= 0) {
             return rc;
@@ -158,6 +190,11 @@ void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec
         job__cli_print(io, ", random selection from batch %u", r->switch_batch + 1);
     }
     job__cli_print(io, "\n");
+    if (r->parallel) {
+        job__cli_print(io, "parallel:   %u thread%s, %llu searches done again after a conflict\n",
+                       r->threads, r->threads == 1 ? "" : "s",
+                       (unsigned long long)r->moves_redone);
+    }
 }
 
 static void print_limits(const job_cli_io *io, const optimize_options *o) {
@@ -319,6 +356,9 @@ static json_t *report_json(const optimize_options *opt, const job__build_result 
     ok = ok && put(o, "batches", json_integer(r->batches));
     ok = ok && put(o, "moves_tried", json_integer((json_int_t)r->moves_tried));
     ok = ok && put(o, "moves_kept", json_integer((json_int_t)r->moves_kept));
+    ok = ok && put(o, "optimizer_mode", json_string(r->parallel ? "parallel" : "sequential"));
+    ok = ok && put(o, "threads", json_integer(r->threads));
+    ok = ok && put(o, "moves_redone", json_integer((json_int_t)r->moves_redone));
     ok = ok && put(o, "stop_reason", json_string(bvh_stop_reason_name(r->stop_reason)));
     ok = ok && put(o, "switched_to_random", json_boolean(r->switched_to_random));
     ok = ok && put(o, "switch_batch", json_integer(r->switch_batch));

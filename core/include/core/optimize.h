@@ -100,6 +100,19 @@ typedef struct bvh_optimize_config {
      * average; 0.01: 113.47; off: the measure phase runs on to worse final costs, e.g.
      * conference 78.50 instead of 78.43) */
     double random_below;
+    /* The batch-parallel algorithm: each batch's reinsertion searches run on `threads`
+     * threads against the tree as it was at the batch's start; then one thread applies
+     * the moves in the batch's order, each to the place its search found unless an
+     * earlier move of the batch changed a node the search read (its root path, its
+     * children and sibling, or the root paths of the places found), in which case it is
+     * searched again on the tree as it then stands (in parallel in a second and third
+     * round, sequentially after that). Worse moves are undone as always. The
+     * result depends on the seed, never on the thread count (threads 1 gives the same
+     * tree as threads 8), but differs from the sequential algorithm's. Used when
+     * `parallel` is set or threads >= 2; otherwise (the default: false, 0) the
+     * sequential algorithm runs, unchanged. */
+    bool parallel;
+    uint32_t threads; /* 0 or 1: one thread; at most 64 */
 } bvh_optimize_config;
 
 void bvh_optimize_config_defaults(bvh_optimize_config *cfg);
@@ -152,6 +165,9 @@ typedef struct bvh_optimize_result {
     uint64_t moves_kept;
     bool switched_to_random; /* random_after took effect */
     uint32_t switch_batch;   /* the batch after which it did */
+    bool parallel;           /* the batch-parallel algorithm ran */
+    uint32_t threads;        /* threads it used (1 for the sequential one) */
+    uint64_t moves_redone;   /* parallel: searches done again after a conflict */
 } bvh_optimize_result;
 
 /* Optimizes tree in place. cfg NULL means defaults; result and trace may be NULL.

@@ -953,6 +953,167 @@ static void test_kept_selection_matches_fresh(void) {
     }
 }
 
+/* Runs the parallel mode on a copy of `src` with n_threads; returns the tree. */
+static bvh_tree *run_parallel(const mesh *m, bvh_builder b, bvh_optimize_config c,
+                              uint32_t n_threads, bvh_optimize_result *r, bvh_trace *tr) {
+    bvh_tree *t = build(m, b);
+    c.parallel = n_threads < 2; /* threads >= 2 alone turns it on */
+    c.threads = n_threads;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(bvh_optimize(t, &c, r, tr, &err), &err);
+    CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+    CHECK(r->parallel);
+    CHECK_EQ(r->threads, n_threads < 2 ? 1u : n_threads);
+    return t;
+}
+
+/* The batch-parallel mode: the same tree, bit for bit, and the same run for 1, 2 and 3
+ * threads, valid after every batch, never worse than the input. */
+static void test_parallel_same_for_any_thread_count(void) {
+    bvh_collapse_config cc;
+    bvh_collapse_config_defaults(&cc);
+    for (int v = 0; v < 6; ++v) {
+        mesh *m = soup_random(3000, 300 + (uint64_t)v, 50.0, 3.0);
+        bvh_builder b = v % 2 ? BVH_BUILDER_SWEEP : BVH_BUILDER_MEDIAN;
+        bvh_optimize_config c = test_config();
+        c.select = v < 2 ? BVH_SELECT_COMBINED : v < 4 ? BVH_SELECT_RANDOM : BVH_SELECT_AREA;
+        c.max_batches = 30;
+        c.seed = 7 + (uint64_t)v;
+        if (v >= 2) {
+            c.track_collapsed = &cc;
+            c.accept_collapsed = v != 3;
+        }
+        bvh_optimize_result r[3];
+        bvh_trace *tr[3] = {NULL, NULL, NULL};
+        bvh_tree *t[3];
+        for (uint32_t k = 0; k < 3; ++k) {
+            CHECK_OK(bvh_trace_create(&tr[k], NULL), (bo_error *)NULL);
+            t[k] = run_parallel(m, b, c, k + 1, &r[k], tr[k]);
+        }
+        CHECK_DBL_LE(r[0].cost_after, r[0].cost_before);
+        if (c.track_collapsed) {
+            CHECK_DBL_LE(r[0].collapsed_after, r[0].collapsed_before);
+        }
+        CHECK_GT(r[0].moves_kept, 0);
+        /* Both kinds of move happen: applied to the probed place, and searched again
+         * after a conflict. */
+        CHECK_GT(r[0].moves_redone, 0);
+        CHECK_LT(r[0].moves_redone, r[0].moves_tried);
+        const bvh_trace_point *p0 = bvh_trace_points(tr[0]);
+        for (uint32_t i = 1; i < bvh_trace_count(tr[0]); ++i) {
+            if (c.track_collapsed && c.accept_collapsed) {
+                CHECK_DBL_LE(p0[i].collapsed_cost, p0[i - 1].collapsed_cost);
+            } else if (!c.track_collapsed) {
+                CHECK_DBL_LE(p0[i].cost, p0[i - 1].cost * (1.0 + 1e-12));
+            }
+        }
+        for (uint32_t k = 1; k < 3; ++k) {
+            CHECK_EQ(bvh_root(t[k]), bvh_root(t[0]));
+            CHECK_EQ(bvh_n_nodes(t[k]), bvh_n_nodes(t[0]));
+            CHECK(memcmp(t[k]->nodes, t[0]->nodes, sizeof(bvh_node) * t[0]->n_nodes) == 0);
+            CHECK_DBL_EQ(r[k].cost_after, r[0].cost_after);
+            CHECK_DBL_EQ(r[k].collapsed_after, r[0].collapsed_after);
+            CHECK_EQ(r[k].batches, r[0].batches);
+            CHECK_EQ(r[k].moves_tried, r[0].moves_tried);
+            CHECK_EQ(r[k].moves_kept, r[0].moves_kept);
+            CHECK_EQ(r[k].moves_redone, r[0].moves_redone);
+            CHECK_EQ(bvh_trace_count(tr[k]), bvh_trace_count(tr[0]));
+            const bvh_trace_point *pk = bvh_trace_points(tr[k]);
+            for (uint32_t i = 0; i < bvh_trace_count(tr[0]); ++i) {
+                CHECK_DBL_EQ(pk[i].cost, p0[i].cost);
+                CHECK_EQ(pk[i].nodes_moved, p0[i].nodes_moved);
+            }
+        }
+        for (uint32_t k = 0; k < 3; ++k) {
+            bvh_trace_destroy(tr[k]);
+            bvh_destroy(t[k]);
+        }
+        mesh_destroy(m);
+    }
+}
+
+/* The sequential default is untouched: threads 0 and 1 without `parallel` are the
+ * sequential algorithm, reported as such; too many threads is refused. */
+static void test_parallel_off_by_default(void) {
+    bvh_optimize_config c;
+    bvh_optimize_config_defaults(&c);
+    CHECK(!c.parallel);
+    CHECK_EQ(c.threads, 0);
+    mesh *m = soup_random(2500, 9, 50.0, 3.0);
+    bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+    c = test_config();
+    c.max_batches = 20;
+    bvh_optimize_result ra, rb;
+    CHECK_OK(bvh_optimize(a, &c, &ra, NULL, NULL), (bo_error *)NULL);
+    c.threads = 1;
+    CHECK_OK(bvh_optimize(b, &c, &rb, NULL, NULL), (bo_error *)NULL);
+    CHECK(!ra.parallel && !rb.parallel);
+    CHECK_EQ(ra.threads, 1);
+    CHECK_EQ(ra.moves_redone, 0);
+    CHECK_EQ(bvh_root(a), bvh_root(b));
+    CHECK(memcmp(a->nodes, b->nodes, sizeof(bvh_node) * a->n_nodes) == 0);
+    c.threads = 65;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(bvh_optimize(b, &c, NULL, NULL, &err), BO_ERR_LIMIT);
+    bvh_destroy(a);
+    bvh_destroy(b);
+    mesh_destroy(m);
+}
+
+/* A probe leaves the tree as it was, bit for bit, and applying its targets gives the
+ * tree the searching move gives. */
+static void test_probe_then_apply_matches_move(void) {
+    for (int b = 0; b < 3; ++b) {
+        mesh *m = soup_random(1500, 81 + (uint64_t)b, 50.0, 3.0);
+        bvh_tree *t = build(m, (bvh_builder)b), *u = build(m, (bvh_builder)b);
+        uint32_t nn = bvh_n_nodes(t);
+        bvh_node *before = malloc(sizeof(bvh_node) * nn);
+        bvh__mover mv[2];
+        memset(mv, 0, sizeof mv);
+        for (int k = 0; k < 2; ++k) {
+            mv[k].heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
+            mv[k].heap.cap = nn + 1;
+            mv[k].box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+            mv[k].cap_box = BVH__BOX_LOG_MAX;
+        }
+        uint32_t n_moved = 0;
+        for (uint32_t id = 0; id < nn; ++id) {
+            memcpy(before, t->nodes, sizeof(bvh_node) * nn);
+            uint32_t root = t->root, y1, y2;
+            bool applied, identity, applied2, kept, kept2;
+            double d = bvh__move_probe(t, &mv[0], id, &applied, &y1, &y2, &identity);
+            CHECK_EQ(t->root, root);
+            CHECK(memcmp(before, t->nodes, sizeof(bvh_node) * nn) == 0);
+            double d2 = bvh__move_node(u, &mv[1], id, &applied2, &kept2);
+            CHECK_EQ(applied, applied2);
+            if (!applied) {
+                continue;
+            }
+            double d1 = bvh__move_node_to(t, &mv[0], id, y1, y2, &applied, &kept);
+            CHECK_EQ(kept, kept2);
+            CHECK_DBL_EQ(d1, d2);
+            CHECK_DBL_EQ(d1, kept ? d : 0.0);
+            CHECK_EQ(t->root, u->root);
+            CHECK(memcmp(t->nodes, u->nodes, sizeof(bvh_node) * nn) == 0);
+            n_moved += kept && !identity;
+        }
+        CHECK_GT(n_moved, 0);
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
+        for (int k = 0; k < 2; ++k) {
+            free(mv[k].box_log);
+            free(mv[k].heap.items);
+        }
+        free(before);
+        bvh_destroy(t);
+        bvh_destroy(u);
+        mesh_destroy(m);
+    }
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_validates_every_batch_all_measures),
@@ -975,6 +1136,9 @@ int main(int argc, char **argv) {
         BO_TEST(test_skip_settled_and_random_below),
         BO_TEST(test_trace_decimate),
         BO_TEST(test_undo_restores_nodes),
-        BO_TEST(test_kept_selection_matches_fresh)};
+        BO_TEST(test_kept_selection_matches_fresh),
+        BO_TEST(test_parallel_same_for_any_thread_count),
+        BO_TEST(test_parallel_off_by_default),
+        BO_TEST(test_probe_then_apply_matches_move)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }

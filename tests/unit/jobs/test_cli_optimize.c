@@ -147,7 +147,38 @@ static void test_optimize_json_defaults(void) {
     CHECK_GT(get_int(j, "batches"), 20);
     CHECK_GT(get_int(j, "moves_kept"), 0);
     CHECK_STR_EQ(get_str(j, "stop_reason"), "converged");
+    CHECK_STR_EQ(get_str(j, "optimizer_mode"), "sequential");
+    CHECK_EQ(get_int(j, "threads"), 1);
+    CHECK_EQ(get_int(j, "moves_redone"), 0);
     json_decref(j);
+}
+
+/* --parallel and --threads N: the batch-parallel optimizer, reported as such, the same
+ * tree for 1 and 2 threads (and a collapsed cost that never rises). */
+static void test_optimize_parallel(void) {
+    const char *one[] = {"optimize", bunny, "--collapse", "--parallel", "--json", NULL};
+    const char *two[] = {"optimize", bunny, "--collapse", "--threads", "2", "--json", NULL};
+    json_t *a = run_json(one);
+    json_t *b = run_json(two);
+    if (!a || !b) {
+        json_decref(a);
+        json_decref(b);
+        return;
+    }
+    check_report(a);
+    check_report(b);
+    CHECK_STR_EQ(get_str(a, "optimizer_mode"), "parallel");
+    CHECK_STR_EQ(get_str(b, "optimizer_mode"), "parallel");
+    CHECK_EQ(get_int(a, "threads"), 1);
+    CHECK_EQ(get_int(b, "threads"), 2);
+    CHECK_DBL_EQ(get_num(a, "sah_cost_after"), get_num(b, "sah_cost_after"));
+    CHECK_DBL_EQ(get_num(a, "opt_cost_after"), get_num(b, "opt_cost_after"));
+    CHECK_EQ(get_int(a, "batches"), get_int(b, "batches"));
+    CHECK_EQ(get_int(a, "moves_kept"), get_int(b, "moves_kept"));
+    CHECK_EQ(get_int(a, "moves_redone"), get_int(b, "moves_redone"));
+    CHECK_DBL_LE(get_num(a, "sah_cost_after"), get_num(a, "sah_cost_before"));
+    json_decref(a);
+    json_decref(b);
 }
 
 static void test_optimize_json_collapse(void) {
@@ -480,6 +511,8 @@ static void test_optimize_help(void) {
     r = run_bvhopt(sub);
     CHECK_EQ(r.status, 0);
     CHECK_CONTAINS(r.out, "usage: bvhopt optimize FILE");
+    CHECK_CONTAINS(r.out, "--threads N      threads for it, 1..64");
+    CHECK_CONTAINS(r.out, "--parallel --threads 1 and --threads 2 give\n");
     run_free(&r);
 }
 
@@ -505,6 +538,8 @@ static void test_optimize_usage_errors(void) {
         {"--trace", "out.csv.gz", "--trace FILE must end in .csv or .json"},
         {"--builder", "octree", "unknown builder 'octree'"},
         {"--ct", "-2", "--ct must be a positive number"},
+        {"--threads", "0", "--threads must be an integer in 1..64, got '0'"},
+        {"--threads", "65", "--threads must be an integer in 1..64"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         const char *args[] = {"optimize", bunny, bad[i].option, bad[i].value, "--json", NULL};
@@ -580,6 +615,7 @@ int main(int argc, char **argv) {
     }
     static const bo_test_case cases[] = {
         BO_TEST(test_optimize_json_defaults),
+        BO_TEST(test_optimize_parallel),
         BO_TEST(test_optimize_json_collapse),
         BO_TEST(test_optimize_batch_limit),
         BO_TEST(test_optimize_target_cost),
