@@ -24,7 +24,7 @@ static const job__cli_command commands[] = {
      "FILE [--builder median|sweep|binned] [--bins N] [--select combined|area|random] "
      "[--batch F] [--time-limit S] [--max-batches N] [--target-cost C] [--converge N] "
      "[--random-after N] [--seed N] [--collapse [--max-leaf N]] [--ct X] [--ci Y] "
-     "[--trace FILE.csv|FILE.json] [--json] [-L DIR]...",
+     "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--json] [-L DIR]...",
      "build a BVH, improve it with the insertion optimizer, report the SAH cost",
      job__cli_optimize},
     {"main", "[--scene FILE] [-L DIR]...",
@@ -51,7 +51,8 @@ static const job__cli_command commands[] = {
 
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
-static const char *const help_details =
+/* In parts: C11 compilers need only take string literals of up to 4095 characters. */
+static const char *const help_details[] = {
     "\n"
     "check options:\n"
     "  -L DIR           also search DIR for #include files (after the scene's folder;\n"
@@ -89,6 +90,12 @@ static const char *const help_details =
     "  --trace FILE     write every batch (batch,seconds,cost,best_cost,collapsed_cost,\n"
     "                   nodes_moved) as CSV, or as a JSON array for a .json name\n"
     "  --json           the report as one JSON object, with a trace of at most 300 points\n"
+    "  --parallel       the batch-parallel optimizer: each batch's searches run on the\n"
+    "                   tree as it was at the batch's start, then the moves are applied in\n"
+    "                   order (a conflicting one is searched again); not the default\n"
+    "  --threads N      threads for it, 1..64 (default 1); N >= 2 implies --parallel. The\n"
+    "                   tree never depends on N: --parallel --threads 1 and --threads 2 give\n"
+    "                   the same result (the sequential default gives another)\n",
     "\n"
     "convert options:\n"
     "  -o SCENE.pov     the scene to write (written to SCENE.pov.tmp, then renamed)\n"
@@ -117,7 +124,8 @@ static const char *const help_details =
     "Scene files: a POV-Ray 3.7 scene (NAME.pov: its triangles in world space), or OBJ,\n"
     "PLY, glTF and the other formats assimp reads, optionally gzipped (NAME.obj.gz).\n"
     "Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
-    "error. Errors are one line on stderr, starting with \"bvhopt: \".\n";
+    "error. Errors are one line on stderr, starting with \"bvhopt: \".\n",
+};
 
 static int cli_help(int argc, char **argv, const job_cli_io *io) {
     (void)argc;
@@ -131,7 +139,9 @@ static int cli_help(int argc, char **argv, const job_cli_io *io) {
         job__cli_print(io, "  bvhopt %s%s%s\n", commands[c].name, *commands[c].synopsis ? " " : "",
                        commands[c].synopsis);
     }
-    job__cli_print(io, "%s", help_details);
+    for (size_t i = 0; i < sizeof help_details / sizeof help_details[0]; ++i) {
+        job__cli_print(io, "%s", help_details[i]);
+    }
     return JOB_CLI_EXIT_OK;
 }
 

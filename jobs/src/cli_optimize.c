@@ -97,15 +97,6 @@ static int parse_optimizer_option(int argc, char **argv, int *i, const job_cli_i
     return -1;
 }
 
-/* The optimize-only options (render has its own --threads, for rendering). */
-static const char *const parallel_usage =
-    "  --parallel       the batch-parallel optimizer: each batch's searches run on the\n"
-    "                   tree as it was at the batch's start, then the moves are applied in\n"
-    "                   order (a conflicting one is searched again); not the default\n"
-    "  --threads N      threads for it, 1..64 (default 1); N >= 2 implies --parallel. The\n"
-    "                   tree never depends on N: --parallel --threads 1 and --threads 2 give\n"
-    "                   the same result (the sequential default gives another)\n";
-
 /* --threads N: returns -1 when argv[*i] is not it, 0 when parsed, else the exit status. */
 static int parse_threads(int argc, char **argv, int *i, const job_cli_io *io,
                          optimize_options *o) {
@@ -147,7 +138,6 @@ static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
             }
         } else if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
             job__cli_print_usage(io, CMD);
-            job__cli_print(io, "%s", parallel_usage);
             return JOB_CLI_EXIT_OK;
         } else if ((rc = job__cli_file_argument(CMD, io, arg, &o->spec.path)) >= 0) {
             return rc;

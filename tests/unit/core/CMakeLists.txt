@@ -4,7 +4,7 @@ endforeach()
 
 # White-box: the optimizer test also checks the reinsertion search against an
 # exhaustive one, through core's private header.
-bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS unit TIMEOUT 300)
+bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS unit threads TIMEOUT 300)
 target_include_directories(test_core_optimize PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # White-box: the raycaster test builds a deep caterpillar tree through the private header.
