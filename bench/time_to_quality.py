@@ -5,7 +5,8 @@ Runs `bvhopt optimize SCENE --builder sweep --collapse --max-leaf 8 --time-limit
 run's seconds until the collapsed cost covered 90% and 99% of the run's whole drop, and
 their medians; the costs are identical from run to run (deterministic for the seed).
 
-Usage: python3 bench/time_to_quality.py SCENE [RUNS]   (SCENE as in ../shared/scenes)"""
+Usage: python3 bench/time_to_quality.py SCENE [RUNS [FLAG...]]   (SCENE as in
+../shared/scenes; FLAGs are passed on to bvhopt optimize, e.g. --threads 2)"""
 import csv
 import json
 import os
@@ -27,6 +28,7 @@ def seconds_to(points, frac):
 def main():
     scene = sys.argv[1]
     runs = int(sys.argv[2]) if len(sys.argv) > 2 else 5
+    extra = sys.argv[3:]
     exe = common.release_binary()
     path = os.path.join(common.shared_dir(), "scenes", f"{scene}.obj.gz")
     t90, t99, cost = [], [], None
@@ -35,7 +37,7 @@ def main():
         for _ in range(runs):
             out = subprocess.run([exe, "optimize", path, "--builder", "sweep", "--collapse",
                                   "--max-leaf", "8", "--time-limit", "60", "--trace", trace,
-                                  "--json"], capture_output=True, text=True, check=True)
+                                  "--json"] + extra, capture_output=True, text=True, check=True)
             cost = json.loads(out.stdout)["sah_cost_after"]
             with open(trace) as f:
                 pts = [(float(r["seconds"]), float(r["collapsed_cost"])) for r in csv.DictReader(f)
