@@ -38,11 +38,14 @@ def render_improvements():
     out = {}
     with open(path) as f:
         for r in json.load(f):
-            m = r["mrays"]
             n_p, n_s = r["primary_rays"], r["shadow_rays"]
-            def frame(kind):
-                return n_p / m[kind]["2"]["primary"] + n_s / m[kind]["2"]["shadow"]
-            out[r["scene"]] = 100.0 * (frame("ours_sweep") / frame("ours_optimized") - 1.0)
+            def improvement(m):
+                def frame(kind):
+                    return n_p / m[kind]["2"]["primary"] + n_s / m[kind]["2"]["shadow"]
+                return 100.0 * (frame("ours_sweep") / frame("ours_optimized") - 1.0)
+            out[(r["scene"], "sweep")] = improvement(r["mrays"])
+            if "median_start" in r:
+                out[(r["scene"], "median")] = improvement(r["median_start"]["mrays"])
     return out
 
 
@@ -146,8 +149,8 @@ def main():
                 "optimize_s": r["optimize_seconds"], "batches": r["batches"],
                 "stop": r["stop_reason"], "t90_s": time_to_fraction(tr, 0.90),
                 "t99_s": time_to_fraction(tr, 0.99),
-                "render_improvement_pct": (f"{render[name]:.1f}" if start == "sweep" and name in render
-                                           else ""),
+                "render_improvement_pct": (f"{render[(name, start)]:.1f}"
+                                           if (name, start) in render else ""),
             }
             rows.append(row)
             plot_path = os.path.join(work, f"{name}_{start}.plot.csv")
@@ -177,8 +180,8 @@ def rewrite_from_csv(args):
         r["batches"] = int(r["batches"])
     render = render_improvements()
     for r in rows:
-        r["render_improvement_pct"] = (f"{render[r['scene']]:.1f}"
-                                       if r["start"] == "sweep" and r["scene"] in render else "")
+        key = (r["scene"], r["start"])
+        r["render_improvement_pct"] = f"{render[key]:.1f}" if key in render else ""
     with open(os.path.join(RESULTS, "optimizer.md")) as f:
         old_machine = next((l[len("Machine: "):].strip().rstrip(".") for l in f
                             if l.startswith("Machine: ")), "unknown")
@@ -204,11 +207,12 @@ def write_md(rows, args, machine_text):
                 "until the collapsed cost covered that share of the run's whole drop "
                 "(the time spent computing the collapsed cost for the trace is not counted). "
                 "Render-time improvement: how much faster the optimized tree traces the same "
-                "1024x768 primary rays plus one shadow ray per hit than the sweep-SAH tree "
-                "(2 threads, medians of 5), from bench/results/raycaster.json "
-                "(`python3 bench/raycaster.py`; its optimizer run may stop at another point "
-                "than this table's); measured for the sweep start on the three scenes that "
-                "benchmark covers.\n\n")
+                "1024x768 primary rays plus one shadow ray per hit than the tree it started "
+                "from (the sweep-SAH or the spatial-median tree of the row; 2 threads, "
+                "medians of the runs), from bench/results/raycaster.json "
+                "(`python3 bench/raycaster.py --only all`; its optimizer run may stop at "
+                "another point than this table's); empty for a scene that file does not "
+                "cover.\n\n")
         f.write("| scene | triangles | start | C before | C after | reduction % | build s | "
                 "optimize s | batches | stop | 90% at s | 99% at s | render-time improvement % |\n"
                 "|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n")

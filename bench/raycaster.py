@@ -13,7 +13,7 @@ primary hit towards a point light inside the box (window [1e-3, dist - 1e-3]). M
 are medians of --runs runs (default 5) on 1 and 2 threads; threads take chunks of 256
 rays from an atomic counter, for us and for Embree alike.
 
-Usage: python3 bench/raycaster.py [--runs N] [--optimize-seconds S] [--only NAME,...]
+Usage: python3 bench/raycaster.py [--runs N] [--optimize-seconds S] [--only NAME,...|all]
                                   [--embree-quality medium|high] [--from-json FILE]"""
 import argparse
 import json
@@ -174,7 +174,8 @@ def main():
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--optimize-seconds", type=float, default=60.0)
     ap.add_argument("--embree-quality", choices=["medium", "high"], default="medium")
-    ap.add_argument("--only", default="", help="comma-separated scene names")
+    ap.add_argument("--only", default="",
+                    help="comma-separated scene names, or all (every scene of ../shared)")
     ap.add_argument("--from-json", default="",
                     help="rewrite raycaster.md from a saved raycaster.json, running nothing")
     args = ap.parse_args()
@@ -191,7 +192,12 @@ def main():
         print("bench/raycaster.py: raycast_bench was not built (Embree 3 not found: "
               "apt-get install libembree-dev); skipped")
         return 0
-    names = [n for n in SCENES if not args.only or n in args.only.split(",")]
+    if args.only == "all":  # every mesh of ../shared/scenes, the three above first
+        more = sorted(f[:-len(".obj.gz")] for f in os.listdir(os.path.join(shared, "scenes"))
+                      if f.endswith(".obj.gz") and f[:-len(".obj.gz")] not in SCENES)
+        names = SCENES + more
+    else:
+        names = [n for n in SCENES if not args.only or n in args.only.split(",")]
     results, skipped = [], []
     for name in names:
         path = os.path.join(shared, "scenes", name + ".obj.gz")
@@ -210,6 +216,13 @@ def main():
                        ["--node-width", "2", "--no-embree"])
         r["width2_sweep"] = w2["mrays"]["ours_sweep"]
         r["width2_tree"] = w2["tree_sweep"]
+        # The spatial-median start too, ours only: the render-time improvement of the
+        # tree optimized from it over the median tree itself (optimizer.md's median rows).
+        med = run_scene(exe, path, args, ["--start", "median", "--no-embree"])
+        r["median_start"] = {"mrays": {k: med["mrays"][k] for k in ("ours_sweep",
+                                                                   "ours_optimized")},
+                             "sah_start": med["sah_sweep"], "sah_optimized": med["sah_optimized"],
+                             "optimize_seconds": med["optimize_seconds"]}
         results.append(r)
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "raycaster.json"), "w") as f:

@@ -1,10 +1,13 @@
-/* raycast_bench: Mrays/s of bvhopt's raycaster (sweep-SAH tree and optimized tree) and of
+/* raycast_bench: Mrays/s of bvhopt's raycaster (start tree, by default sweep SAH, and the
+ * optimized tree) and of
  * Embree 3 (rtcIntersect1/rtcOccluded1 and the 8-wide packets) on the same rays, in the
  * same run, on 1 and 2 threads; plus hit agreement. Prints one JSON object on stdout.
  *
  *   raycast_bench MESH [--width 1024] [--height 768] [--threads 1,2] [--runs 5]
  *                      [--optimize-seconds 60] [--embree-quality medium|high]
- *                      [--node-width 4|2] [--no-embree] [--cpu-clock] */
+ *                      [--node-width 4|2] [--no-embree] [--cpu-clock]
+ *                      [--start median|sweep|binned]
+ * The JSON keys say "sweep" for the start tree whatever --start is; "start" names it. */
 #include "bench_embree.h"
 #include "bench_rays.h"
 #include "core/build.h"
@@ -34,6 +37,7 @@ typedef struct opts {
     int embree_high;
     int no_embree;       /* --no-embree: ours only (development) */
     uint32_t node_width; /* --node-width 2|4 */
+    bvh_builder start;   /* --start: the tree the optimizer starts from (default sweep) */
 } opts;
 
 /* --cpu-clock: time by process CPU time (clock()), for A/B runs on a busy machine with
@@ -59,6 +63,7 @@ static int parse_args(int argc, char **argv, opts *o) {
     o->n_threads = 2;
     o->optimize_seconds = 60.0;
     o->node_width = 4;
+    o->start = BVH_BUILDER_SWEEP;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (a[0] != '-') {
@@ -88,6 +93,11 @@ static int parse_args(int argc, char **argv, opts *o) {
             o->runs = (uint32_t)strtoul(v, NULL, 10);
         } else if (strcmp(a, "--optimize-seconds") == 0) {
             o->optimize_seconds = strtod(v, NULL);
+        } else if (strcmp(a, "--start") == 0) {
+            if (!bvh_builder_parse(v, &o->start)) {
+                fprintf(stderr, "raycast_bench: --start must be median, sweep or binned\n");
+                return -1;
+            }
         } else if (strcmp(a, "--embree-quality") == 0) {
             o->embree_high = strcmp(v, "high") == 0;
         } else if (strcmp(a, "--threads") == 0) {
@@ -105,7 +115,7 @@ static int parse_args(int argc, char **argv, opts *o) {
         o->runs == 0 || o->runs > MAX_RUNS || o->n_threads == 0) {
         fprintf(stderr, "usage: raycast_bench MESH [--width W] [--height H] (multiples of 8) "
                         "[--threads 1,2] [--runs 1..15] [--optimize-seconds S] "
-                        "[--embree-quality medium|high]\n");
+                        "[--embree-quality medium|high] [--start median|sweep|binned]\n");
         return -1;
     }
     for (uint32_t i = 0; i < o->n_threads; ++i) {
@@ -133,12 +143,13 @@ typedef struct trees {
     double build_s, optimize_s, cost_sweep, cost_opt;
 } trees;
 
-static int make_trees(const mesh *m, double opt_seconds, uint32_t width, trees *t) {
+static int make_trees(const mesh *m, bvh_builder start, double opt_seconds, uint32_t width,
+                      trees *t) {
     bo_error err;
     bo_error_clear(&err);
     bvh_build_config bc;
     bvh_build_config_defaults(&bc);
-    bc.builder = BVH_BUILDER_SWEEP;
+    bc.builder = start;
     double t0 = now();
     if (bvh_build_mesh(m, &bc, &t->sweep, &err) != BO_OK) {
         goto fail;
@@ -235,7 +246,8 @@ static void print_json(const opts *o, const mesh *m, const trees *t, size_t n_pr
     printf("{\"mesh\": \"%s\", \"triangles\": %u, \"width\": %u, \"height\": %u, "
            "\"runs\": %u,\n",
            o->path, mesh_n_triangles(m), o->width, o->height, o->runs);
-    printf(" \"node_width\": %u,\n", info[0].width);
+    printf(" \"node_width\": %u, \"start\": \"%s\",\n", info[0].width,
+           bvh_builder_name(o->start));
     printf(" \"primary_rays\": %zu, \"primary_hits\": %zu, \"shadow_rays\": %zu,\n", n_primary,
            n_hits, n_shadow);
     printf(" \"build_seconds\": %.4f, \"optimize_seconds\": %.3f, \"sah_sweep\": %.4f, "
@@ -299,7 +311,7 @@ int main(int argc, char **argv) {
     }
     fprintf(stderr, "%s: %u triangles; building trees (optimizing up to %.0f s)\n", o.path,
             mesh_n_triangles(m), o.optimize_seconds);
-    if (make_trees(m, o.optimize_seconds, o.node_width, &t) != 0) {
+    if (make_trees(m, o.start, o.optimize_seconds, o.node_width, &t) != 0) {
         goto done;
     }
     e = o.no_embree ? NULL : bench_embree_create(m, o.embree_high, msg, sizeof msg);
