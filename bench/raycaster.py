@@ -68,7 +68,8 @@ def write_md(results, args, skipped):
     lines = ["# Raycaster: bvhopt against Embree 3", "",
              f"Machine: {machine()}.", "",
              f"Command: `python3 bench/raycaster.py --runs {args.runs} --optimize-seconds "
-             f"{args.optimize_seconds:g} --embree-quality {args.embree_quality}` "
+             f"{args.optimize_seconds:g} --embree-quality {args.embree_quality}"
+             f"{' --only ' + args.only if args.only else ''}` "
              "(Release build; `build/release/bench/raycast_bench`).", "",
              "Rays: 1024x768 primary rays from a pinhole camera at the centre of the "
              "scene's box looking along (1, -0.1, 0.15) (70 degrees wide, 8x8 tiles), "
