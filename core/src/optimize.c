@@ -194,14 +194,11 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     s->cfg = cfg;
     s->t0 = cfg->clock(cfg->clock_user);
     const uint32_t nn = tree->n_nodes;
-    s->mover.heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)nn + 1));
-    s->mover.heap.cap = nn + 1;
+    bo_status mover_st = bvh__mover_init(&s->mover, nn);
     s->sel.measure = malloc(sizeof(double) * ((size_t)nn + 1));
     s->sel.cand = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s->sel.cap = nn + 1;
     s->batch = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
-    s->mover.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
-    s->mover.cap_box = BVH__BOX_LOG_MAX;
     /* The kept selection measures, settled marks and random draws: see the selector. */
     s->dirty.ids = malloc(sizeof(uint32_t) * ((size_t)nn + 1));
     s->dirty.mark = calloc((size_t)nn + 1, sizeof(uint32_t));
@@ -212,7 +209,7 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     if (cfg->skip_settled) {
         s->settled = malloc(sizeof(double) * ((size_t)nn + 1));
     }
-    if (!s->mover.heap.items || !s->sel.measure || !s->sel.cand || !s->batch || !s->mover.box_log ||
+    if (mover_st != BO_OK || !s->sel.measure || !s->sel.cand || !s->batch ||
         !s->dirty.ids || !s->dirty.mark || !s->sel.node_measure || !s->sel.pick_mark ||
         !s->sel.above || !s->sel.in_above ||
         (cfg->skip_settled && !s->settled)) {
@@ -277,7 +274,7 @@ static void state_free(opt_state *s) {
     bvh__ccost_free(&s->ccost);
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
-    free(s->mover.box_log);
+    bvh__mover_free(&s->mover);
     free(s->batch);
     free(s->sel.in_above);
     free(s->sel.above);
@@ -288,7 +285,6 @@ static void state_free(opt_state *s) {
     free(s->settled);
     free(s->sel.cand);
     free(s->sel.measure);
-    free(s->mover.heap.items);
 }
 
 /* Where a run stands between batches. */

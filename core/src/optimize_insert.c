@@ -177,10 +177,10 @@ static inline int search_pop(search_state *st, const bool hint_best) {
     if (!bvh__is_leaf(y)) {
         double child_induced = total - search_own_half_area(yb);
         double child_bound = child_induced + st->area_x;
-        /* took: the hint no longer holds the best value. */
-        if (hint_best && took == 2 ? child_bound < st->best
-            : hint_best            ? child_bound <= st->best
-                                   : child_bound < st->best) {
+        /* Ties may still win only while the hint holds the best value (took == 2 ends
+           that). */
+        bool ties_win = hint_best && took != 2;
+        if (ties_win ? child_bound <= st->best : child_bound < st->best) {
             heap_push(st->items, &st->n, child_induced, y->child[0]);
             heap_push(st->items, &st->n, child_induced, y->child[1]);
         }
@@ -214,6 +214,22 @@ uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t 
     heap->n = st.n;
     *cost = 2.0 * st.best;
     return st.best_node;
+}
+
+bo_status bvh__mover_init(bvh__mover *mv, uint32_t n_nodes) {
+    memset(mv, 0, sizeof *mv);
+    mv->heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)n_nodes + 1));
+    mv->heap.cap = n_nodes + 1;
+    mv->box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+    mv->cap_box = BVH__BOX_LOG_MAX;
+    return mv->heap.items && mv->box_log ? BO_OK : BO_ERR_NOMEM;
+}
+
+void bvh__mover_free(bvh__mover *mv) {
+    free(mv->box_log);
+    free(mv->heap.items);
+    mv->box_log = NULL;
+    mv->heap.items = NULL;
 }
 
 static void save_links(bvh__mover *mv, const bvh_tree *tree, uint32_t id) {

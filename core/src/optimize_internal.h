@@ -168,6 +168,12 @@ typedef struct bvh__mover {
     bvh__dirty_set *dirty; /* NULL: no measure-based selection to keep up to date */
 } bvh__mover;
 
+/* Zeroes *mv and gives it a search heap for a tree of n_nodes nodes and a full box log;
+ * BO_ERR_NOMEM when either allocation fails (*mv may still be freed). */
+bo_status bvh__mover_init(bvh__mover *mv, uint32_t n_nodes);
+/* Frees what bvh__mover_init allocated. */
+void bvh__mover_free(bvh__mover *mv);
+
 double bvh__move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, bool *applied,
                       bool *kept);
 

@@ -109,15 +109,6 @@ static void *worker_main(void *arg) {
     }
 }
 
-static bo_status mover_init(bvh__mover *mv, uint32_t nn) {
-    memset(mv, 0, sizeof *mv);
-    mv->heap.items = malloc(sizeof(bvh__heap_entry) * ((size_t)nn + 1));
-    mv->heap.cap = nn + 1;
-    mv->box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
-    mv->cap_box = BVH__BOX_LOG_MAX;
-    return mv->heap.items && mv->box_log ? BO_OK : BO_ERR_NOMEM;
-}
-
 bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **out,
                           bo_error *err) {
     *out = NULL;
@@ -148,7 +139,7 @@ bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **o
         par_worker *w = &par->w[t];
         w->par = par;
         w->tree = *tree;
-        st = mover_init(&w->mv, nn);
+        st = bvh__mover_init(&w->mv, nn);
         if (st == BO_OK && t > 0) {
             w->tree.nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
             st = w->tree.nodes ? BO_OK : BO_ERR_NOMEM;
@@ -210,8 +201,7 @@ void bvh__par_destroy(bvh__par *par) {
         if (t > 0) {
             free(w->tree.nodes);
         }
-        free(w->mv.box_log);
-        free(w->mv.heap.items);
+        bvh__mover_free(&w->mv);
     }
     if (par->sync_ok) {
         pthread_cond_destroy(&par->done);

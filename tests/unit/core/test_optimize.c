@@ -836,10 +836,8 @@ static void test_undo_restores_nodes(void) {
             bvh_tree *t = build(m, (bvh_builder)b);
             uint32_t nn = bvh_n_nodes(t);
             bvh_node *before = malloc(sizeof(bvh_node) * nn);
-            bvh__mover mv = {0};
-            mv.heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
-            mv.heap.cap = nn + 1;
-            mv.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
+            bvh__mover mv;
+            CHECK_EQ(bvh__mover_init(&mv, nn), BO_OK);
             mv.cap_box = small_log ? 2 : BVH__BOX_LOG_MAX;
             uint32_t n_undone = 0, n_kept = 0;
             for (uint32_t id = 0; id < nn; ++id) {
@@ -859,8 +857,7 @@ static void test_undo_restores_nodes(void) {
             bo_error err;
             bo_error_clear(&err);
             CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
-            free(mv.box_log);
-            free(mv.heap.items);
+            bvh__mover_free(&mv);
             free(before);
             bvh_destroy(t);
             mesh_destroy(m);
@@ -899,11 +896,8 @@ static void test_kept_selection_matches_fresh(void) {
         /* sel[0] keeps everything; sel[1] recomputes every measure and scans every node. */
         sel[0].above = malloc(sizeof(uint32_t) * nn);
         sel[0].in_above = calloc(nn, 1);
-        bvh__mover mv = {0};
-        mv.heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
-        mv.heap.cap = nn + 1;
-        mv.box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
-        mv.cap_box = BVH__BOX_LOG_MAX;
+        bvh__mover mv;
+        CHECK_EQ(bvh__mover_init(&mv, nn), BO_OK);
         mv.settled = settled;
         mv.dirty = &dirty[0];
         uint32_t *out[2] = {malloc(sizeof(uint32_t) * nn), malloc(sizeof(uint32_t) * nn)};
@@ -936,8 +930,7 @@ static void test_kept_selection_matches_fresh(void) {
         CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
         free(out[1]);
         free(out[0]);
-        free(mv.box_log);
-        free(mv.heap.items);
+        bvh__mover_free(&mv);
         free(sel[0].in_above);
         free(sel[0].above);
         for (int s = 0; s < 2; ++s) {
@@ -1071,12 +1064,8 @@ static void test_probe_then_apply_matches_move(void) {
         uint32_t nn = bvh_n_nodes(t);
         bvh_node *before = malloc(sizeof(bvh_node) * nn);
         bvh__mover mv[2];
-        memset(mv, 0, sizeof mv);
         for (int k = 0; k < 2; ++k) {
-            mv[k].heap.items = malloc(sizeof(bvh__heap_entry) * (nn + 1));
-            mv[k].heap.cap = nn + 1;
-            mv[k].box_log = malloc(sizeof(bvh__box_save) * BVH__BOX_LOG_MAX);
-            mv[k].cap_box = BVH__BOX_LOG_MAX;
+            CHECK_EQ(bvh__mover_init(&mv[k], nn), BO_OK);
         }
         uint32_t n_moved = 0;
         for (uint32_t id = 0; id < nn; ++id) {
@@ -1104,8 +1093,7 @@ static void test_probe_then_apply_matches_move(void) {
         bo_error_clear(&err);
         CHECK_OK(bvh_validate_mesh(t, m, &err), &err);
         for (int k = 0; k < 2; ++k) {
-            free(mv[k].box_log);
-            free(mv[k].heap.items);
+            bvh__mover_free(&mv[k]);
         }
         free(before);
         bvh_destroy(t);
