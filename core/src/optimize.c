@@ -209,12 +209,11 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
     if (cfg->skip_settled) {
         s->settled = malloc(sizeof(double) * ((size_t)nn + 1));
     }
-    if (mover_st != BO_OK || !s->sel.measure || !s->sel.cand || !s->batch ||
-        !s->dirty.ids || !s->dirty.mark || !s->sel.node_measure || !s->sel.pick_mark ||
-        !s->sel.above || !s->sel.in_above ||
-        (cfg->skip_settled && !s->settled)) {
-        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the optimizer's scratch for %u "
-                            "nodes", nn);
+    if (mover_st != BO_OK || !s->sel.measure || !s->sel.cand || !s->batch || !s->dirty.ids ||
+        !s->dirty.mark || !s->sel.node_measure || !s->sel.pick_mark || !s->sel.above ||
+        !s->sel.in_above || (cfg->skip_settled && !s->settled)) {
+        return bo_error_set(err, BO_ERR_NOMEM,
+                            "cannot allocate the optimizer's scratch for %u nodes", nn);
     }
     s->dirty.stamp = 1;
     s->dirty.all = true;
