@@ -3,5 +3,8 @@ find_package(SQLite3 REQUIRED)
 target_sources(bvhopt_jobs PRIVATE
     ${CMAKE_CURRENT_LIST_DIR}/src/job_store.c
     ${CMAKE_CURRENT_LIST_DIR}/src/job_store_queue.c
-    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_query.c)
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_query.c
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_schema.c
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_batch.c
+    ${CMAKE_CURRENT_LIST_DIR}/src/job_store_retention.c)
 target_link_libraries(bvhopt_jobs PRIVATE SQLite::SQLite3)

@@ -1,4 +1,5 @@
-/* The job store: connection set-up, schema, shared helpers, submit and get. The state
+/* The job store: connection set-up, shared helpers, submit and get. The schema is in
+ * job_store_schema.c; the state
  * transitions, listing and artifacts are in job_store_queue.c. */
 #include "job_store_internal.h"
 
@@ -13,39 +14,6 @@
 static const char *const state_names[JOB_STATE_COUNT] = {
     "queued", "running", "cancel_requested", "succeeded", "failed", "canceled",
 };
-
-/* Version 1 of the schema. States are stored by name, checked by the table. */
-static const char schema_v1[] =
-    "CREATE TABLE jobs ("
-    " id TEXT NOT NULL UNIQUE CHECK (length(id) = 16),"
-    " created_at INTEGER NOT NULL,"
-    " updated_at INTEGER NOT NULL,"
-    " priority INTEGER NOT NULL DEFAULT 50 CHECK (priority BETWEEN 0 AND 100),"
-    " spec_json TEXT NOT NULL,"
-    " state TEXT NOT NULL DEFAULT 'queued' CHECK (state IN ('queued', 'running',"
-    "   'cancel_requested', 'succeeded', 'failed', 'canceled')),"
-    " reason TEXT,"
-    " attempt INTEGER NOT NULL DEFAULT 1,"
-    " max_attempts INTEGER NOT NULL DEFAULT 3,"
-    " version INTEGER NOT NULL DEFAULT 1,"
-    " phase TEXT,"
-    " progress REAL NOT NULL DEFAULT 0,"
-    " idempotency_key TEXT UNIQUE,"
-    " body_hash TEXT"
-    ");"
-    "CREATE INDEX jobs_claim ON jobs (priority DESC, created_at) WHERE state = 'queued';"
-    "CREATE INDEX jobs_list ON jobs (created_at, id);"
-    "CREATE INDEX jobs_state_list ON jobs (state, created_at, id);"
-    "CREATE TABLE artifacts ("
-    " job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,"
-    " name TEXT NOT NULL,"
-    " path TEXT NOT NULL,"
-    " bytes INTEGER NOT NULL CHECK (bytes >= 0),"
-    " sha256 TEXT NOT NULL CHECK (length(sha256) = 64),"
-    " created_at INTEGER NOT NULL,"
-    " PRIMARY KEY (job_id, name)"
-    ");"
-    "PRAGMA user_version = 1;";
 
 const char *job_state_name(job_state state) {
     return (unsigned)state < JOB_STATE_COUNT ? state_names[state] : "?";
@@ -82,6 +50,7 @@ bool job_id_is_valid(const char *id) {
 void job_store_options_defaults(job_store_options *opts) {
     opts->busy_timeout_ms = 5000;
     opts->max_attempts = 3;
+    opts->sync_full = true;
 }
 
 bo_status job__store_sql_fail(bo_error *err, sqlite3 *db, int rc, const char *op) {
@@ -107,8 +76,7 @@ int64_t job__store_now_ms(void) {
     return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
-/* Runs sql (no rows expected) with sqlite3_exec. */
-static bo_status exec_sql(sqlite3 *db, const char *sql, const char *op, bo_error *err) {
+bo_status job__store_exec(sqlite3 *db, const char *sql, const char *op, bo_error *err) {
     int rc = sqlite3_exec(db, sql, NULL, NULL, NULL);
     return rc == SQLITE_OK ? BO_OK : job__store_sql_fail(err, db, rc, op);
 }
@@ -197,51 +165,6 @@ void job__store_release(job_store *store, sqlite3_stmt *st) {
     sqlite3_finalize(st);
 }
 
-/* Runs a one-row, one-column PRAGMA and copies its text result into buf. */
-static bo_status pragma_text(sqlite3 *db, const char *sql, char *buf, size_t size, bo_error *err) {
-    sqlite3_stmt *st = NULL;
-    int rc = sqlite3_prepare_v2(db, sql, -1, &st, NULL);
-    if (rc == SQLITE_OK) {
-        rc = sqlite3_step(st);
-    }
-    bo_status status = BO_OK;
-    if (rc == SQLITE_ROW) {
-        const unsigned char *t = sqlite3_column_text(st, 0);
-        (void)snprintf(buf, size, "%s", t ? (const char *)t : "");
-    } else {
-        status = job__store_sql_fail(err, db, rc, sql);
-    }
-    sqlite3_finalize(st);
-    return status;
-}
-
-/* Creates the schema in an empty database, or checks the version of an existing one.
- * Runs under BEGIN IMMEDIATE so two processes opening a new file do not both create. */
-static bo_status schema_ensure(job_store *store, bo_error *err) {
-    char buf[32];
-    bo_status st = job__store_begin(store, err);
-    if (st == BO_OK) {
-        st = pragma_text(store->db, "PRAGMA user_version", buf, sizeof buf, err);
-    }
-    if (st == BO_OK) {
-        long version = strtol(buf, NULL, 10);
-        if (version == 0) {
-            st = exec_sql(store->db, schema_v1, "create schema", err);
-        } else if (version != JOB_STORE_SCHEMA_VERSION) {
-            st = bo_error_set(err, BO_ERR_CONFLICT,
-                              "job store: database schema version %ld, this build reads %d",
-                              version, JOB_STORE_SCHEMA_VERSION);
-        }
-    }
-    if (st == BO_OK) {
-        st = job__store_commit(store, err);
-    }
-    if (st != BO_OK) {
-        job__store_rollback(store);
-    }
-    return st;
-}
-
 /* The connection settings: busy timeout, WAL (checked), synchronous, foreign keys. */
 static bo_status configure(job_store *store, bo_error *err) {
     char mode[16];
@@ -250,13 +173,21 @@ static bo_status configure(job_store *store, bo_error *err) {
     if (rc != SQLITE_OK) {
         return job__store_sql_fail(err, store->db, rc, "busy_timeout");
     }
-    bo_status st = pragma_text(store->db, "PRAGMA journal_mode = WAL", mode, sizeof mode, err);
+    bo_status st =
+        job__store_pragma_text(store->db, "PRAGMA journal_mode = WAL", mode, sizeof mode, err);
     if (st == BO_OK && strcmp(mode, "wal") != 0) {
         st = bo_error_set(err, BO_ERR_IO, "job store: journal_mode is '%s', not 'wal'", mode);
     }
     if (st == BO_OK) {
-        st = exec_sql(store->db, "PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON", "pragmas",
-                      err);
+        /* FULL: in WAL mode every commit fsyncs the log before it returns, so a job the
+         * daemon acknowledged (202) survives a power loss, not only a crash of the process
+         * (NORMAL would lose the last commits). The price per submission is measured in
+         * bench/service.py, which runs both (bvhoptd --sync normal). */
+        st = job__store_exec(store->db,
+                             store->opts.sync_full
+                                 ? "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON"
+                                 : "PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON",
+                             "pragmas", err);
     }
     return st;
 }
@@ -289,7 +220,7 @@ bo_status job_store_open(const char *path, const job_store_options *opts, job_st
         st = configure(store, err);
     }
     if (st == BO_OK) {
-        st = schema_ensure(store, err);
+        st = job__store_schema_ensure(store, err);
     }
     if (st != BO_OK) {
         bo_error_prefix(err, "'%s': ", path);
@@ -317,6 +248,7 @@ void job__record_clear(job_record *rec) {
     free(rec->phase);
     free(rec->idempotency_key);
     free(rec->body_hash);
+    free(rec->batch_id);
     memset(rec, 0, sizeof *rec);
 }
 
@@ -375,6 +307,9 @@ bo_status job__store_read_record(sqlite3_stmt *st, job_record *rec, bo_error *er
     rec->progress = sqlite3_column_double(st, 11);
     rec->idempotency_key = column_dup(st, 12, &ok);
     rec->body_hash = column_dup(st, 13, &ok);
+    rec->seq = sqlite3_column_int64(st, 14);
+    rec->artifacts_expired = sqlite3_column_int(st, 15) != 0;
+    rec->batch_id = column_dup(st, 16, &ok);
     bo_status status = BO_OK;
     if (!ok || !rec->spec_json) {
         status =
@@ -409,8 +344,7 @@ bo_status job__store_state_of(job_store *store, const char *id, job_state *out, 
     return status;
 }
 
-/* JOB_ID_LEN hex characters from /dev/urandom. */
-static bo_status random_id(char out[JOB_ID_SIZE], bo_error *err) {
+bo_status job__store_random_id(char out[JOB_ID_SIZE], bo_error *err) {
     unsigned char bytes[JOB_ID_LEN / 2];
     int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
     if (fd < 0) {
@@ -437,14 +371,12 @@ static bo_status random_id(char out[JOB_ID_SIZE], bo_error *err) {
     return BO_OK;
 }
 
-/* Looks up an idempotency key inside the submit transaction. *found tells whether it is
- * stored; then out_id is its job, or BO_ERR_CONFLICT when the hash differs. */
-static bo_status idempotent_lookup(job_store *store, const char *key, const char *hash, bool *found,
-                                   char out_id[JOB_ID_SIZE], bo_error *err) {
+bo_status job__store_key_lookup(job_store *store, const char *sql, const char *what,
+                                const char *key, const char *hash, bool *found,
+                                char out_id[JOB_ID_SIZE], bo_error *err) {
     *found = false;
     sqlite3_stmt *st = NULL;
-    bo_status status = job__store_prepare(
-        store, "SELECT id, body_hash FROM jobs WHERE idempotency_key = ?1", &st, err);
+    bo_status status = job__store_prepare(store, sql, &st, err);
     if (status != BO_OK) {
         return status;
     }
@@ -459,9 +391,9 @@ static bo_status idempotent_lookup(job_store *store, const char *key, const char
         (void)snprintf(out_id, JOB_ID_SIZE, "%s", id ? id : "");
         if (!stored || strcmp(stored, hash) != 0) {
             status = bo_error_set(err, BO_ERR_CONFLICT,
-                                  "idempotency key '%.64s' was used for job %s with a "
+                                  "idempotency key '%.64s' was used for %s %s with a "
                                   "different body",
-                                  key, out_id);
+                                  key, what, out_id);
         }
     } else if (rc != SQLITE_DONE) {
         status = job__store_sql_fail(err, store->db, rc, "look up idempotency key");
@@ -470,8 +402,7 @@ static bo_status idempotent_lookup(job_store *store, const char *key, const char
     return status;
 }
 
-/* BO_ERR_LIMIT when max_depth > 0 jobs are already queued. */
-static bo_status check_depth(job_store *store, size_t max_depth, bo_error *err) {
+bo_status job__store_check_depth(job_store *store, size_t max_depth, size_t n_new, bo_error *err) {
     if (max_depth == 0) {
         return BO_OK;
     }
@@ -484,9 +415,10 @@ static bo_status check_depth(job_store *store, size_t max_depth, bo_error *err) 
     int rc = sqlite3_step(st);
     if (rc == SQLITE_ROW) {
         sqlite3_int64 n = sqlite3_column_int64(st, 0);
-        if (n >= 0 && (uint64_t)n >= (uint64_t)max_depth) {
-            status = bo_error_set(err, BO_ERR_LIMIT, "job queue is full (%lld queued, limit %zu)",
-                                  (long long)n, max_depth);
+        if (n >= 0 && (uint64_t)n + n_new > (uint64_t)max_depth) {
+            status = bo_error_set(err, BO_ERR_LIMIT,
+                                  "job queue is full (%lld queued, %zu more asked, limit %zu)",
+                                  (long long)n, n_new, max_depth);
         }
     } else {
         status = job__store_sql_fail(err, store->db, rc, "count queued jobs");
@@ -495,17 +427,18 @@ static bo_status check_depth(job_store *store, size_t max_depth, bo_error *err) 
     return status;
 }
 
-/* Inserts the job row with a fresh id; retries a few times on an id collision. */
-static bo_status insert_job(job_store *store, const char *spec_json, int priority, const char *key,
-                            const char *hash, char out_id[JOB_ID_SIZE], bo_error *err) {
+bo_status job__store_insert_job(job_store *store, const char *spec_json, int priority,
+                               const char *key, const char *hash, const char *batch_id,
+                               int64_t batch_pos, char out_id[JOB_ID_SIZE], bo_error *err) {
     sqlite3_stmt *st = NULL;
     bo_status status = job__store_prepare(
         store,
         "INSERT INTO jobs (id, created_at, updated_at, priority, spec_json, max_attempts,"
-        " idempotency_key, body_hash) VALUES (?1, ?2, ?2, ?3, ?4, ?5, ?6, ?7)",
+        " idempotency_key, body_hash, batch_id, batch_pos, seq)"
+        " VALUES (?1, ?2, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, " JOB__NEXT_SEQ ")",
         &st, err);
     for (int tries = 0; status == BO_OK; ++tries) {
-        status = random_id(out_id, err);
+        status = job__store_random_id(out_id, err);
         if (status != BO_OK) {
             break;
         }
@@ -516,6 +449,9 @@ static bo_status insert_job(job_store *store, const char *spec_json, int priorit
         rc = rc ? rc : sqlite3_bind_int(st, 5, store->opts.max_attempts);
         rc = rc ? rc : sqlite3_bind_text(st, 6, key, -1, SQLITE_STATIC);
         rc = rc ? rc : sqlite3_bind_text(st, 7, hash, -1, SQLITE_STATIC);
+        rc = rc ? rc : sqlite3_bind_text(st, 8, batch_id, -1, SQLITE_STATIC);
+        rc = rc ? rc
+                : (batch_id ? sqlite3_bind_int64(st, 9, batch_pos) : sqlite3_bind_null(st, 9));
         rc = rc ? rc : sqlite3_step(st);
         if (rc == SQLITE_DONE) {
             break;
@@ -552,12 +488,15 @@ bo_status job_store_submit(job_store *store, const char *spec_json, int priority
     bo_status st = job__store_begin(store, err);
     bool found = false;
     if (st == BO_OK && idempotency_key) {
-        st = idempotent_lookup(store, idempotency_key, body_hash, &found, out_id, err);
+        st = job__store_key_lookup(store,
+                                   "SELECT id, body_hash FROM jobs WHERE idempotency_key = ?1",
+                                   "job", idempotency_key, body_hash, &found, out_id, err);
     }
     if (st == BO_OK && !found) {
-        st = check_depth(store, max_queue_depth, err);
+        st = job__store_check_depth(store, max_queue_depth, 1, err);
         if (st == BO_OK) {
-            st = insert_job(store, spec_json, priority, idempotency_key, body_hash, out_id, err);
+            st = job__store_insert_job(store, spec_json, priority, idempotency_key, body_hash,
+                                       NULL, 0, out_id, err);
         }
     }
     if (st == BO_OK) {

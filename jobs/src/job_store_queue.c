@@ -2,6 +2,7 @@
  * listing with keyset pagination, and artifact records. */
 #include "job_store_internal.h"
 
+#include <errno.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -18,7 +19,7 @@ bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
         "UPDATE jobs SET state = 'running', updated_at = ?1, version = version + 1,"
         " phase = NULL, progress = 0"
         " WHERE rowid = (SELECT rowid FROM jobs WHERE state = 'queued'"
-        "  ORDER BY priority DESC, created_at, rowid LIMIT 1)"
+        "  ORDER BY priority DESC, seq LIMIT 1)"
         " RETURNING " JOB__RECORD_COLS,
         &st, err);
     if (status != BO_OK) {
@@ -283,22 +284,21 @@ bo_status job_store_requeue_running(job_store *store, size_t *n_requeued, bo_err
     return status;
 }
 
-/* Parses "<created_at>.<id>"; NULL or "" is the start (INT64_MIN, ""). */
-static bo_status parse_cursor(const char *cursor, int64_t *created_at, char id[JOB_ID_SIZE],
-                              bo_error *err) {
-    *created_at = INT64_MIN;
-    id[0] = '\0';
+/* Parses "<seq>"; NULL or "" is the start (0). */
+static bo_status parse_cursor(const char *cursor, int64_t *after_seq, bo_error *err) {
+    *after_seq = 0;
     if (!cursor || !*cursor) {
         return BO_OK;
     }
-    const char *dot = strchr(cursor, '.');
     char *end = NULL;
-    long long t = strtoll(cursor, &end, 10);
-    if (!dot || end != dot || dot == cursor || t < 0 || !job_id_is_valid(dot + 1)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "malformed list cursor '%.48s'", cursor);
+    errno = 0;
+    long long v = cursor[0] >= '0' && cursor[0] <= '9' ? strtoll(cursor, &end, 10) : -1;
+    if (v < 0 || errno != 0 || end == NULL || *end != '\0') {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "malformed list cursor '%.48s' (expected the next_cursor of a page)",
+                            cursor);
     }
-    *created_at = t;
-    memcpy(id, dot + 1, JOB_ID_SIZE);
+    *after_seq = v;
     return BO_OK;
 }
 
@@ -313,17 +313,15 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
                             "list: limit %zu is outside 1-%d, or state %d is unknown", limit,
                             LIST_LIMIT_MAX, state ? (int)*state : 0);
     }
-    int64_t after_t;
-    char after_id[JOB_ID_SIZE];
-    bo_status status = parse_cursor(cursor, &after_t, after_id, err);
+    int64_t after_seq = 0;
+    bo_status status = parse_cursor(cursor, &after_seq, err);
     sqlite3_stmt *st = NULL;
     if (status == BO_OK) {
         status = job__store_prepare(
             store,
-            state ? "SELECT " JOB__RECORD_COLS " FROM jobs WHERE state = ?4 AND"
-                    " (created_at, id) > (?1, ?2) ORDER BY created_at, id LIMIT ?3"
-                  : "SELECT " JOB__RECORD_COLS " FROM jobs WHERE (created_at, id) > (?1, ?2)"
-                    " ORDER BY created_at, id LIMIT ?3",
+            state ? "SELECT " JOB__RECORD_COLS " FROM jobs WHERE state = ?4 AND seq > ?1"
+                    " ORDER BY seq LIMIT ?3"
+                  : "SELECT " JOB__RECORD_COLS " FROM jobs WHERE seq > ?1 ORDER BY seq LIMIT ?3",
             &st, err);
     }
     if (status != BO_OK) {
@@ -331,8 +329,7 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
     }
     job_record *recs = calloc(limit, sizeof *recs);
     size_t n = 0;
-    int rc = recs ? sqlite3_bind_int64(st, 1, after_t) : SQLITE_NOMEM;
-    rc = rc ? rc : sqlite3_bind_text(st, 2, after_id, -1, SQLITE_STATIC);
+    int rc = recs ? sqlite3_bind_int64(st, 1, after_seq) : SQLITE_NOMEM;
     rc = rc ? rc : sqlite3_bind_int64(st, 3, (sqlite3_int64)limit + 1);
     if (rc == SQLITE_OK && state) {
         rc = sqlite3_bind_text(st, 4, job_state_name(*state), -1, SQLITE_STATIC);
@@ -362,8 +359,7 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
         return status;
     }
     if (more) {
-        (void)snprintf(next_cursor, JOB_CURSOR_SIZE, "%" PRId64 ".%s", recs[n - 1].created_at,
-                       recs[n - 1].id);
+        (void)snprintf(next_cursor, JOB_CURSOR_SIZE, "%" PRId64, recs[n - 1].seq);
     }
     *out = recs;
     *n_out = n;

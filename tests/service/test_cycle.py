@@ -289,8 +289,8 @@ class ListEtagMetrics(unittest.TestCase):
         got = [j["id"] for j in jobs]
         self.assertEqual(got, self.ids, "pages in submission order, no gap, no duplicate")
         self.assertEqual(pages, 3)
-        created = [j["created_at"] for j in jobs]
-        self.assertEqual(created, sorted(created))
+        seqs = [j["seq"] for j in jobs]  # the store's submission sequence, not the clock
+        self.assertTrue(all(a < b for a, b in zip(seqs, seqs[1:])), seqs)
         # the last page says it is the last
         r = self.d.get("/v1/jobs?limit=7")
         self.assertEqual([j["id"] for j in r.json()["jobs"]], self.ids)

@@ -42,10 +42,12 @@ extern "C" {
 #define JOB_PRIORITY_MIN     0
 #define JOB_PRIORITY_MAX     100
 #define JOB_PRIORITY_DEFAULT 50
-/* A list cursor is "<created_at>.<id>"; this buffer holds any of them. */
+/* A list cursor is the decimal sequence number of the last job of a page; this buffer
+ * holds any of them. */
 #define JOB_CURSOR_SIZE 48
-/* The schema version this build creates and reads (PRAGMA user_version). */
-#define JOB_STORE_SCHEMA_VERSION 1
+/* The schema version this build creates (PRAGMA user_version); older ones are moved
+ * forward when opened. */
+#define JOB_STORE_SCHEMA_VERSION 2
 
 typedef struct job_store job_store;
 
@@ -72,9 +74,13 @@ bool job_id_is_valid(const char *id);
 typedef struct job_store_options {
     int busy_timeout_ms; /* how long a statement waits for another connection's lock */
     int max_attempts;    /* attempts per job before a crash fails it, >= 1 */
+    /* true: synchronous=FULL, a commit is on disk when it returns (survives power loss);
+     * false: NORMAL, survives a crash of the process but may lose the last commits to a
+     * power loss (faster: no fsync per commit). */
+    bool sync_full;
 } job_store_options;
 
-/* busy_timeout_ms 5000, max_attempts 3. */
+/* busy_timeout_ms 5000, max_attempts 3, sync_full true. */
 void job_store_options_defaults(job_store_options *opts);
 
 /* A job as stored. Strings are owned by the record; NULL where the field is unset. */
@@ -93,6 +99,9 @@ typedef struct job_record {
     double progress; /* 0-1 */
     char *idempotency_key;
     char *body_hash;
+    int64_t seq;            /* submission order: 1, 2, 3, ... in the order jobs were accepted */
+    bool artifacts_expired; /* retention removed its files (the record stays) */
+    char *batch_id;         /* the batch it was submitted in, or NULL */
 } job_record;
 
 /* Frees one record from job_store_get or job_store_claim. NULL-safe. */
@@ -111,9 +120,10 @@ typedef struct job_artifact {
 /* Frees the strings of an artifact from job_store_get_artifact. NULL-safe. */
 void job_artifact_clear(job_artifact *art);
 
-/* Opens (creating if needed) the database at path: WAL journal, synchronous=NORMAL,
- * busy_timeout, foreign keys on, and the schema created or checked (BO_ERR_CONFLICT for
- * a schema newer than JOB_STORE_SCHEMA_VERSION). opts NULL means defaults; it is copied.
+/* Opens (creating if needed) the database at path: WAL journal, synchronous=FULL (a
+ * commit is on disk when it returns; NORMAL when !opts->sync_full), busy_timeout, foreign keys on, and the schema
+ * created, or migrated forward from an older version in one transaction (BO_ERR_CONFLICT
+ * for a schema newer than JOB_STORE_SCHEMA_VERSION). opts NULL means defaults; it is copied.
  * On failure *out is NULL and err names the path and the SQLite error. */
 bo_status job_store_open(const char *path, const job_store_options *opts, job_store **out /* out */,
                          bo_error *err);
@@ -137,8 +147,8 @@ bo_status job_store_submit(job_store *store, const char *spec_json, int priority
 bo_status job_store_get(job_store *store, const char *id, job_record **out /* out */,
                         bo_error *err);
 
-/* Atomically moves the next queued job (highest priority, then oldest, then first
- * inserted) to running and returns it in *out (freed with job_record_free).
+/* Atomically moves the next queued job (highest priority, then first submitted) to
+ * running and returns it in *out (freed with job_record_free).
  * BO_ERR_NOT_FOUND when nothing is queued. */
 bo_status job_store_claim(job_store *store, job_record **out /* out */, bo_error *err);
 
@@ -187,7 +197,7 @@ bo_status job_store_recover(job_store *store, size_t *n_requeued /* out */,
  * counting an attempt (a cancel_requested job becomes canceled). *n_requeued may be NULL. */
 bo_status job_store_requeue_running(job_store *store, size_t *n_requeued /* out */, bo_error *err);
 
-/* Lists jobs in (created_at, id) order, optionally only those in *state (NULL: all), at
+/* Lists jobs in submission order (seq), optionally only those in *state (NULL: all), at
  * most limit (1-1000) after cursor (NULL or "" for the start; a malformed cursor is
  * BO_ERR_INVALID_ARG). *out is a new array of *n_out records (job_record_array_free);
  * next_cursor is "" when this page reached the end, else the cursor of the next page. */

@@ -4,6 +4,7 @@
  * write transaction) is killed with SIGKILL. */
 #include "check.h"
 #include "jobs/job_store.h"
+#include "jobs/job_store_batch.h"
 
 #include <errno.h>
 #include <pthread.h>
@@ -608,7 +609,7 @@ static void test_list_pagination(void) {
         static char seen[N_LIST + 1][JOB_ID_SIZE];
         size_t n_seen = 0;
         char cursor[JOB_CURSOR_SIZE] = "";
-        int64_t last_t = INT64_MIN;
+        int64_t last_seq = 0;
         int pages = 0;
         do {
             job_record *recs = NULL;
@@ -619,8 +620,8 @@ static void test_list_pagination(void) {
             CHECK_OK(job_store_list(s, NULL, limit, cursor, &recs, &n, next, &err), &err);
             CHECK_LE(n, limit);
             for (size_t i = 0; i < n && n_seen <= N_LIST; ++i) {
-                CHECK_GE(recs[i].created_at, last_t);
-                last_t = recs[i].created_at;
+                CHECK_GT(recs[i].seq, last_seq);
+                last_seq = recs[i].seq;
                 memcpy(seen[n_seen++], recs[i].id, JOB_ID_SIZE);
             }
             job_record_array_free(recs, n);
@@ -629,12 +630,10 @@ static void test_list_pagination(void) {
         } while (cursor[0] && pages < 100);
         CHECK_EQ(n_seen, N_LIST);
         CHECK_EQ(pages, (N_LIST + (int)limit - 1) / (int)limit);
-        qsort(seen, n_seen, JOB_ID_SIZE, cmp_id);
-        static char sorted[N_LIST][JOB_ID_SIZE];
-        memcpy(sorted, ids, sizeof sorted);
-        qsort(sorted, N_LIST, JOB_ID_SIZE, cmp_id);
+        /* Submission order itself, not sorted: every job once, in the order accepted
+         * (most were submitted in the same millisecond). */
         for (size_t i = 0; i < n_seen && i < N_LIST; ++i) {
-            CHECK_STR_EQ(seen[i], sorted[i]); /* every job exactly once */
+            CHECK_STR_EQ(seen[i], ids[i]);
         }
     }
     job_state queued = JOB_STATE_QUEUED, running = JOB_STATE_RUNNING;
@@ -645,13 +644,8 @@ static void test_list_pagination(void) {
     job_record *recs = NULL;
     size_t n = 0;
     char next[JOB_CURSOR_SIZE];
-    const char *bad[] = {"x",
-                         "12",
-                         "12.",
-                         "-5.0123456789abcdef",
-                         "12.0123456789ABCDEF",
-                         ".0123456789abcdef",
-                         "1x.0123456789abcdef"};
+    const char *bad[] = {"x", "12.", "-5", "+5", " 12", "12 ", "1x", "0x10",
+                         "99999999999999999999999", "12.0123456789abcdef"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         CHECK_EQ(job_store_list(s, NULL, 10, bad[i], &recs, &n, next, NULL), BO_ERR_INVALID_ARG);
         CHECK(recs == NULL);
@@ -844,6 +838,228 @@ static void test_get_version(void) {
     job_store_close(s);
 }
 
+static size_t count_rows(const char *path, const char *sql) {
+    sqlite3 *db = NULL;
+    sqlite3_stmt *st = NULL;
+    size_t n = (size_t)-1;
+    if (sqlite3_open(path, &db) == SQLITE_OK &&
+        sqlite3_prepare_v2(db, sql, -1, &st, NULL) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
+        n = (size_t)sqlite3_column_int64(st, 0);
+    }
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return n;
+}
+
+/* A batch is one transaction: all its jobs and its row, or nothing, even when the
+ * failure comes after some of its jobs were inserted; Idempotency-Key replays it. */
+static void test_batch(void) {
+    const char *path = fresh_db();
+    job_store *s = open_store(path);
+    bo_error err;
+    bo_error_clear(&err);
+    char lone[JOB_ID_SIZE];
+    submit(s, 50, lone);
+    job_store_batch_job jobs[3];
+    memset(jobs, 0, sizeof jobs);
+    const char *specs[3] = {"{\"scene\":\"a\"}", "{\"scene\":\"b\"}", "{\"scene\":\"c\"}"};
+    for (int i = 0; i < 3; ++i) {
+        jobs[i].spec_json = specs[i];
+        jobs[i].priority = 10 * i;
+    }
+    char bid[JOB_ID_SIZE];
+    bool replayed = true;
+    CHECK_OK(job_store_submit_batch(s, "{\"names\":[1]}", jobs, 3, "nightly-1", "h1", 0, bid,
+                                    &replayed, &err),
+             &err);
+    CHECK(!replayed);
+    CHECK(job_id_is_valid(bid));
+    job_batch_record rec;
+    CHECK_OK(job_store_get_batch(s, bid, &rec, &err), &err);
+    CHECK_STR_EQ(rec.record_json ? rec.record_json : "", "{\"names\":[1]}");
+    CHECK_EQ(rec.n_jobs, 3);
+    CHECK_EQ(rec.seq, 1);
+    for (size_t i = 0; i < rec.n_jobs && i < 3; ++i) {
+        CHECK_STR_EQ(rec.job_ids[i], jobs[i].id);
+        job_record *r = NULL;
+        CHECK_OK(job_store_get(s, jobs[i].id, &r, &err), &err);
+        if (r) {
+            CHECK_STR_EQ(r->spec_json, specs[i]);
+            CHECK_EQ(r->priority, 10 * (int)i);
+            CHECK_STR_EQ(r->batch_id ? r->batch_id : "", bid);
+            CHECK_EQ(r->state, JOB_STATE_QUEUED);
+        }
+        job_record_free(r);
+    }
+    job_batch_record_clear(&rec);
+
+    /* The same key and body: the same batch and jobs, nothing added. */
+    job_store_batch_job again[3];
+    memcpy(again, jobs, sizeof again);
+    char bid2[JOB_ID_SIZE];
+    CHECK_OK(job_store_submit_batch(s, "{\"names\":[1]}", again, 3, "nightly-1", "h1", 0, bid2,
+                                    &replayed, &err),
+             &err);
+    CHECK(replayed);
+    CHECK_STR_EQ(bid2, bid);
+    for (int i = 0; i < 3; ++i) {
+        CHECK_STR_EQ(again[i].id, jobs[i].id);
+    }
+    CHECK_EQ(count_jobs(s, NULL), 4);
+    /* Another body: a conflict naming the batch. Job keys are a separate name space. */
+    CHECK_EQ(job_store_submit_batch(s, "{}", again, 3, "nightly-1", "h2", 0, bid2, NULL, &err),
+             BO_ERR_CONFLICT);
+    CHECK_STR_EQ(bid2, bid);
+    char jid[JOB_ID_SIZE];
+    CHECK_OK(job_store_submit(s, SPEC, 50, "nightly-1", "h3", 0, jid, &replayed, &err), &err);
+    CHECK(!replayed);
+
+    /* The queue cap counts the whole batch: 5 queued, cap 7, a batch of 3 does not fit. */
+    CHECK_EQ(job_store_submit_batch(s, "{}", again, 3, NULL, NULL, 7, bid2, NULL, &err),
+             BO_ERR_LIMIT);
+    CHECK_STR_EQ(bid2, "");
+    CHECK_OK(job_store_submit_batch(s, "{}", again, 2, NULL, NULL, 7, bid2, NULL, &err), &err);
+    job_store_close(s);
+    CHECK_EQ(count_rows(path, "SELECT count(*) FROM jobs"), 7);
+    CHECK_EQ(count_rows(path, "SELECT count(*) FROM batches"), 2);
+
+    /* A failure after two of three jobs were inserted leaves nothing behind. */
+    sqlite3 *db = NULL;
+    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+    CHECK_EQ(sqlite3_exec(db,
+                          "CREATE TRIGGER third_fails BEFORE INSERT ON jobs WHEN NEW.batch_pos = 2"
+                          " BEGIN SELECT RAISE(ABORT, 'injected failure'); END",
+                          NULL, NULL, NULL),
+             SQLITE_OK);
+    sqlite3_close(db);
+    s = open_store(path);
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_submit_batch(s, "{}", again, 3, "k-fail", "h", 0, bid2, NULL, &err),
+             BO_ERR_IO);
+    CHECK_CONTAINS(err.message, "injected failure");
+    CHECK_STR_EQ(bid2, "");
+    CHECK_STR_EQ(again[0].id, "");
+    job_store_close(s);
+    CHECK_EQ(count_rows(path, "SELECT count(*) FROM jobs"), 7);
+    CHECK_EQ(count_rows(path, "SELECT count(*) FROM batches"), 2);
+
+    s = open_store(path);
+    CHECK_EQ(job_store_get_batch(s, "0123456789abcdef", &rec, NULL), BO_ERR_NOT_FOUND);
+    CHECK_EQ(job_store_get_batch(s, "../x", &rec, NULL), BO_ERR_INVALID_ARG);
+    CHECK(rec.record_json == NULL && rec.job_ids == NULL);
+    CHECK_EQ(job_store_submit_batch(s, "{}", again, 0, NULL, NULL, 0, bid2, NULL, NULL),
+             BO_ERR_INVALID_ARG);
+    job_store_close(s);
+}
+
+/* Copies file from to to (CHECKs each step). */
+static void copy_file(const char *from, const char *to) {
+    FILE *in = fopen(from, "rb");
+    FILE *out = fopen(to, "wb");
+    CHECK(in != NULL && out != NULL);
+    char buf[8192];
+    size_t n;
+    while (in && out && (n = fread(buf, 1, sizeof buf, in)) > 0) {
+        CHECK_EQ(fwrite(buf, 1, n, out), n);
+    }
+    if (in) {
+        fclose(in);
+    }
+    if (out) {
+        CHECK_EQ(fclose(out), 0);
+    }
+}
+
+/* A version-1 database, as the previous release wrote it (data/jobs_v1.db: seven jobs,
+ * one canceled, the last with Idempotency-Key "k1"), is moved forward on open: its jobs
+ * keep the order they were accepted in even though their clock went backwards, new jobs
+ * come after them, and keys still deduplicate. */
+static void test_migrate_v1(void) {
+    const char *path = fresh_db();
+    copy_file(BO_JOBS_TEST_DATA "/jobs_v1.db", path);
+    sqlite3 *db = NULL;
+    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+    /* The clock stepped back between every two submissions. */
+    CHECK_EQ(sqlite3_exec(db, "UPDATE jobs SET created_at = 1800000000000 - rowid * 1000",
+                          NULL, NULL, NULL),
+             SQLITE_OK);
+    enum { N_OLD = 7 };
+    char old_ids[N_OLD][JOB_ID_SIZE];
+    sqlite3_stmt *st = NULL;
+    CHECK_EQ(sqlite3_prepare_v2(db, "SELECT id FROM jobs ORDER BY rowid", -1, &st, NULL),
+             SQLITE_OK);
+    int n_old = 0;
+    while (n_old < N_OLD && sqlite3_step(st) == SQLITE_ROW) {
+        snprintf(old_ids[n_old++], JOB_ID_SIZE, "%s", (const char *)sqlite3_column_text(st, 0));
+    }
+    CHECK_EQ(sqlite3_finalize(st), SQLITE_OK);
+    CHECK_EQ(n_old, N_OLD);
+    char k1_hash[128] = "";
+    CHECK_EQ(sqlite3_prepare_v2(db, "SELECT body_hash FROM jobs WHERE idempotency_key = 'k1'",
+                                -1, &st, NULL),
+             SQLITE_OK);
+    CHECK_EQ(sqlite3_step(st), SQLITE_ROW);
+    snprintf(k1_hash, sizeof k1_hash, "%s", (const char *)sqlite3_column_text(st, 0));
+    CHECK_EQ(sqlite3_finalize(st), SQLITE_OK);
+    CHECK_EQ(sqlite3_close(db), SQLITE_OK);
+
+    for (int round = 0; round < 2; ++round) { /* the second open finds version 2 */
+        job_store *s = open_store(path);
+        char new_id[JOB_ID_SIZE];
+        submit(s, 50, new_id);
+        job_record *recs = NULL;
+        size_t n = 0;
+        char next[JOB_CURSOR_SIZE];
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(job_store_list(s, NULL, 100, NULL, &recs, &n, next, &err), &err);
+        CHECK_EQ(n, (size_t)(N_OLD + 1 + round));
+        for (size_t i = 0; i < n && i < N_OLD; ++i) {
+            CHECK_STR_EQ(recs[i].id, old_ids[i]);
+            CHECK_EQ(recs[i].seq, (int64_t)i + 1);
+        }
+        if (n == (size_t)(N_OLD + 1 + round)) {
+            CHECK_STR_EQ(recs[n - 1].id, new_id);
+            CHECK_EQ(recs[n - 1].seq, (int64_t)n);
+        }
+        CHECK_EQ(recs[0].state, JOB_STATE_CANCELED);
+        job_record_array_free(recs, n);
+
+        /* The cursor of a page continues after it. */
+        CHECK_OK(job_store_list(s, NULL, 3, NULL, &recs, &n, next, &err), &err);
+        CHECK_STR_EQ(next, "3");
+        job_record_array_free(recs, n);
+        char cursor[JOB_CURSOR_SIZE];
+        memcpy(cursor, next, sizeof cursor);
+        CHECK_OK(job_store_list(s, NULL, 3, cursor, &recs, &n, next, &err), &err);
+        CHECK_EQ(n, 3);
+        if (n == 3) {
+            CHECK_STR_EQ(recs[0].id, old_ids[3]);
+        }
+        job_record_array_free(recs, n);
+
+        char again[JOB_ID_SIZE];
+        bool replayed = false;
+        CHECK_OK(job_store_submit(s, SPEC, 50, "k1", k1_hash, 0, again, &replayed, &err), &err);
+        CHECK(replayed);
+        CHECK_STR_EQ(again, old_ids[N_OLD - 1]);
+
+        /* Claims follow the submission order too: the oldest queued job first. */
+        if (round == 0) {
+            char got[JOB_ID_SIZE];
+            claim(s, got);
+            CHECK_STR_EQ(got, old_ids[1]);
+        }
+        job_store_close(s);
+    }
+    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+    CHECK_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL), SQLITE_OK);
+    CHECK_EQ(sqlite3_step(st), SQLITE_ROW);
+    CHECK_EQ(sqlite3_column_int(st, 0), JOB_STORE_SCHEMA_VERSION);
+    CHECK_EQ(sqlite3_finalize(st), SQLITE_OK);
+    CHECK_EQ(sqlite3_close(db), SQLITE_OK);
+}
+
 int main(int argc, char **argv) {
     const bo_test_case cases[] = {
         BO_TEST(test_wal_and_schema),
@@ -860,6 +1076,8 @@ int main(int argc, char **argv) {
         BO_TEST(test_recover_attempts),
         BO_TEST(test_finish_with_artifacts),
         BO_TEST(test_get_version),
+        BO_TEST(test_migrate_v1),
+        BO_TEST(test_batch),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     if (db_path[0]) {
