@@ -14,35 +14,36 @@ static int cli_version(int argc, char **argv, const job_cli_io *io);
 
 /* Every subcommand, in help order. A new one is a row here and a run function. */
 static const job__cli_command commands[] = {
-    {"check", "SCENE.pov [-L DIR]... [--json]",
+    {"check", "SCENE.pov [-L DIR]... [--confine] [--json]",
      "parse a POV-Ray scene and summarise it, or print its first error", job__cli_check},
     {"build",
      "FILE [--builder median|sweep|binned] [--bins N] [--collapse [--max-leaf N]] [--ct X] "
-     "[--ci Y] [--repeat N] [--json] [-L DIR]...",
+     "[--ci Y] [--repeat N] [--json] [-L DIR]... [--confine]",
      "read a mesh or .pov scene, build a BVH and report its SAH cost", job__cli_build},
     {"optimize",
      "FILE [--builder median|sweep|binned] [--bins N] [--select combined|area|random] "
      "[--batch F] [--time-limit S] [--max-batches N] [--target-cost C] [--converge N] "
      "[--random-after N] [--seed N] [--collapse [--max-leaf N]] [--ct X] [--ci Y] "
-     "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--json] [-L DIR]...",
+     "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--json] [-L DIR]... [--confine]",
      "build a BVH, improve it with the insertion optimizer, report the SAH cost",
      job__cli_optimize},
-    {"main", "[--scene FILE] [-L DIR]...",
+    {"main", "[--scene FILE] [-L DIR]... [--confine]",
      "the main job: bundled scene, sweep SAH, optimize (max 10 s), collapse (max 8)",
      job__cli_main},
-    {"convert", "MESH -o SCENE.pov [--normals] [--width W] [--height H] [-L DIR]...",
+    {"convert", "MESH -o SCENE.pov [--normals] [--width W] [--height H] [-L DIR]... [--confine]",
      "write a mesh as a POV-Ray scene (mesh2, camera framing it, one light)", job__cli_convert},
     {"generate", "KIND -o SCENE.pov [--seed N] [--size N]",
      "write a stiff test scene: room, far, slivers, coplanar, hairball or axis", job__cli_generate},
     {"render",
      "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] [build and optimize "
-     "options] [--reference povray|REF.exr] [--report FILE.json] [-L DIR]...",
+     "options] [--reference povray|REF.exr] [--report FILE.json] [-L DIR]... [--confine]",
      "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference",
      job__cli_render},
     {"batch",
      "DIR [--baseline FILE] [--write-baseline FILE] [--out DIR] [--json FILE] [--markdown FILE] "
      "[--junit FILE] [--threshold-* X] [job settings: --width W --height H --builder B "
-     "--time-limit S --max-batches N --target-cost C --seed N --reference povray ...] [-L DIR]...",
+     "--time-limit S --max-batches N --target-cost C --seed N --reference povray ...] [-L DIR]... "
+     "[--confine]",
      "run every DIR/*.pov as a job and judge the batch against a baseline (pass/warn/fail)",
      job__cli_batch},
     {"help", "", "show this help", cli_help},
@@ -57,6 +58,10 @@ static const char *const help_details[] = {
     "check options:\n"
     "  -L DIR           also search DIR for #include files (after the scene's folder;\n"
     "                   repeatable, in order). build, optimize, main and convert take it too\n"
+    "  --confine        read includes only from the scene's own folder, as bvhoptd does:\n"
+    "                   an absolute name, '..' or a symlink out is an error at the\n"
+    "                   #include (for scripts that run scenes they did not write; no -L).\n"
+    "                   Every command that takes -L takes it\n"
     "  --json           print one JSON object: counts, the resolved camera, warnings\n"
     "  A scene error is one line on stderr, \"bvhopt: file:line:column: message\", exit 1.\n"
     "\n"
@@ -228,8 +233,24 @@ int job__cli_fail_error(const job_cli_io *io, const bo_error *err) {
 int job__cli_library_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
                             job__library_paths *lib) {
     const char *arg = argv[*i];
+    if (strcmp(arg, "--confine") == 0) {
+        if (lib->n > 0) {
+            return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                 "%s: --confine searches only the scene's folder; drop the -L "
+                                 "folders",
+                                 cmd);
+        }
+        lib->confined = true;
+        return 0;
+    }
     if (strncmp(arg, "-L", 2) != 0) {
         return -1;
+    }
+    if (lib->confined) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             "%s: --confine searches only the scene's folder; drop the -L "
+                             "folders",
+                             cmd);
     }
     const char *dir = arg + 2; /* -LDIR */
     if (*dir == '\0') {

@@ -69,6 +69,7 @@ static const char *const batch_help =
     "  --junit FILE           JUnit XML: testsuite bvhopt-batch, one testcase per scene\n"
     "  --out DIR              the artifacts folder (default ./batch-out)\n"
     "  -L DIR                 also search DIR for #include files (repeatable)\n"
+    "  --confine              includes only from each scene's own folder (no -L)\n"
     "\n"
     "Thresholds (a row fails or warns when a number is strictly above its threshold):\n"
     "  --threshold-cost-fail PCT   SAH cost (built or optimized) worse than the baseline's\n"
@@ -452,6 +453,7 @@ static bo_status run_scene(const batch_options *o, const char *file, job_batch *
         in.scene_path = scene_path;
         in.include_dirs = o->lib.dirs;
         in.n_include_dirs = o->lib.n;
+        in.confined = o->lib.confined;
         in.out_dir = out_dir;
         st = job_pipeline_run(&in, NULL, res, &job_err);
     }

@@ -55,9 +55,11 @@ int job__cli_build_options_check(const char *cmd, const job_cli_io *io, job__bui
                                  const job__cli_build_flags *flags);
 
 /* Parses argv[*i] when it is "-L DIR" or "-LDIR" (a folder searched for the #include
- * files of a .pov scene) and appends DIR to lib. Returns -1 when argv[*i] is something
- * else, 0 when it was parsed, else the exit status of the usage error it printed
- * ("CMD: ..."): no DIR, an empty one, more than JOB_MAX_LIBRARY_PATHS. */
+ * files of a .pov scene: appended to lib) or "--confine" (includes only from the scene's
+ * own folder, as the service reads scenes: sets lib->confined). Returns -1 when argv[*i]
+ * is something else, 0 when it was parsed, else the exit status of the usage error it
+ * printed ("CMD: ..."): no DIR, an empty one, more than JOB_MAX_LIBRARY_PATHS, -L with
+ * --confine. */
 int job__cli_library_option(const char *cmd, int argc, char **argv, int *i, const job_cli_io *io,
                             job__library_paths *lib);
 

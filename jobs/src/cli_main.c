@@ -140,6 +140,7 @@ int job__cli_main(int argc, char **argv, const job_cli_io *io) {
     in.scene_path = o.scene_path;
     in.include_dirs = o.lib.dirs;
     in.n_include_dirs = o.lib.n;
+    in.confined = o.lib.confined;
     in.out_dir = o.out_dir;
     job_pipeline_result res;
     bo_error err;

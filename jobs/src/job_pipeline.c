@@ -246,9 +246,11 @@ static bo_status do_parse(pipe_state *ps, bo_error *err) {
         ps->bspec.lib.dirs[i] = ps->in->include_dirs[i];
     }
     ps->bspec.lib.n = n_lib;
+    ps->bspec.lib.confined = ps->in->confined;
     ps->bspec.path = ps->scene_path;
     if (st == BO_OK) {
         st = job__scene_load(ps->scene_path, &ps->bspec.lib, &ps->s, NULL, err);
+        ps->scene_fault = st != BO_OK && err != NULL && job__scene_error_is_scene_fault(err);
     }
     if (st == BO_OK) {
         double t1 = job__build_now_seconds();
@@ -443,10 +445,17 @@ static bo_status do_reference(pipe_state *ps, bo_error *err) {
     if (ps->in->povray != NULL) {
         po.program = ps->in->povray;
     }
-    if (ps->deadline > 0) {
-        double left = ps->deadline - t0;
-        po.timeout_seconds = left > 1.0 ? left : 1.0;
-    }
+    /* A cancel, a drain or the wall limit kills POV-Ray as they stop the renderer: the
+     * wall limit then fails the job as "timeout" (job_pipeline_run), like any phase.
+     * POV-Ray's own timeout stays, for when it comes first ("reference_failed"). */
+    po.cancel = render_should_stop;
+    po.user = ps;
+    /* Its scratch files and pid file go with the job, where start-up finds what a
+     * crash left. */
+    char pid_file[JOB_PIPELINE_PATH_SIZE + 16];
+    out_path(ps, "povray.pid", pid_file, sizeof pid_file);
+    po.pid_file = pid_file;
+    po.scratch_dir = ps->in->out_dir;
     bo_status st = job__povray_render(ps->scene_path, tmp, ps->rc.width, ps->rc.height, &po, err);
     if (st == BO_OK) {
         st = job__file_atomic_publish(tmp, path, err);
@@ -520,6 +529,9 @@ static const char *fail_reason(const pipe_state *ps, bo_status st) {
     if (ps->timed_out) {
         return "timeout";
     }
+    if (ps->scene_fault) {
+        return "parse_error";
+    }
     switch (st) {
     case BO_ERR_PARSE:
         return "parse_error";
@@ -548,7 +560,7 @@ static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pi
     ps->t_start = job__build_now_seconds();
     ps->deadline = in->spec->wall_seconds > 0 ? ps->t_start + in->spec->wall_seconds : 0.0;
     ps->phase_now = phase_names[0];
-    ps->best_sample = INFINITY;
+    ps->best_sample = HUGE_VAL;
     ps->last_progress = ps->t_start;
     job__build_spec_defaults(&ps->bspec);
     ps->bspec.build.builder = in->spec->builder;

@@ -40,6 +40,7 @@ typedef struct pipe_state {
     double t_start;
     double deadline; /* t_start + wall_seconds; 0 = none */
     bool canceled, timed_out;
+    bool scene_fault; /* the parse failed on the scene text (job__scene_error_is_scene_fault) */
     const char *phase_now; /* the phase running, for the timeout message */
 
     char scene_path[JOB_PIPELINE_PATH_SIZE]; /* the .pov the job renders */

@@ -2,6 +2,8 @@
  * assimp. */
 #include "scene_load.h"
 
+#include "jobs/job_pipeline.h"
+
 #include "scenes/mesh_import.h"
 
 #include <ctype.h>
@@ -24,6 +26,7 @@ bo_status job__scene_load(const char *path, const job__library_paths *lib, scene
     if (lib) {
         opt.library_paths = lib->dirs;
         opt.n_library_paths = lib->n;
+        opt.confined = lib->confined;
     }
     bo_error local;
     bo_error_clear(&local);
@@ -38,6 +41,15 @@ bo_status job__scene_load(const char *path, const job__library_paths *lib, scene
         *err = local; /* the first error wins: only a clear err takes it */
     }
     return st;
+}
+
+bool job__scene_error_is_scene_fault(const bo_error *err) {
+    if (err->status == BO_ERR_PARSE) {
+        return true;
+    }
+    bool positioned = err->file[0] != '\0' && err->line > 0;
+    return positioned && (err->status == BO_ERR_NOT_FOUND || err->status == BO_ERR_INVALID_ARG ||
+                          err->status == BO_ERR_IO || err->status == BO_ERR_LIMIT);
 }
 
 bo_status job__scene_load_mesh(const char *path, const job__library_paths *lib, mesh **out,
@@ -55,5 +67,28 @@ bo_status job__scene_load_mesh(const char *path, const job__library_paths *lib, 
         }
     }
     scene_destroy(s);
+    return st;
+}
+
+bo_status job_pipeline_check_scene(const char *scene_path, bool confined, bo_error *err) {
+    if (!job__path_is_pov(scene_path)) {
+        return BO_OK;
+    }
+    job__library_paths lib = {.n = 0, .confined = confined};
+    scene *s = NULL;
+    bo_error local;
+    bo_error_clear(&local);
+    bo_status st = job__scene_load(scene_path, &lib, &s, NULL, &local);
+    scene_destroy(s);
+    if (st == BO_OK) {
+        return BO_OK;
+    }
+    if (job__scene_error_is_scene_fault(&local)) {
+        local.status = BO_ERR_PARSE;
+        st = BO_ERR_PARSE;
+    }
+    if (err != NULL && err->status == BO_OK) {
+        *err = local;
+    }
     return st;
 }

@@ -105,6 +105,16 @@ static bool check_spec(svc_server *srv, const job_spec *spec, refusal *r) {
     if (st != BO_OK) {
         return refuse(r, 422, "unknown-scene");
     }
+    /* The scene is parsed now, as the worker will (confined to its folder), so that a
+     * broken one is a 422 here rather than a job that fails a moment later. */
+    st = svc_scene_check(srv->scene_checks, path, &r->err);
+    if (st == BO_ERR_PARSE) {
+        return refuse(r, 422, "invalid-scene");
+    }
+    if (st != BO_OK) {
+        svc_http_status h = svc_status_http(st);
+        return refuse(r, (unsigned)h.code, h.problem);
+    }
     return true;
 }
 
@@ -122,7 +132,7 @@ bool svc_jobs__check_spec(svc_server *srv, const job_spec *spec, unsigned *statu
     return false;
 }
 
-static bool key_is_valid(const char *key) {
+bool svc_jobs__key_is_valid(const char *key) {
     size_t n = strlen(key);
     if (n == 0 || n > IDEMPOTENCY_KEY_MAX) {
         return false;
@@ -200,7 +210,7 @@ static enum MHD_Result submit(svc_request *req, const job_spec *spec, const char
 
 enum MHD_Result svc_handle_post_job(svc_request *req) {
     const char *key = svc_header(req, "Idempotency-Key");
-    if (key != NULL && !key_is_valid(key)) {
+    if (key != NULL && !svc_jobs__key_is_valid(key)) {
         return svc_respond_problem(req, 400, "invalid-request",
                                    "Idempotency-Key: expected 1-200 printable ASCII characters",
                                    NULL);
@@ -210,15 +220,17 @@ enum MHD_Result svc_handle_post_job(svc_request *req) {
     refusal r;
     memset(&r, 0, sizeof r);
     bo_error_clear(&r.err);
+    /* From the scene's lookup to the job's insert, retention removes no scene. */
+    pthread_rwlock_rdlock(&req->srv->scene_lock);
     bool ok = req->media == SVC_MEDIA_JSON ? spec_from_body(req, &spec, &r)
                                            : spec_from_oneshot(req, &spec, &r);
     if (ok) {
         ok = check_spec(req->srv, &spec, &r);
     }
-    if (!ok) {
-        return svc_respond_problem(req, r.status, r.slug, r.err.message, &r.err);
-    }
-    return submit(req, &spec, key);
+    enum MHD_Result res = ok ? submit(req, &spec, key)
+                             : svc_respond_problem(req, r.status, r.slug, r.err.message, &r.err);
+    pthread_rwlock_unlock(&req->srv->scene_lock);
+    return res;
 }
 
 static enum MHD_Result list_page(svc_request *req, const job_state *state, size_t limit,

@@ -1,11 +1,48 @@
 /* POST /v1/scenes: the streamed body (already in DATA/uploads) goes to the scene
  * store, which hashes, checks and extracts it. */
+#define _XOPEN_SOURCE 700 /* realpath */
 #include "svc_internal.h"
 #include "svc_log.h"
 
+#include <limits.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+/* Removes every "ROOT/" from text, and with it the name of the scene store's temporary
+ * folder when one follows ("ROOT/.tmp-XXXXXX/a/b.pov" -> "a/b.pov"): a client sees paths
+ * inside its upload only. */
+static void strip_root(char *text, const char *root) {
+    size_t n = strlen(root);
+    if (n == 0) {
+        return;
+    }
+    for (char *hit = strstr(text, root); hit != NULL; hit = strstr(hit, root)) {
+        char *end = hit + n;
+        if (*end == '/') {
+            end++;
+            if (strncmp(end, ".tmp-", 5) == 0) {
+                char *slash = strchr(end, '/');
+                end = slash != NULL ? slash + 1 : end + strcspn(end, " '\"");
+            }
+        }
+        memmove(hit, end, strlen(end) + 1);
+    }
+}
+
+static void strip_server_paths(bo_error *err, const svc_server *srv) {
+    char real[PATH_MAX];
+    if (realpath(srv->scenes_root, real) != NULL) {
+        strip_root(err->message, real);
+        strip_root(err->file, real);
+    }
+    const char *roots[] = {srv->scenes_root, srv->uploads_root};
+    for (size_t i = 0; i < sizeof roots / sizeof roots[0]; i++) {
+        strip_root(err->message, roots[i]);
+        strip_root(err->file, roots[i]);
+    }
+}
 
 bo_status svc_scene_store_body(svc_request *req, scene_store_info *info, bo_error *err) {
     if (req->body_fd < 0) {
@@ -15,14 +52,18 @@ bo_status svc_scene_store_body(svc_request *req, scene_store_info *info, bo_erro
      * write(2)), but the scene store opens the file anew. */
     if (close(req->body_fd) != 0) {
         req->body_fd = -1;
-        return bo_error_set(err, BO_ERR_IO, "closing %s failed", req->body_path);
+        return bo_error_set(err, BO_ERR_IO, "closing the upload failed");
     }
     req->body_fd = -1;
     if (req->body_bytes == 0) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "the body is empty");
     }
     scene_upload_kind kind = req->media == SVC_MEDIA_POV ? SCENE_UPLOAD_POV : SCENE_UPLOAD_TAR;
-    return scene_store_put(req->srv->scenes_root, req->body_path, kind, NULL, info, err);
+    bo_status st = scene_store_put(req->srv->scenes_root, req->body_path, kind, NULL, info, err);
+    if (st != BO_OK && err != NULL) {
+        strip_server_paths(err, req->srv);
+    }
+    return st;
 }
 
 /* The status of a failed scene upload: unsafe or unusable content is 422, caps 413. */

@@ -5,6 +5,7 @@
 #include "svc_log.h"
 #include "svc_problem.h"
 #include "svc_query.h"
+#include "svc_scene_check.h"
 #include "svc_scene_path.h"
 #include "svc_workers_internal.h"
 
@@ -152,29 +153,6 @@ static void record_and_finish(svc_worker *wk, const char *id, bool finish, job_s
     }
 }
 
-/* Error locations name files relative to the scene's folder: a client uploaded
- * "scene.pov", not DATA/scenes/<id>/scene.pov. */
-static void relativize(bo_error *err, const char *scene_path) {
-    const char *slash = strrchr(scene_path, '/');
-    if (slash == NULL || err->file[0] == '\0') {
-        return;
-    }
-    size_t n = (size_t)(slash - scene_path) + 1;
-    if (strncmp(err->file, scene_path, n) == 0) {
-        memmove(err->file, err->file + n, strlen(err->file + n) + 1);
-    }
-    /* The message quotes the path too ("DIR/scene.pov:2:46: ..."). */
-    char dir[4096];
-    if (n >= sizeof dir) {
-        return;
-    }
-    memcpy(dir, scene_path, n);
-    dir[n] = '\0';
-    for (char *hit = strstr(err->message, dir); hit != NULL; hit = strstr(hit, dir)) {
-        memmove(hit, hit + n, strlen(hit + n) + 1);
-    }
-}
-
 /* Spec, scene path and output folder of a claimed job. */
 static bo_status prepare(svc_worker *wk, const job_record *rec, job_spec *spec, char *scene_path,
                          size_t scene_size, char *out_dir, size_t out_size, bo_error *err) {
@@ -202,7 +180,7 @@ static void begin(svc_worker *wk, const job_record *rec) {
     wk->phase[0] = '\0';
     wk->last_progress_ms = wk->last_notify_ms = 0;
     wk->last_store_check_ms = 0; /* the first cancel poll reads the store */
-    wk->best_cost = INFINITY;
+    wk->best_cost = HUGE_VAL;
     atomic_fetch_add(&p->busy, 1u);
     svc_events_begin(p->env.events, rec->id);
     svc_events_state(p->env.events, rec->id, JOB_STATE_RUNNING, NULL);
@@ -268,6 +246,7 @@ void svc_worker__run(svc_worker *wk, const job_record *rec) {
     if (st == BO_OK) {
         job_pipeline_input in = {.spec = &spec,
                                  .scene_path = scene_path,
+                                 .confined = true, /* scenes come from users */
                                  .out_dir = out_dir,
                                  .limits = env->limits,
                                  .povray = env->povray};
@@ -289,7 +268,7 @@ void svc_worker__run(svc_worker *wk, const job_record *rec) {
     }
     char error_path[4096], error_sha[65];
     if (final == JOB_STATE_FAILED) {
-        relativize(&err, scene_path);
+        svc_scene_error_relativize(&err, scene_path);
         if (write_error_artifact(wk, out_dir, reason, st, &err, error_path, error_sha,
                                  arts ? &arts[n_arts] : &(job_artifact_record){0})) {
             n_arts += arts ? 1u : 0u;

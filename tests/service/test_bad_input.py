@@ -30,6 +30,7 @@ BROKEN_POV = (b"#version 3.7;\n"
               b"  face_indices { 1, <0,1,2> }\n"
               b"  pigment { color rgb <1, 0, 0 }\n"
               b"}\n")
+GOOD_POV = BROKEN_POV.replace(b"<1, 0, 0 }", b"<1, 0, 0> }")
 BROKEN_AT = (7, 32)  # `bvhopt check`: expected ',' or '>' to close the vector, found '}'
 
 MAIN_POV = (b"#version 3.7;\n"
@@ -102,29 +103,24 @@ class BadInput(unittest.TestCase):
 
     # -- scenes and specs -------------------------------------------------------------
 
-    def test_broken_pov_fails_with_location(self):
+    def test_broken_pov_is_refused_with_location(self):
         r = self.upload(BROKEN_POV, "text/x-povray")
         self.assertEqual(r.status, 201, f"uploading is not parsing: {r!r}")
-        jid = self.d.submit_id(small_spec(scene=r.json()["scene_id"]))
-        job = self.d.wait_state(jid, daemon.TERMINAL, timeout=60)
-        self.assertEqual(job["state"], "failed", job)
-        self.assertEqual(job["reason"], "parse_error", job)
-        self.assertEqual(job["attempt"], 1, "a broken scene is never retried")
-        errors = job["error"]["errors"]
-        self.assertEqual(len(errors), 1, errors)
-        e = errors[0]
-        self.assertTrue(e["file"].endswith("scene.pov"), e)
-        self.assertEqual((e["line"], e["column"]), BROKEN_AT, e)
-        self.assertIn("expected", e["message"])
-        r = self.d.get(f"/v1/jobs/{jid}/report")
-        p = self.assertProblem(r, 409, "job-failed", "report of a failed job")
-        self.assertEqual([(x["line"], x["column"]) for x in p["errors"]], [BROKEN_AT])
-        # the one-shot form fails the same way
-        r = self.d.request("POST", "/v1/jobs?width=32&height=24", body=BROKEN_POV,
-                           headers={"Content-Type": "text/x-povray"})
-        self.assertEqual(r.status, 202, r)
-        job = self.d.wait_state(job_id_of(r), daemon.TERMINAL, timeout=60)
-        self.assertEqual((job["state"], job["reason"]), ("failed", "parse_error"))
+        scene_id = r.json()["scene_id"]
+        before = len(self.d.list_all()[0])
+        # a JSON submit of the uploaded scene and the one-shot form both parse the scene
+        # before answering
+        for r in (self.d.submit(small_spec(scene=scene_id), expect=None),
+                  self.d.request("POST", "/v1/jobs?width=32&height=24", body=BROKEN_POV,
+                                 headers={"Content-Type": "text/x-povray"})):
+            p = self.assertProblem(r, 422, "invalid-scene", "broken scene")
+            self.assertEqual(len(p["errors"]), 1, p)
+            e = p["errors"][0]
+            self.assertEqual(e["file"], "scene.pov", e)  # relative to the scene's folder
+            self.assertEqual((e["line"], e["column"]), BROKEN_AT, e)
+            self.assertIn("expected", e["message"])
+            self.assertNotIn(self.d.data, r.body.decode(), "a server path in the answer")
+        self.assertEqual(len(self.d.list_all()[0]), before, "no job was made")
 
     def test_bad_specs(self):
         cases = [
@@ -366,7 +362,7 @@ class QueueFull(unittest.TestCase):
             self.assertEqual(r.status, 200, r)
             self.assertEqual(job_id_of(r), first)
             # the one-shot form counts against the same cap
-            r = d.request("POST", "/v1/jobs?width=32", body=BROKEN_POV,
+            r = d.request("POST", "/v1/jobs?width=32", body=GOOD_POV,
                           headers={"Content-Type": "text/x-povray"})
             self.assertEqual(r.status, 429, r)
             # room again after a cancel

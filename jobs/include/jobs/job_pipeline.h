@@ -15,8 +15,9 @@
  * reason).
  *
  * Failures: the status says what kind, and result->fail_reason says why in the job
- * store's words: "parse_error" (BO_ERR_PARSE, err holds file:line:column), "limit" (a
- * cap of input->limits, e.g. triangles), "timeout" (wall_seconds passed), "canceled"
+ * store's words: "parse_error" (the scene text: a syntax error, or an #include that is
+ * missing or refused; err holds file:line:column), "limit" (a cap of input->limits, e.g.
+ * triangles), "timeout" (wall_seconds passed), "canceled"
  * (hooks->cancel said so), "reference_failed" (POV-Ray failed), "internal". A FAIL
  * verdict of the comparison is not a failure: the job succeeds and the report says FAIL.
  *
@@ -63,6 +64,9 @@ typedef struct job_pipeline_input {
     const char *const *include_dirs; /* extra #include folders (the scene's own folder is
                                         always searched first); may be NULL */
     size_t n_include_dirs;
+    /* Includes only from the scene's own folder (no absolute names, "..", or symlinks
+     * out; include_dirs unused): the service's rule for scenes it did not write. */
+    bool confined;
     const char *out_dir;      /* exists; artifacts are written here */
     job_pipeline_limits limits;
     const char *povray;       /* the POV-Ray program; NULL = "povray" on PATH */
@@ -101,6 +105,15 @@ void job_pipeline_result_release(job_pipeline_result *res);
  * already written stay listed in res. */
 bo_status job_pipeline_run(const job_pipeline_input *input, const job_pipeline_hooks *hooks,
                            job_pipeline_result *res /* out */, bo_error *err);
+
+/* Parses the scene at scene_path as the parsing phase would, with its include rule
+ * (confined as job_pipeline_input.confined), and discards it: for a service that refuses
+ * a broken scene when it is submitted rather than when its job runs. A mesh file (any name
+ * not ending in .pov) is BO_OK unread. A fault of the scene text (syntax, an #include that
+ * is missing, refused or unreadable) is BO_ERR_PARSE with err's position set and the
+ * message starting "file:line:column: "; other failures (memory, a scene file that cannot
+ * be read) keep their status. */
+bo_status job_pipeline_check_scene(const char *scene_path, bool confined, bo_error *err);
 
 /* The share of a job's progress (0-1) at the start of the named phase, as the phase hook
  * passes it; -1 for a name that is not a phase. */

@@ -270,6 +270,67 @@ static void test_check_library_paths(void) {
     CHECK_EQ(rmdir(other), 0);
 }
 
+/* --confine: includes must stay inside the scene's folder (after symlinks), as in the
+ * service; without it an absolute include is read, as POV-Ray reads it. */
+static void test_check_confine(void) {
+    char sub[600], part[700], outside[700], link[700], main_pov[700];
+    snprintf(sub, sizeof sub, "%s/confined", tmp_dir);
+    CHECK_EQ(mkdir(sub, 0700), 0);
+    snprintf(part, sizeof part, "%s/part.inc", sub);
+    snprintf(outside, sizeof outside, "%s/outside.inc", tmp_dir);
+    const char *tri = "triangle { <0,0,0>, <1,0,0>, <0,1,0> }\n";
+    const char *files[] = {part, outside};
+    for (int i = 0; i < 2; ++i) {
+        FILE *f = fopen(files[i], "wb");
+        CHECK(f != NULL);
+        if (f) {
+            fputs(tri, f);
+            CHECK_EQ(fclose(f), 0);
+        }
+    }
+    snprintf(link, sizeof link, "%s/up", sub);
+    CHECK_EQ(symlink(tmp_dir, link), 0);
+    snprintf(main_pov, sizeof main_pov, "%s/main.pov", sub);
+    struct {
+        const char *include; /* line 2 of main.pov */
+        const char *needle;  /* in the confined error; NULL = accepted */
+    } cases[] = {
+        {"part.inc", NULL},
+        {"./part.inc", NULL},
+        {outside, "absolute paths are not allowed"},
+        {"../outside.inc", "'..' is not allowed"},
+        {"up/outside.inc", "through a symlink"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+        FILE *f = fopen(main_pov, "wb");
+        CHECK(f != NULL);
+        if (f) {
+            fprintf(f, "#version 3.7;\n#include \"%s\"\n", cases[i].include);
+            CHECK_EQ(fclose(f), 0);
+        }
+        const char *confined[] = {"check", "--confine", main_pov, "--json", NULL};
+        const char *plain[] = {"check", main_pov, "--json", NULL};
+        if (cases[i].needle == NULL) {
+            json_t *j = run_json(confined);
+            CHECK_EQ(j ? get_int(j, "triangles") : -1, 1);
+            json_decref(j);
+        } else {
+            const char *text[] = {"check", "--confine", main_pov, NULL};
+            expect_located(text, main_pov, 2, 10, cases[i].needle);
+        }
+        json_t *j = run_json(plain); /* POV-Ray's own rule reads every one of them */
+        CHECK_EQ(j ? get_int(j, "triangles") : -1, 1);
+        json_decref(j);
+    }
+    const char *with_lib[] = {"check", "--confine", "-L", tmp_dir, main_pov, NULL};
+    expect_failure(with_lib, 2, "--confine");
+    remove(main_pov);
+    remove(link);
+    remove(part);
+    remove(outside);
+    CHECK_EQ(rmdir(sub), 0);
+}
+
 static void test_check_usage(void) {
     enum { U = 2 };
     const char *none[] = {"check", NULL};
@@ -356,6 +417,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_check_json_scene_a), BO_TEST(test_check_json_default_camera),
         BO_TEST(test_check_text),         BO_TEST(test_check_demo_scenes),
         BO_TEST(test_check_errors),       BO_TEST(test_check_library_paths),
+        BO_TEST(test_check_confine),
         BO_TEST(test_check_usage),        BO_TEST(test_pov_in_build_optimize_main),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
