@@ -1,26 +1,24 @@
-/* POV-Ray as a child process: posix_spawn with an argv, no shell. */
-#define _GNU_SOURCE /* posix_spawn_file_actions_addchdir_np (glibc >= 2.29) */
+/* POV-Ray as a child process: fork and execve with an argv, no shell, in a process group
+ * of its own that dies with the thread that started it. */
+#define _GNU_SOURCE /* pipe2, close_range */
 #include "povray_ref.h"
+
+#include "file_atomic.h"
 
 #include <errno.h>
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
 extern char **environ;
-
-#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 29))
-#define HAVE_ADDCHDIR 1
-#else
-#define HAVE_ADDCHDIR 0
-#endif
 
 void job__povray_options_defaults(job__povray_options *opt) {
     opt->program = "povray";
@@ -29,6 +27,10 @@ void job__povray_options_defaults(job__povray_options *opt) {
                            ? JOB_POVRAY_INCLUDE_DIR
                            : NULL;
     opt->timeout_seconds = 300.0;
+    opt->scratch_dir = NULL;
+    opt->pid_file = NULL;
+    opt->cancel = NULL;
+    opt->user = NULL;
 }
 
 bool job__povray_parse_error(const char *text, char *buf, size_t size) {
@@ -103,60 +105,291 @@ static char *absolute(const char *path) {
     return s;
 }
 
-static bo_status spawn_wait(const char *const *argv, char **envp, const char *dir,
-                            const char *stderr_path, double timeout, int *status, bo_error *err) {
-    pid_t pid;
-    int rc;
-#if HAVE_ADDCHDIR
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, 2, stderr_path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    posix_spawn_file_actions_addchdir_np(&fa, dir);
-    rc = posix_spawnp(&pid, argv[0], &fa, NULL, (char *const *)argv, envp);
-    posix_spawn_file_actions_destroy(&fa);
-#else
-    pid = fork();
-    rc = pid < 0 ? errno : 0;
-    if (pid == 0) {
-        int fd = open(stderr_path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
-        int nul = open("/dev/null", O_RDWR);
-        if (fd < 0 || nul < 0 || dup2(nul, 0) < 0 || dup2(nul, 1) < 0 || dup2(fd, 2) < 0 ||
-            chdir(dir) != 0) {
-            _exit(127);
+/* One child run: what to exec, where, and when to give up on it. */
+typedef struct child_run {
+    const char *const *argv; /* argv[0] is looked up on PATH unless it holds a '/' */
+    char **envp;
+    const char *dir;         /* working directory */
+    const char *stderr_path; /* created (truncated); stdin and stdout are /dev/null */
+    double timeout;          /* seconds; <= 0 = none */
+    const char *pid_file;    /* NULL = none */
+    bool (*cancel)(void *user);
+    void *user;
+} child_run;
+
+/* The program execvp would run for name, into buf: found on PATH (or its default, as
+ * glibc's) unless name holds a '/'. The child may not search PATH itself: between fork
+ * and exec only async-signal-safe calls are allowed. */
+static bool find_program(const char *name, char *buf, size_t size) {
+    if (strchr(name, '/') != NULL) {
+        return snprintf(buf, size, "%s", name) < (int)size;
+    }
+    const char *path = getenv("PATH");
+    if (path == NULL) {
+        path = "/bin:/usr/bin";
+    }
+    for (;;) {
+        const char *end = strchr(path, ':');
+        size_t n = end != NULL ? (size_t)(end - path) : strlen(path);
+        struct stat sb;
+        int k = snprintf(buf, size, "%.*s/%s", (int)n, n > 0 ? path : ".", name);
+        if (k > 0 && (size_t)k < size && stat(buf, &sb) == 0 && S_ISREG(sb.st_mode) &&
+            access(buf, X_OK) == 0) {
+            return true;
         }
-        environ = envp;
-        execvp(argv[0], (char *const *)argv);
-        _exit(127);
+        if (end == NULL) {
+            return false;
+        }
+        path = end + 1;
+    }
+}
+
+/* Everything the child needs, made before fork: it may then make only async-signal-safe
+ * calls (another thread may have held malloc's lock at the fork). */
+typedef struct child_prep {
+    char path[4096]; /* the program, resolved */
+    pid_t parent;
+    sigset_t no_signals;
+    struct sigaction dfl;
+    int report_fd; /* close-on-exec pipe: an exec failure sends its errno here */
+    int max_fd;    /* for marking descriptors close-on-exec without close_range */
+} child_prep;
+
+/* In the child: fd moved to 3 or above, so that the dup2 onto 0, 1 and 2 cannot
+ * overwrite it (the daemon may have been started with one of them closed). */
+static int above_stdio(int fd) {
+    return fd < 0 || fd > 2 ? fd : fcntl(fd, F_DUPFD, 3);
+}
+
+/* In the child: every descriptor from 3 up close-on-exec, so that the daemon's sockets,
+ * its database and its listening port do not live on in POV-Ray. */
+static void cloexec_all(const child_prep *cp) {
+#ifdef CLOSE_RANGE_CLOEXEC
+    if (close_range(3, ~0U, CLOSE_RANGE_CLOEXEC) == 0) {
+        return;
     }
 #endif
-    if (rc != 0) {
-        errno = rc;
-        return bo_error_set(err, BO_ERR_EXTERNAL, "cannot start %s: %s", argv[0], strerror(rc));
+    for (int fd = 3; fd <= cp->max_fd; ++fd) { /* before Linux 5.11 */
+        (void)fcntl(fd, F_SETFD, FD_CLOEXEC);
     }
-    struct timespec t0, now, nap = {0, 5 * 1000 * 1000};
+}
+
+/* In the child: never returns. Only async-signal-safe calls. */
+static void child_exec(const child_run *cr, const child_prep *cp) {
+    int e = 0;
+    /* Its own group, so that one kill(-pgid) reaches POV-Ray and anything it started.
+     * SIGKILL when the thread that forked it exits: that thread waits in run_child until
+     * the child is reaped, so it exits first only when the whole daemon dies. */
+    if (setpgid(0, 0) != 0 || prctl(PR_SET_PDEATHSIG, SIGKILL) != 0) {
+        e = errno;
+    } else if (getppid() != cp->parent) {
+        _exit(127); /* the daemon died before prctl: no one is left to report to */
+    }
+    /* The daemon blocks SIGTERM/SIGINT (sigwait) and ignores SIGPIPE; exec keeps both. */
+    if (e == 0 && (sigprocmask(SIG_SETMASK, &cp->no_signals, NULL) != 0 ||
+                   sigaction(SIGPIPE, &cp->dfl, NULL) != 0)) {
+        e = errno;
+    }
+    int nul = e == 0 ? above_stdio(open("/dev/null", O_RDWR)) : -1;
+    int fd = nul >= 0 ? above_stdio(open(cr->stderr_path, O_WRONLY | O_CREAT | O_TRUNC, 0600)) : -1;
+    if (e == 0 && (fd < 0 || dup2(nul, 0) < 0 || dup2(nul, 1) < 0 || dup2(fd, 2) < 0 ||
+                   chdir(cr->dir) != 0)) {
+        e = errno;
+    }
+    if (e == 0) {
+        cloexec_all(cp); /* nul and fd too: 0, 1 and 2 are their copies */
+        execve(cp->path, (char *const *)cr->argv, cr->envp);
+        e = errno;
+    }
+    ssize_t w = write(cp->report_fd, &e, sizeof e);
+    (void)w; /* the parent then sees exit status 127 anyway */
+    _exit(127);
+}
+
+/* Kills pid's whole process group. pid must still be unreaped (a zombie at least): until
+ * it is reaped, neither its number nor its group's can be reused. */
+static void kill_group(pid_t pid) {
+    (void)kill(-pid, SIGKILL);
+}
+
+/* waitpid until it is not interrupted; 0 or its errno. */
+static int reap(pid_t pid, int *status) {
+    while (waitpid(pid, status, 0) < 0) {
+        if (errno != EINTR) {
+            return errno;
+        }
+    }
+    return 0;
+}
+
+/* Field 22 of /proc/PID/stat, the process's start time in clock ticks since boot: with
+ * the pid it names one process for good, where a pid alone may be reused. 0 when it
+ * cannot be read. */
+static unsigned long long start_time(pid_t pid) {
+    char path[64], buf[1024];
+    (void)snprintf(path, sizeof path, "/proc/%ld/stat", (long)pid);
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        return 0;
+    }
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    (void)fclose(f); /* read-only */
+    buf[n] = '\0';
+    /* The fields after comm (which may hold spaces and ')') start at the last ')':
+     * state is field 3, starttime field 22. */
+    const char *p = strrchr(buf, ')');
+    unsigned long long t = 0;
+    if (p == NULL || sscanf(p + 1,
+                            " %*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %*u %*u %*d "
+                            "%*d %*d %*d %*d %*d %llu",
+                            &t) != 1) {
+        return 0;
+    }
+    return t;
+}
+
+/* "PID PGID START\n", written whole (temp, fsync, rename). */
+static bo_status write_pid_file(const char *path, pid_t pid, bo_error *err) {
+    job__file_atomic *f = NULL;
+    bo_status st = job__file_atomic_open(path, &f, err);
+    if (st == BO_OK) {
+        (void)fprintf(job__file_atomic_stream(f), "%ld %ld %llu\n", (long)pid, (long)pid,
+                      start_time(pid));
+        st = job__file_atomic_commit(f, err); /* checks the stream for write errors */
+    }
+    return st;
+}
+
+static double seconds_since(const struct timespec *t0) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - t0->tv_sec) + 1e-9 * (double)(now.tv_nsec - t0->tv_nsec);
+}
+
+/* Waits until the child exits, cancel says so or the timeout passes, polling. On return
+ * the child is still unreaped (WNOWAIT), so its pid and group id stay ours. */
+static bo_status watch_child(const child_run *cr, pid_t pid, bo_error *err) {
+    const char *prog = cr->argv[0];
+    struct timespec t0, nap = {0, 5 * 1000 * 1000};
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (;;) {
-        pid_t w = waitpid(pid, status, WNOHANG);
-        if (w == pid) {
+        siginfo_t info;
+        memset(&info, 0, sizeof info);
+        if (waitid(P_PID, (id_t)pid, &info, WEXITED | WNOHANG | WNOWAIT) != 0) {
+            if (errno != EINTR) {
+                return bo_error_set(err, BO_ERR_INTERNAL, "waitid on %s (pid %ld): %s", prog,
+                                    (long)pid, strerror(errno));
+            }
+        } else if (info.si_pid == pid) {
             return BO_OK;
         }
-        if (w < 0 && errno != EINTR) {
-            return bo_error_set(err, BO_ERR_EXTERNAL, "waitpid on %s: %s", argv[0],
-                                strerror(errno));
+        if (cr->cancel != NULL && cr->cancel(cr->user)) {
+            return bo_error_set(err, BO_ERR_CANCELLED, "%s was canceled and killed", prog);
         }
-        clock_gettime(CLOCK_MONOTONIC, &now);
-        double el = (double)(now.tv_sec - t0.tv_sec) + 1e-9 * (double)(now.tv_nsec - t0.tv_nsec);
-        if (el > timeout) {
-            kill(pid, SIGKILL);
-            while (waitpid(pid, status, 0) < 0 && errno == EINTR) {
-            }
-            return bo_error_set(err, BO_ERR_EXTERNAL, "%s timed out after %.0f s and was killed",
-                                argv[0], timeout);
+        if (cr->timeout > 0 && seconds_since(&t0) > cr->timeout) {
+            return bo_error_set(err, BO_ERR_EXTERNAL, "%s timed out after %g s and was killed",
+                                prog, cr->timeout);
         }
-        nanosleep(&nap, NULL);
+        (void)nanosleep(&nap, NULL);
     }
+}
+
+/* Forks and execs the child, then waits for it, polling cancel. *status is the child's
+ * wait status when BO_OK. */
+static bo_status run_child(const child_run *cr, int *status, bo_error *err) {
+    const char *prog = cr->argv[0];
+    child_prep cp;
+    memset(&cp, 0, sizeof cp);
+    if (!find_program(prog, cp.path, sizeof cp.path)) {
+        return bo_error_set(err, BO_ERR_EXTERNAL, "cannot start %s: not found on PATH", prog);
+    }
+    cp.parent = getpid();
+    sigemptyset(&cp.no_signals);
+    cp.dfl.sa_handler = SIG_DFL;
+    sigemptyset(&cp.dfl.sa_mask);
+    struct rlimit rl;
+    cp.max_fd =
+        getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY && rl.rlim_cur < 65536
+            ? (int)rl.rlim_cur - 1
+            : 65535;
+    int pfd[2];
+    if (pipe2(pfd, O_CLOEXEC) != 0) {
+        return bo_error_set(err, BO_ERR_EXTERNAL, "cannot start %s: pipe: %s", prog,
+                            strerror(errno));
+    }
+    cp.report_fd = pfd[1];
+    pid_t pid = fork();
+    if (pid == 0) {
+        child_exec(cr, &cp);
+    }
+    int fork_errno = errno;
+    (void)close(pfd[1]);
+    if (pid < 0) {
+        (void)close(pfd[0]);
+        return bo_error_set(err, BO_ERR_EXTERNAL, "cannot start %s: fork: %s", prog,
+                            strerror(fork_errno));
+    }
+    /* The pipe closes at exec (or at the child's death): after this read the child is in
+     * its own group with its parent-death signal set, or it is gone. */
+    int child_errno = 0;
+    ssize_t got;
+    while ((got = read(pfd[0], &child_errno, sizeof child_errno)) < 0 && errno == EINTR) {
+    }
+    (void)close(pfd[0]);
+    if (got == (ssize_t)sizeof child_errno) {
+        (void)reap(pid, status);
+        return bo_error_set(err, BO_ERR_EXTERNAL, "cannot start %s: %s", prog,
+                            strerror(child_errno));
+    }
+    bo_status st = cr->pid_file != NULL ? write_pid_file(cr->pid_file, pid, err) : BO_OK;
+    if (st == BO_OK) {
+        st = watch_child(cr, pid, err);
+    }
+    /* On every path, exited or not: anything POV-Ray left running in its group goes too. */
+    kill_group(pid);
+    if (cr->pid_file != NULL) {
+        (void)remove(cr->pid_file); /* before the reap: the pid it names is still ours */
+    }
+    int e = reap(pid, status);
+    if (e != 0 && st == BO_OK) {
+        st = bo_error_set(err, BO_ERR_INTERNAL, "waitpid on %s (pid %ld): %s", prog, (long)pid,
+                          strerror(e));
+    }
+    return st;
+}
+
+/* The scratch files: in opt->scratch_dir, or in a fresh /tmp folder (*made_dir then true,
+ * tmp its name). The ini is created empty. */
+static bo_status make_scratch(const job__povray_options *opt, char tmp[32], bool *made_dir,
+                              char *ini, char *errp, size_t size, bo_error *err) {
+    *made_dir = false;
+    const char *d = opt->scratch_dir;
+    if (d == NULL) {
+        (void)snprintf(tmp, 32, "/tmp/bvhopt-povray-XXXXXX");
+        if (mkdtemp(tmp) == NULL) {
+            return bo_error_set(err, BO_ERR_IO, "mkdtemp %s: %s", tmp, strerror(errno));
+        }
+        *made_dir = true;
+        d = tmp;
+    }
+    /* Absolute: POV-Ray reads POVINI after the chdir to the scene's folder. Named
+     * *.tmp.*, so that the start-up sweep of a job folder removes what a crash left. */
+    char *abs = absolute(d);
+    if (abs == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "povray: cannot make absolute paths");
+    }
+    int a = snprintf(ini, size, "%s/povray.tmp.ini", abs);
+    int b = snprintf(errp, size, "%s/povray.tmp.stderr", abs);
+    free(abs);
+    if (a < 0 || (size_t)a >= size || b < 0 || (size_t)b >= size) {
+        ini[0] = errp[0] = '\0'; /* nothing to remove under a cut-off name */
+        return bo_error_set(err, BO_ERR_LIMIT, "povray: scratch folder name too long: %s", d);
+    }
+    FILE *f = fopen(ini, "w");
+    if (f == NULL || fclose(f) != 0) {
+        return bo_error_set(err, BO_ERR_IO, "cannot create %s: %s", ini, strerror(errno));
+    }
+    return BO_OK;
 }
 
 bo_status job__povray_render(const char *scene_path, const char *out_exr, uint32_t width,
@@ -167,26 +400,19 @@ bo_status job__povray_render(const char *scene_path, const char *out_exr, uint32
         opt = &def;
     }
     bo_status st = BO_OK;
-    char tmp[] = "/tmp/bvhopt-povray-XXXXXX";
-    char ini[64], errp[64], a_in[4200], a_out[4200], a_w[32], a_h[32], a_l[4200], env_ini[80];
+    char tmp[32];
+    char ini[4200], errp[4200], a_in[4200], a_out[4200], a_w[32], a_h[32], a_l[4200], env_ini[4300];
     char *scene_abs = absolute(scene_path), *out_abs = absolute(out_exr), *dir = NULL;
     char **envp = NULL;
     char *text = NULL;
     bool made = false;
+    ini[0] = errp[0] = '\0';
     if (scene_abs == NULL || out_abs == NULL) {
         st = bo_error_set(err, BO_ERR_NOMEM, "povray: cannot make absolute paths");
         goto done;
     }
-    if (mkdtemp(tmp) == NULL) {
-        st = bo_error_set(err, BO_ERR_IO, "mkdtemp %s: %s", tmp, strerror(errno));
-        goto done;
-    }
-    made = true;
-    snprintf(ini, sizeof ini, "%s/povray.ini", tmp);
-    snprintf(errp, sizeof errp, "%s/stderr.txt", tmp);
-    FILE *f = fopen(ini, "w");
-    if (f == NULL || fclose(f) != 0) {
-        st = bo_error_set(err, BO_ERR_IO, "cannot create %s: %s", ini, strerror(errno));
+    st = make_scratch(opt, tmp, &made, ini, errp, sizeof ini, err);
+    if (st != BO_OK) {
         goto done;
     }
     dir = strdup(scene_abs);
@@ -241,7 +467,15 @@ bo_status job__povray_render(const char *scene_path, const char *out_exr, uint32
     envp[k] = NULL;
     (void)remove(out_abs);
     int status = 0;
-    st = spawn_wait(argv, envp, dir, errp, opt->timeout_seconds, &status, err);
+    child_run cr = {.argv = argv,
+                    .envp = envp,
+                    .dir = dir,
+                    .stderr_path = errp,
+                    .timeout = opt->timeout_seconds,
+                    .pid_file = opt->pid_file,
+                    .cancel = opt->cancel,
+                    .user = opt->user};
+    st = run_child(&cr, &status, err);
     if (st != BO_OK) {
         goto done;
     }
@@ -267,9 +501,13 @@ bo_status job__povray_render(const char *scene_path, const char *out_exr, uint32
 done:
     free(text);
     free(envp);
-    if (made) {
+    if (ini[0] != '\0') {
         (void)remove(ini);
+    }
+    if (errp[0] != '\0') {
         (void)remove(errp);
+    }
+    if (made) {
         (void)rmdir(tmp);
     }
     free(dir);
@@ -290,7 +528,9 @@ bo_status job__povray_version(const char *program, char *buf, size_t size, bo_er
     snprintf(errp, sizeof errp, "%s/stderr.txt", tmp);
     const char *argv[] = {program != NULL ? program : "povray", "--version", NULL};
     int status = 0;
-    bo_status st = spawn_wait(argv, environ, "/", errp, 10.0, &status, err);
+    child_run cr = {
+        .argv = argv, .envp = environ, .dir = "/", .stderr_path = errp, .timeout = 10.0};
+    bo_status st = run_child(&cr, &status, err);
     char *text = st == BO_OK ? slurp(errp) : NULL;
     /* Its banner line, "POV-Ray 3.7.0.10.unofficial", among configuration warnings. */
     const char *line = text != NULL ? strstr(text, "POV-Ray ") : NULL;

@@ -10,7 +10,9 @@ foreach(t cli cli_optimize cli_check cli_convert cli_generate)
     add_dependencies(test_jobs_${t} bvhopt)
 endforeach()
 
-# POV-Ray renders a converted scene; exits 77 (skipped) when povray is not on PATH.
+# Tests labelled needs_povray exit 77 (skipped: bo_add_test sets SKIP_RETURN_CODE 77) when
+# povray is not on PATH, and fail then when CI=true (need_povray.h).
+# POV-Ray renders a converted scene.
 bo_add_test(test_jobs_cli_convert_povray SOURCES test_cli_convert_povray.c
     LIBS bvhopt_core PkgConfig::BO_JANSSON LABELS integration needs_povray TIMEOUT 120)
 target_compile_definitions(test_jobs_cli_convert_povray PRIVATE _POSIX_C_SOURCE=200809L
@@ -60,18 +62,27 @@ foreach(c ${bo_render_cases})
 endforeach()
 
 # POV-Ray as a child process: parse-error extraction, missing program, timeout, and (with
-# povray installed) the working directory and a reported parse error. White-box.
+# povray installed) the working directory and a reported parse error. White-box. Without
+# povray the other cases run and the test ends skipped.
 bo_add_test(test_jobs_povray_ref SOURCES test_povray_ref.c LIBS bvhopt_jobs
     LABELS integration needs_povray TIMEOUT 60)
 target_include_directories(test_jobs_povray_ref PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
 target_compile_definitions(test_jobs_povray_ref PRIVATE _POSIX_C_SOURCE=200809L)
+# POV-Ray never outlives its run: cancel and timeout kill its whole process group, exec
+# failures are reported, the pid file is written and removed, the child starts clean, and
+# it dies with a crashed parent. Stand-in shell scripts: no povray needed. White-box.
+bo_add_test(test_jobs_povray_cancel SOURCES test_povray_cancel.c LIBS bvhopt_jobs
+    LABELS integration TIMEOUT 60)
+target_include_directories(test_jobs_povray_cancel PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_compile_definitions(test_jobs_povray_cancel PRIVATE _POSIX_C_SOURCE=200809L)
 
 # The durable job store (SQLite, WAL): state machine, claim order, two-connection claims,
 # idempotency, limits, id validation, pagination, and recovery after SIGKILL of a child.
 find_package(SQLite3 REQUIRED)
 bo_add_test(test_job_store SOURCES test_job_store.c LIBS bvhopt_jobs SQLite::SQLite3
     LABELS unit threads TIMEOUT 60)
-target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L)
+target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L
+    BO_JOBS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 # Recovery after SIGKILL of a child holding claims or inside a write transaction.
 bo_add_test(test_job_store_crash SOURCES test_job_store_crash.c LIBS bvhopt_jobs
     SQLite::SQLite3 LABELS unit TIMEOUT 120)

@@ -7,9 +7,11 @@
  *   4. a scene that does not parse next to the two: its row fails, the others still run;
  *   5. usage errors (exit 2) and bad input (exit 1): no DIR, unknown option, bad job
  *      setting, malformed baseline naming the member, a folder without scenes.
- * "povray" as argv[1] runs step 2 with --reference povray instead (skipped without it). */
+ * "povray" as argv[1] runs step 2 with --reference povray instead (skipped without povray,
+ * failed without it under CI=true: need_povray.h). */
 #include "check.h"
 #include "cli_run.h"
+#include "need_povray.h"
 
 #include <dirent.h>
 #include <sys/stat.h>
@@ -307,26 +309,10 @@ static void test_usage(void) {
     run_free(&r);
 }
 
-static bool on_path(const char *name) {
-    const char *path = getenv("PATH");
-    char buf[4096];
-    while (path != NULL && *path) {
-        const char *end = strchr(path, ':');
-        size_t n = end ? (size_t)(end - path) : strlen(path);
-        snprintf(buf, sizeof buf, "%.*s/%s", (int)n, n ? path : ".", name);
-        if (access(buf, X_OK) == 0) {
-            return true;
-        }
-        path += n + (end ? 1 : 0);
-    }
-    return false;
-}
-
 int main(int argc, char **argv) {
     bool povray = argc == 2 && strcmp(argv[1], "povray") == 0;
-    if (povray && !on_path("povray")) {
-        printf("SKIP: povray is not installed (not on PATH)\n");
-        return BO_TEST_SKIP;
+    if (povray && !bo_test_find_povray(NULL, 0)) {
+        return bo_test_without_povray("bvhopt batch --reference povray");
     }
     if (!cli_run_setup()) {
         return 1;

@@ -1,29 +1,12 @@
 /* POV-Ray renders what `bvhopt convert` writes: the bunny with normals at 64 x 48, with
  * the reference command of povray-reference.md section 1 (an empty POVINI file, EXR
  * output, no display, one thread, quiet streams). Exit status 0 and an output image.
- * Skips (77) when povray is not on PATH. */
+ * Skips (77) when povray is not on PATH, or fails under CI=true (need_povray.h). */
 #include "check.h"
 #include "cli_run.h"
+#include "need_povray.h"
 
 #include <sys/stat.h>
-
-/* The povray on PATH (as `command -v povray` finds it) into buf; false when none. */
-static bool find_povray(char *buf, size_t size) {
-    const char *path = getenv("PATH");
-    if (!path) {
-        return false;
-    }
-    while (*path) {
-        const char *end = strchr(path, ':');
-        size_t n = end ? (size_t)(end - path) : strlen(path);
-        snprintf(buf, size, "%.*s/povray", (int)n, n ? path : ".");
-        if (access(buf, X_OK) == 0) {
-            return true;
-        }
-        path += n + (end ? 1 : 0);
-    }
-    return false;
-}
 
 /* The environment with POVINI=ini (replacing any POVINI). Entries borrowed from
  * environ; the array is owned by the caller. */
@@ -106,9 +89,8 @@ static void test_povray_renders_converted_scene(const char *povray) {
 
 int main(void) {
     char povray[4096];
-    if (!find_povray(povray, sizeof povray)) {
-        printf("SKIP: povray is not installed (not on PATH)\n");
-        return BO_TEST_SKIP;
+    if (!bo_test_find_povray(povray, sizeof povray)) {
+        return bo_test_without_povray("rendering a converted scene");
     }
     if (!cli_run_setup()) {
         return 1;

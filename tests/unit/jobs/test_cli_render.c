@@ -5,26 +5,12 @@
  *   2. --threads 2: the same pixels (compared with --reference, the 1-thread EXR);
  *   3. with the optimizer (--max-batches 20): exit 0, "identical": true (the initial and
  *      the optimized tree render the same floats), the same pixels again.
- * Exits 77 (skipped) when povray is not on PATH. */
+ * Exits 77 (skipped) when povray is not on PATH; fails then under CI=true (need_povray.h). */
 #include "check.h"
 #include "cli_run.h"
+#include "need_povray.h"
 
 #include <sys/stat.h>
-
-static bool on_path(const char *name) {
-    const char *path = getenv("PATH");
-    char buf[4096];
-    while (path != NULL && *path) {
-        const char *end = strchr(path, ':');
-        size_t n = end ? (size_t)(end - path) : strlen(path);
-        snprintf(buf, sizeof buf, "%.*s/%s", (int)n, n ? path : ".", name);
-        if (access(buf, X_OK) == 0) {
-            return true;
-        }
-        path += n + (end ? 1 : 0);
-    }
-    return false;
-}
 
 /* The report's comparison shows no difference at all (same pixels after half rounding). */
 static void expect_identical(const char *report) {
@@ -159,9 +145,8 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s file PATH | generate KIND | convert MESH\n", argv[0]);
         return 2;
     }
-    if (!on_path("povray")) {
-        printf("SKIP: povray is not installed (not on PATH)\n");
-        return BO_TEST_SKIP;
+    if (!bo_test_find_povray(NULL, 0)) {
+        return bo_test_without_povray(argv[2]);
     }
     struct stat st;
     if (strcmp(argv[1], "convert") == 0 && stat(argv[2], &st) != 0) {

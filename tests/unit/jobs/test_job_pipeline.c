@@ -2,10 +2,12 @@
  * skipped with its reason, artifacts listed with the sizes and SHA-256 of the files
  * actually published (and no temp file left), the failure reasons (parse_error, limit,
  * canceled, timeout), the hooks' order, a mesh file framed as a scene, and two pipelines
- * on two threads giving the same image. The POV-Ray case skips without povray. */
+ * on two threads giving the same image. Without povray the other cases run, then the
+ * test exits 77, skipped (fails under CI=true: need_povray.h). */
 #include "check.h"
 #include "jobs/job_pipeline.h"
 #include "jobs/sha256.h"
+#include "need_povray.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -52,19 +54,9 @@ static void remove_dir(const char *dir) {
     rmdir(dir);
 }
 
-static bool on_path(const char *prog) {
-    const char *path = getenv("PATH");
-    char buf[1024];
-    while (path != NULL && *path) {
-        size_t n = strcspn(path, ":");
-        snprintf(buf, sizeof buf, "%.*s/%s", (int)n, path, prog);
-        if (access(buf, X_OK) == 0) {
-            return true;
-        }
-        path += n + (path[n] == ':');
-    }
-    return false;
-}
+/* Set when the POV-Ray case found no povray: the test then ends skipped (or failed under
+ * CI) once the other cases passed, never passed. */
+static bool povray_missing;
 
 static void small_spec(job_spec *s, const char *name) {
     job_spec_defaults(s);
@@ -151,8 +143,8 @@ static bool listed(const job_pipeline_result *res, const char *name) {
 }
 
 static void test_full_with_reference(void) {
-    if (!on_path("povray")) {
-        fprintf(stderr, "skipped: povray is not on PATH\n");
+    if (!bo_test_find_povray(NULL, 0)) {
+        povray_missing = true;
         return;
     }
     char dir[300];
@@ -497,5 +489,8 @@ int main(int argc, char **argv) {
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     rmdir(tmp_root);
+    if (rc == 0 && povray_missing) {
+        rc = bo_test_without_povray("test_full_with_reference");
+    }
     return rc;
 }

@@ -1,8 +1,11 @@
 /* POV-Ray as a child process (jobs/src/povray_ref.c), white-box: the parse-error
  * extraction on captured stderr text; a missing program; the timeout (a stand-in program
  * that sleeps is killed); and, with povray installed, an include found in the scene's
- * folder (the working directory) and a parse error reported with its file and line. */
+ * folder (the working directory) and a parse error reported with its file and line.
+ * Without povray the other cases run, then the test exits 77, skipped (fails under
+ * CI=true: need_povray.h). */
 #include "check.h"
+#include "need_povray.h"
 #include "povray_ref.h"
 
 #include <stdio.h>
@@ -73,24 +76,13 @@ static void test_timeout_kills(void) {
     remove(scene);
 }
 
-static bool have_povray(void) {
-    const char *path = getenv("PATH");
-    char buf[4096];
-    while (path != NULL && *path) {
-        const char *end = strchr(path, ':');
-        size_t n = end ? (size_t)(end - path) : strlen(path);
-        snprintf(buf, sizeof buf, "%.*s/povray", (int)n, n ? path : ".");
-        if (access(buf, X_OK) == 0) {
-            return true;
-        }
-        path += n + (end ? 1 : 0);
-    }
-    return false;
-}
+/* Set when the povray case found no povray: the test then ends skipped (or failed under
+ * CI) once the other cases passed, never passed. */
+static bool povray_missing;
 
 static void test_povray_include_and_error(void) {
-    if (!have_povray()) {
-        printf("povray not on PATH: its two cases skipped\n");
+    if (!bo_test_find_povray(NULL, 0)) {
+        povray_missing = true;
         return;
     }
     char inc[512], scene[512], bad[512], out[512];
@@ -132,6 +124,9 @@ int main(int argc, char **argv) {
     if (rmdir(dir) != 0) {
         fprintf(stderr, "cannot remove %s (a test left a file behind)\n", dir);
         rc = 1;
+    }
+    if (rc == 0 && povray_missing) {
+        rc = bo_test_without_povray("test_povray_include_and_error");
     }
     return rc;
 }

@@ -10,6 +10,12 @@ bo_add_test(test_service_events SOURCES test_svc_events.c LIBS bvhopt_service
     LABELS unit threads)
 target_include_directories(test_service_events PRIVATE ${CMAKE_SOURCE_DIR}/service/src)
 target_compile_definitions(test_service_events PRIVATE _POSIX_C_SOURCE=200809L)
+# Start-up after a crash: temp files of job folders, and POV-Ray survivors named by pid
+# files killed, anything else they name left alone (stand-in processes, Linux /proc).
+bo_add_test(test_service_orphan_sweep SOURCES test_svc_orphans.c LIBS bvhopt_service
+    LABELS integration TIMEOUT 60)
+target_include_directories(test_service_orphan_sweep PRIVATE ${CMAKE_SOURCE_DIR}/service/src)
+target_compile_definitions(test_service_orphan_sweep PRIVATE _POSIX_C_SOURCE=200809L)
 
 # The real daemon on 127.0.0.1 port 0: upload, job, poll, report, image, SIGTERM -> 0.
 find_package(Python3 COMPONENTS Interpreter QUIET)
