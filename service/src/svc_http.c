@@ -1,5 +1,6 @@
-/* The MHD side: the listening socket, daemon options, the access handler (headers,
- * body chunks, dispatch) and the completion callback (access log, metrics, cleanup). */
+/* The MHD side: the listening socket, daemon options, the header deadline, the access
+ * handler (headers, body chunks, dispatch) and the completion callback (access log,
+ * metrics, cleanup). */
 #include "svc_http.h"
 
 #include "svc_log.h"
@@ -8,12 +9,15 @@
 #include <arpa/inet.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 /* How much of a refused body is read and dropped before the connection is cut: enough to
@@ -25,6 +29,206 @@
  * (128 KiB: about a third of the CPU time of a cached GET /v1/jobs/{id}); bodies are
  * streamed in chunks, never held whole, so MHD's default of 32 KiB is enough. */
 #define SVC_CONNECTION_MEMORY (32 * 1024)
+
+/* The header deadline. MHD_OPTION_CONNECTION_TIMEOUT is an idle timeout, and 0.9.75
+ * restarts it on every byte received: a client that trickles a header line every few
+ * seconds keeps its connection, and its slot of --per-ip and --max-connections, for
+ * ever. So each connection also gets an absolute deadline for its request headers:
+ * - accepted (MHD_OPTION_NOTIFY_CONNECTION, STARTED): now + --header-timeout;
+ * - all headers in (the first call of the access handler): no deadline;
+ * - a request done (NOTIFY_COMPLETED), the connection kept alive: now + --timeout +
+ *   --header-timeout. An idle connection is MHD's to close after --timeout; one that
+ *   trickles the next request gets --header-timeout more, never more.
+ * A reaper thread sleeps until the earliest deadline and shuts a late connection down
+ * (shutdown(2), both ways). MHD is woken by the shutdown, reads end of file and closes
+ * and frees the connection on its own thread, as for a client that hung up; nothing
+ * is written to the client (MHD may be writing an error response of its own). The
+ * reaper never closes a descriptor, and touches a record only under `mu`, which
+ * NOTIFY_CONNECTION CLOSED takes before MHD closes the socket: the descriptor it shuts
+ * down is always still that connection's. One reaper serves every daemon of the
+ * process (each record points to its server), so svc_server needs no field for it;
+ * it starts with the first daemon, lives as long as the process, and sleeps without a
+ * timeout while no deadline is pending. */
+typedef struct conn_deadline {
+    struct conn_deadline *prev, *next;
+    struct MHD_Connection *conn;
+    svc_server *srv;
+    int fd;
+    long long due_ms; /* svc_mono_ms(); 0: none (headers in) */
+    bool expired;     /* shut down by the reaper */
+} conn_deadline;
+
+static struct {
+    pthread_mutex_t mu;
+    pthread_cond_t cv; /* CLOCK_MONOTONIC; initialized by reaper_start */
+    conn_deadline *head;
+    long long wake_ms; /* the reaper's next wake-up; LLONG_MAX: only when signaled */
+    bool started;
+} reaper = {.mu = PTHREAD_MUTEX_INITIALIZER, .wake_ms = LLONG_MAX};
+
+static conn_deadline *deadline_of(struct MHD_Connection *conn) {
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(conn, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci != NULL ? ci->socket_context : NULL;
+}
+
+/* Sets d's deadline (0: none); wakes the reaper when it is due before its wake-up.
+ * Holds reaper.mu. */
+static void deadline_set_locked(conn_deadline *d, long long due_ms) {
+    d->due_ms = d->expired ? 0 : due_ms;
+    if (d->due_ms != 0 && d->due_ms < reaper.wake_ms) {
+        reaper.wake_ms = d->due_ms;
+        pthread_cond_signal(&reaper.cv);
+    }
+}
+
+/* Shuts a late connection down, counts and logs it. Holds reaper.mu. */
+static void deadline_expire_locked(conn_deadline *d) {
+    d->expired = true;
+    d->due_ms = 0;
+    (void)shutdown(d->fd, SHUT_RDWR);
+    svc_metrics_observe_header_timeout(d->srv->metrics);
+    char peer[INET6_ADDRSTRLEN] = "?";
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(d->conn, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+    if (ci != NULL && ci->client_addr != NULL) {
+        const struct sockaddr *sa = ci->client_addr;
+        socklen_t len =
+            sa->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6) : sizeof(struct sockaddr_in);
+        (void)getnameinfo(sa, len, peer, sizeof peer, NULL, 0, NI_NUMERICHOST);
+    }
+    svc_log(
+        "warn", "header_timeout",
+        json_pack("{s:s, s:i}", "peer", peer, "seconds", (int)d->srv->cfg.header_timeout_seconds));
+}
+
+static void *reaper_main(void *arg) {
+    (void)arg;
+    pthread_mutex_lock(&reaper.mu);
+    for (;;) {
+        long long now = svc_mono_ms(), next = LLONG_MAX;
+        for (conn_deadline *d = reaper.head; d != NULL; d = d->next) {
+            if (d->due_ms == 0) {
+                continue;
+            }
+            if (d->due_ms <= now) {
+                deadline_expire_locked(d);
+            } else if (d->due_ms < next) {
+                next = d->due_ms;
+            }
+        }
+        reaper.wake_ms = next;
+        if (next == LLONG_MAX) {
+            pthread_cond_wait(&reaper.cv, &reaper.mu);
+        } else {
+            struct timespec ts = {.tv_sec = (time_t)(next / 1000),
+                                  .tv_nsec = (long)(next % 1000) * 1000000L};
+            (void)pthread_cond_timedwait(&reaper.cv, &reaper.mu, &ts);
+        }
+    }
+    return NULL;
+}
+
+/* Starts the reaper once per process; it runs until the process exits. */
+static bo_status reaper_start(bo_error *err) {
+    pthread_mutex_lock(&reaper.mu);
+    int rc = 0;
+    if (!reaper.started) {
+        pthread_condattr_t ca;
+        rc = pthread_condattr_init(&ca);
+        if (rc == 0) {
+            rc = pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+            rc = rc == 0 ? pthread_cond_init(&reaper.cv, &ca) : rc;
+            pthread_condattr_destroy(&ca);
+        }
+        pthread_t t;
+        pthread_attr_t ta;
+        if (rc == 0 && (rc = pthread_attr_init(&ta)) == 0) {
+            (void)pthread_attr_setdetachstate(&ta, PTHREAD_CREATE_DETACHED);
+            rc = pthread_create(&t, &ta, reaper_main, NULL);
+            pthread_attr_destroy(&ta);
+            if (rc != 0) {
+                pthread_cond_destroy(&reaper.cv);
+            }
+        }
+        reaper.started = rc == 0;
+    }
+    pthread_mutex_unlock(&reaper.mu);
+    if (rc != 0) {
+        return bo_error_set(err, BO_ERR_INTERNAL, "cannot start the header deadline thread: %s",
+                            strerror(rc));
+    }
+    return BO_OK;
+}
+
+static void on_connection(void *cls, struct MHD_Connection *conn, void **socket_context,
+                          enum MHD_ConnectionNotificationCode toe) {
+    svc_server *srv = cls;
+    if (toe == MHD_CONNECTION_NOTIFY_CLOSED) {
+        conn_deadline *d = *socket_context;
+        if (d == NULL) {
+            return;
+        }
+        *socket_context = NULL;
+        pthread_mutex_lock(&reaper.mu);
+        *(d->prev != NULL ? &d->prev->next : &reaper.head) = d->next;
+        if (d->next != NULL) {
+            d->next->prev = d->prev;
+        }
+        pthread_mutex_unlock(&reaper.mu);
+        free(d);
+        return;
+    }
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
+    conn_deadline *d = calloc(1, sizeof *d);
+    if (d == NULL || ci == NULL) {
+        /* No deadline can be kept: refuse the connection rather than let it linger. */
+        if (ci != NULL) {
+            (void)shutdown(ci->connect_fd, SHUT_RDWR);
+        }
+        free(d);
+        return;
+    }
+    d->conn = conn;
+    d->srv = srv;
+    d->fd = ci->connect_fd;
+    pthread_mutex_lock(&reaper.mu);
+    d->next = reaper.head;
+    if (reaper.head != NULL) {
+        reaper.head->prev = d;
+    }
+    reaper.head = d;
+    deadline_set_locked(d, svc_mono_ms() + 1000LL * srv->cfg.header_timeout_seconds);
+    pthread_mutex_unlock(&reaper.mu);
+    *socket_context = d;
+}
+
+/* All headers of a request are in: lifts the deadline. False when the reaper has just
+ * shut the connection down (the request is then dropped). */
+static bool deadline_headers_in(struct MHD_Connection *conn) {
+    conn_deadline *d = deadline_of(conn);
+    if (d == NULL) {
+        return true;
+    }
+    pthread_mutex_lock(&reaper.mu);
+    bool alive = !d->expired;
+    d->due_ms = 0;
+    pthread_mutex_unlock(&reaper.mu);
+    return alive;
+}
+
+/* A request ended; if the connection stays open, the next one's headers are due. */
+static void deadline_next_request(struct MHD_Connection *conn, const svc_server *srv) {
+    conn_deadline *d = deadline_of(conn);
+    if (d == NULL) {
+        return;
+    }
+    long long wait_s = (long long)srv->cfg.timeout_seconds + srv->cfg.header_timeout_seconds;
+    pthread_mutex_lock(&reaper.mu);
+    deadline_set_locked(d, svc_mono_ms() + 1000LL * wait_s);
+    pthread_mutex_unlock(&reaper.mu);
+}
 
 static svc_request *request_new(svc_server *srv, struct MHD_Connection *conn, const char *url,
                                 const char *method) {
@@ -276,18 +480,73 @@ enum MHD_Result svc_http__dispatch(svc_request *req) {
     return svc_respond_problem(req, 404, "not-found", "no such resource", NULL);
 }
 
+typedef struct framing_scan {
+    const char *length; /* the first Content-Length */
+    bool lengths_differ, chunked;
+} framing_scan;
+
+static enum MHD_Result scan_framing(void *cls, enum MHD_ValueKind kind, const char *key,
+                                    const char *value) {
+    (void)kind;
+    framing_scan *s = cls;
+    if (key == NULL || value == NULL) {
+        return MHD_YES;
+    }
+    if (strcasecmp(key, MHD_HTTP_HEADER_CONTENT_LENGTH) == 0) {
+        s->lengths_differ = s->lengths_differ || (s->length != NULL && strcmp(s->length, value));
+        if (s->length == NULL) {
+            s->length = value;
+        }
+    } else if (strcasecmp(key, MHD_HTTP_HEADER_TRANSFER_ENCODING) == 0) {
+        s->chunked = true;
+    }
+    return MHD_YES;
+}
+
+/* Where a body ends must be beyond doubt (RFC 9112 6.3), or a proxy in front and this
+ * daemon may split the stream into different requests (request smuggling). MHD 0.9.75
+ * takes the first of several Content-Length headers and lets Transfer-Encoding win
+ * over Content-Length, both silently; here either is a 400, and the connection is
+ * closed after it, since where the next request would start is unknown. Identical
+ * repeated Content-Length values are accepted, as RFC 9110 8.6 allows. True when
+ * answered. */
+static bool refuse_framing(svc_request *req, enum MHD_Result *r) {
+    framing_scan s = {0};
+    (void)MHD_get_connection_values(req->conn, MHD_HEADER_KIND, scan_framing, &s);
+    const char *detail = s.lengths_differ ? "conflicting Content-Length headers"
+                         : s.chunked && s.length != NULL
+                             ? "both Content-Length and Transfer-Encoding"
+                             : NULL;
+    if (detail == NULL) {
+        return false;
+    }
+    struct MHD_Response *resp = svc_response_problem(req, 400, "invalid-request", detail, NULL);
+    if (resp != NULL) {
+        (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_CONNECTION, "close");
+    }
+    *r = svc_respond(req, 400, resp);
+    return true;
+}
+
 static enum MHD_Result on_access(void *cls, struct MHD_Connection *conn, const char *url,
                                  const char *method, const char *version, const char *upload_data,
                                  size_t *upload_data_size, void **req_cls) {
     (void)version;
     svc_request *req = *req_cls;
     if (req == NULL) {
+        if (!deadline_headers_in(conn)) {
+            return MHD_NO;
+        }
         req = request_new(cls, conn, url, method);
         if (req == NULL) {
             return MHD_NO;
         }
         *req_cls = req;
         svc_route_match(method, url, &req->route);
+        enum MHD_Result refused = MHD_YES;
+        if (refuse_framing(req, &refused)) {
+            return refused;
+        }
         return on_headers(req);
     }
     if (*upload_data_size != 0) {
@@ -307,17 +566,37 @@ static size_t on_unescape(void *cls, struct MHD_Connection *conn, char *s) {
     return svc_unescape(s);
 }
 
+/* The status logged and counted for a request that ended unanswered. A client that
+ * hangs up mid-request (an aborted upload) or goes quiet is not a server error: 499
+ * (nginx's "client closed request") and 408. */
+static unsigned unanswered_status(const svc_request *req, enum MHD_RequestTerminationCode toe) {
+    if (req->too_large) {
+        return 413; /* cut while its refused body went on */
+    }
+    switch (toe) {
+        case MHD_REQUEST_TERMINATED_CLIENT_ABORT:
+        case MHD_REQUEST_TERMINATED_READ_ERROR:
+            return 499;
+        case MHD_REQUEST_TERMINATED_TIMEOUT_REACHED:
+            return 408;
+        case MHD_REQUEST_TERMINATED_DAEMON_SHUTDOWN:
+            return 503;
+        default:
+            return 500;
+    }
+}
+
 static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
                          enum MHD_RequestTerminationCode toe) {
-    (void)conn;
     svc_server *srv = cls;
+    deadline_next_request(conn, srv);
     svc_request *req = *req_cls;
     if (req == NULL) {
         return;
     }
     *req_cls = NULL;
     double seconds = svc_mono_seconds() - req->t0;
-    unsigned status = req->status ? req->status : 500;
+    unsigned status = req->status ? req->status : unanswered_status(req, toe);
     svc_metrics_observe_request(srv->metrics, status, seconds);
     svc_log_request(req->id, req->method, req->path, status, seconds * 1000.0,
                     toe != MHD_REQUEST_TERMINATED_COMPLETED_OK ? (int)toe : -1, req->route.job_id);
@@ -372,7 +651,16 @@ bo_status svc_http__start(svc_server *srv, bo_error *err) {
     if (st != BO_OK) {
         return st;
     }
+    st = reaper_start(err);
+    if (st != BO_OK) {
+        close(srv->listen_fd);
+        srv->listen_fd = -1;
+        return st;
+    }
     const svc_config *c = &srv->cfg;
+    /* A pool of --http-threads threads, each with its own epoll set: a connection costs
+     * no thread, so many slow or idle clients take memory and a slot of the connection
+     * limits, not throughput, and the header deadline bounds how long they keep them. */
     unsigned flags =
         MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ITC;
     srv->mhd = MHD_start_daemon(
@@ -382,7 +670,8 @@ bo_status svc_http__start(svc_server *srv, bo_error *err) {
         (unsigned)c->per_ip_connections, MHD_OPTION_CONNECTION_TIMEOUT,
         (unsigned)c->timeout_seconds, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
         (size_t)SVC_CONNECTION_MEMORY, MHD_OPTION_STRICT_FOR_CLIENT, 1, MHD_OPTION_NOTIFY_COMPLETED,
-        on_completed, srv, MHD_OPTION_UNESCAPE_CALLBACK, on_unescape, NULL, MHD_OPTION_END);
+        on_completed, srv, MHD_OPTION_NOTIFY_CONNECTION, on_connection, srv,
+        MHD_OPTION_UNESCAPE_CALLBACK, on_unescape, NULL, MHD_OPTION_END);
     if (srv->mhd == NULL) {
         close(srv->listen_fd);
         srv->listen_fd = -1;

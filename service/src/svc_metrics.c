@@ -48,6 +48,12 @@ void svc_metrics_observe_request(svc_metrics *m, unsigned status, double seconds
     pthread_mutex_unlock(&m->mu);
 }
 
+void svc_metrics_observe_header_timeout(svc_metrics *m) {
+    pthread_mutex_lock(&m->mu);
+    m->s.header_timeouts++;
+    pthread_mutex_unlock(&m->mu);
+}
+
 void svc_metrics_observe_job(svc_metrics *m, job_state final) {
     pthread_mutex_lock(&m->mu);
     if ((unsigned) final < JOB_STATE_COUNT) {
@@ -147,6 +153,12 @@ static void render_http(text_buf *b, const svc_metrics_snapshot *s) {
     put(b, "bvhoptd_http_request_duration_seconds_sum %.6f\n", s->duration_sum);
     put(b, "bvhoptd_http_request_duration_seconds_count %llu\n",
         (unsigned long long)s->duration_count);
+    put(b,
+        "# HELP bvhoptd_http_header_timeouts_total Connections closed because their request "
+        "headers did not arrive within --header-timeout.\n"
+        "# TYPE bvhoptd_http_header_timeouts_total counter\n"
+        "bvhoptd_http_header_timeouts_total %llu\n",
+        (unsigned long long)s->header_timeouts);
 }
 
 char *svc_metrics_render(const svc_metrics_snapshot *s) {

@@ -18,6 +18,7 @@ typedef struct svc_metrics_snapshot {
     uint64_t duration_buckets[SVC_METRICS_BUCKETS]; /* cumulative counts per le bound */
     double duration_sum;
     uint64_t duration_count;
+    uint64_t header_timeouts;           /* connections cut by the header deadline */
     uint64_t finished[JOB_STATE_COUNT]; /* jobs this process finished, by final state */
     /* Filled by the caller at scrape time. */
     uint64_t jobs[JOB_STATE_COUNT]; /* jobs in the store by state */
@@ -33,6 +34,8 @@ void svc_metrics_destroy(svc_metrics *m);
 
 /* One finished request: its status and duration. */
 void svc_metrics_observe_request(svc_metrics *m, unsigned status, double seconds);
+/* One connection closed because its request headers missed the deadline. */
+void svc_metrics_observe_header_timeout(svc_metrics *m);
 /* One job finished by a worker of this process. */
 void svc_metrics_observe_job(svc_metrics *m, job_state final);
 
