@@ -28,10 +28,13 @@ add_library(bvhopt_service STATIC
     src/svc_log.c
     src/svc_metrics.c
     src/svc_ops.c
+    src/svc_orphans.c
     src/svc_problem.c
     src/svc_query.c
     src/svc_respond.c
     src/svc_route.c
+    src/svc_scene_check.c
+    src/svc_retention.c
     src/svc_scene_path.c
     src/svc_scenes.c
     src/svc_server.c

@@ -340,6 +340,8 @@ bo_status scene_store_put(const char *root, const char *upload_path, scene_uploa
     struct stat sb;
     if (lstat(final, &sb) == 0) {
         out->existed = true;
+        /* Best effort: a failed touch only shortens the scene's retention. */
+        (void)utimensat(AT_FDCWD, final, NULL, 0);
         st = describe(final, out, err);
     } else if (errno != ENOENT) {
         st = scene_store__io_error(err, "stat", final, errno);
@@ -396,5 +398,33 @@ bo_status scene_store_main_path(const char *root, const char *id, char *buf, siz
         }
     }
     free(dir);
+    return st;
+}
+
+bo_status scene_store_remove(const char *root, const char *id, bo_error *err) {
+    if (!id || !id_is_valid(id)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "malformed scene id");
+    }
+    bo_status st = BO_OK;
+    char *dir = scene_store__join(root, id);
+    char *gone = scene_store__join(root, TMP_PREFIX "gone-XXXXXX");
+    if (!dir || !gone) {
+        free(dir);
+        free(gone);
+        return nomem(err, "removing a scene");
+    }
+    /* mkdtemp reserves a unique name; rename then replaces that empty folder. */
+    if (!mkdtemp(gone)) {
+        st = scene_store__io_error(err, "create a temporary folder in", root, errno);
+    } else if (rename(dir, gone) != 0) {
+        int e = errno;
+        (void)rmdir(gone);
+        st = e == ENOENT ? bo_error_set(err, BO_ERR_NOT_FOUND, "scene %.16s... is not stored", id)
+                         : scene_store__io_error(err, "rename", dir, e);
+    } else {
+        st = scene_store__remove_tree(gone, err);
+    }
+    free(dir);
+    free(gone);
     return st;
 }

@@ -1,11 +1,16 @@
-/* Batches: POST /v1/batches queues one job per spec and writes DATA/batches/<id>.json
- * (names, job ids, thresholds, baseline); GET /v1/batches/{id} shows the jobs' states;
- * GET /v1/batches/{id}/report evaluates the finished batch with batch_eval. The jobs are
- * ordinary jobs: the queue, cancel and recovery treat them like any other. */
+/* Batches: POST /v1/batches queues one job per spec and the batch record (names,
+ * thresholds, baseline) in one store transaction, with Idempotency-Key as for jobs;
+ * GET /v1/batches/{id} shows the jobs' states; GET /v1/batches/{id}/report evaluates the
+ * finished batch with batch_eval. The jobs are ordinary jobs: the queue, cancel and
+ * recovery treat them like any other. Batches of earlier versions were files,
+ * DATA/batches/<id>.json; they are still read. */
 #include "svc_batch_rows.h"
 #include "svc_files.h"
 #include "svc_internal.h"
 #include "svc_log.h"
+
+#include "jobs/job_store_batch.h"
+#include "jobs/sha256.h"
 
 #include <fcntl.h>
 #include <stdio.h>
@@ -26,22 +31,6 @@ static bo_status batch_path(const svc_server *srv, const char *id, char *buf, si
     char file[JOB_ID_SIZE + 8];
     (void)snprintf(file, sizeof file, "%s.json", id);
     return svc_path_join(buf, size, srv->batches_root, file, err);
-}
-
-static bo_status new_batch_id(char id[JOB_ID_SIZE], bo_error *err) {
-    unsigned char b[JOB_ID_LEN / 2];
-    int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
-    ssize_t n = fd >= 0 ? read(fd, b, sizeof b) : -1;
-    if (fd >= 0) {
-        close(fd);
-    }
-    if (n != (ssize_t)sizeof b) {
-        return bo_error_set(err, BO_ERR_IO, "cannot read /dev/urandom for a batch id");
-    }
-    for (size_t i = 0; i < sizeof b; i++) {
-        (void)snprintf(id + 2 * i, 3, "%02x", b[i]);
-    }
-    return BO_OK;
 }
 
 /* One element of "jobs": a spec, or {"name": ..., "spec": {...}}. */
@@ -131,63 +120,126 @@ static bool parse_batch(svc_server *srv, json_t *doc, batch_item **items, size_t
     return true;
 }
 
-/* Queues every item; on a refusal the ones queued are canceled again. */
-static bo_status queue_items(svc_server *srv, batch_item *items, size_t n, bo_error *err) {
-    job_store *store = svc_dbpool_acquire(srv->db);
-    bo_status st = BO_OK;
-    size_t done = 0;
-    for (; done < n && st == BO_OK; done++) {
-        char *canonical = job_spec_to_json(&items[done].spec);
-        st = canonical ? job_store_submit(store, canonical, items[done].spec.priority, NULL, NULL,
-                                          srv->cfg.max_queue, items[done].id, NULL, err)
-                       : bo_error_set(err, BO_ERR_NOMEM, "out of memory");
-        free(canonical);
+/* What the store keeps of a batch besides its jobs: the names, thresholds and baseline. */
+static char *record_text(json_t *doc, const batch_item *items, size_t n) {
+    json_t *names = json_array();
+    for (size_t i = 0; names != NULL && i < n; i++) {
+        json_array_append_new(names, json_string(items[i].name));
     }
-    if (st != BO_OK) {
-        for (size_t i = 0; i + 1 < done; i++) {
-            (void)job_store_cancel(store, items[i].id, NULL, NULL);
+    json_t *rec = json_pack("{s:o, s:O?, s:O?}", "names", names, "thresholds",
+                            json_object_get(doc, "thresholds"), "baseline",
+                            json_object_get(doc, "baseline"));
+    char *text = rec ? json_dumps(rec, JSON_COMPACT) : NULL;
+    json_decref(rec);
+    return text;
+}
+
+/* Queues the batch: its record and every item, in one transaction. */
+static bo_status queue_batch(svc_server *srv, json_t *doc, batch_item *items, size_t n,
+                             const char *key, char id[JOB_ID_SIZE], bool *replayed, bo_error *err) {
+    job_store_batch_job *jobs = calloc(n, sizeof *jobs);
+    char *record = record_text(doc, items, n);
+    /* The key's hash covers the request as parsed (members in a fixed order), so a
+     * retry with the same content replays however its JSON was spaced. */
+    char *canonical = json_dumps(doc, JSON_COMPACT | JSON_SORT_KEYS);
+    bo_status st = jobs && record && canonical ? BO_OK
+                                               : bo_error_set(err, BO_ERR_NOMEM, "out of memory");
+    for (size_t i = 0; st == BO_OK && i < n; i++) {
+        jobs[i].spec_json = job_spec_to_json(&items[i].spec);
+        jobs[i].priority = items[i].spec.priority;
+        if (jobs[i].spec_json == NULL) {
+            st = bo_error_set(err, BO_ERR_NOMEM, "out of memory");
         }
     }
-    svc_dbpool_release(srv->db, store);
+    char hash[65];
+    if (st == BO_OK) {
+        job_sha256_hex(canonical, strlen(canonical), hash);
+        job_store *store = svc_dbpool_acquire(srv->db);
+        st = job_store_submit_batch(store, record, jobs, n, key, key ? hash : NULL,
+                                    srv->cfg.max_queue, id, replayed, err);
+        svc_dbpool_release(srv->db, store);
+    }
+    for (size_t i = 0; jobs != NULL && i < n; i++) {
+        memcpy(items[i].id, jobs[i].id, JOB_ID_SIZE);
+        free((char *)jobs[i].spec_json);
+    }
+    free(jobs);
+    free(record);
+    free(canonical);
     return st;
 }
 
-static bo_status save_batch(svc_server *srv, const char *id, json_t *doc, const batch_item *items,
-                            size_t n, bo_error *err) {
+/* The batch document the handlers read: id, created_at, jobs [{name, id}], thresholds,
+ * baseline. */
+static json_t *batch_doc(const job_batch_record *rec) {
+    json_t *stored = json_loads(rec->record_json, 0, NULL);
+    json_t *names = json_object_get(stored, "names");
     json_t *jobs = json_array();
-    for (size_t i = 0; jobs != NULL && i < n; i++) {
-        json_array_append_new(jobs,
-                              json_pack("{s:s, s:s}", "name", items[i].name, "id", items[i].id));
+    for (size_t i = 0; jobs != NULL && i < rec->n_jobs; i++) {
+        json_array_append_new(jobs, json_pack("{s:s?, s:s}", "name",
+                                              json_string_value(json_array_get(names, i)), "id",
+                                              rec->job_ids[i]));
     }
-    json_t *rec =
-        json_pack("{s:s, s:I, s:o, s:O?, s:O?}", "id", id, "created_at", (json_int_t)svc_now_ms(),
-                  "jobs", jobs, "thresholds", json_object_get(doc, "thresholds"), "baseline",
-                  json_object_get(doc, "baseline"));
-    char *text = rec ? json_dumps(rec, JSON_INDENT(1)) : NULL;
-    json_decref(rec);
+    json_t *doc = stored ? json_pack("{s:s, s:I, s:o, s:O?, s:O?}", "id", rec->id, "created_at",
+                                     (json_int_t)rec->created_at, "jobs", jobs, "thresholds",
+                                     json_object_get(stored, "thresholds"), "baseline",
+                                     json_object_get(stored, "baseline"))
+                         : NULL;
+    if (stored == NULL) {
+        json_decref(jobs);
+    }
+    json_decref(stored);
+    return doc;
+}
+
+/* A batch written by an earlier version: DATA/batches/<id>.json, or NULL (*st says why). */
+static json_t *load_legacy_batch(const svc_server *srv, const char *id, bo_status *st) {
     char path[SVC_FS_PATH_SIZE];
-    bo_status st = text ? batch_path(srv, id, path, sizeof path, err)
-                        : bo_error_set(err, BO_ERR_NOMEM, "out of memory");
-    if (st == BO_OK) {
-        st = svc_write_atomic(path, text, strlen(text), err);
+    char *text = NULL;
+    size_t n = 0;
+    *st = batch_path(srv, id, path, sizeof path, NULL);
+    if (*st == BO_OK) {
+        *st = svc_read_file(path, 64u << 20, &text, &n, NULL);
     }
+    json_t *doc = *st == BO_OK ? json_loadb(text, n, 0, NULL) : NULL;
     free(text);
-    return st;
+    if (*st == BO_OK && doc == NULL) {
+        *st = BO_ERR_PARSE;
+    }
+    return doc;
+}
+
+/* The batch document of id, or NULL (*st: BO_ERR_NOT_FOUND, or what failed; err set). */
+static json_t *find_batch(svc_server *srv, const char *id, bo_status *st, bo_error *err) {
+    job_batch_record rec;
+    job_store *store = svc_dbpool_acquire(srv->db);
+    *st = job_store_get_batch(store, id, &rec, err);
+    svc_dbpool_release(srv->db, store);
+    json_t *doc = NULL;
+    if (*st == BO_OK) {
+        doc = batch_doc(&rec);
+        if (doc == NULL) {
+            *st = bo_error_set(err, BO_ERR_NOMEM, "batch %s: cannot read its record", id);
+        }
+    } else if (*st == BO_ERR_NOT_FOUND) {
+        bo_status legacy = BO_OK;
+        doc = load_legacy_batch(srv, id, &legacy);
+        if (doc != NULL) {
+            *st = BO_OK;
+        } else if (legacy != BO_ERR_NOT_FOUND) {
+            *st = bo_error_set(err, BO_ERR_IO, "batch %s: unreadable batch record", id);
+        }
+    }
+    job_batch_record_clear(&rec);
+    return doc;
 }
 
 /* The stored batch record, or NULL after answering 404 / the error. */
 static json_t *load_batch(svc_request *req, enum MHD_Result *r) {
-    char path[SVC_FS_PATH_SIZE];
-    char *text = NULL;
-    size_t n = 0;
     bo_error err;
     bo_error_clear(&err);
-    bo_status st = batch_path(req->srv, req->route.job_id, path, sizeof path, &err);
-    if (st == BO_OK) {
-        st = svc_read_file(path, 64u << 20, &text, &n, &err);
-    }
-    json_t *doc = st == BO_OK ? json_loadb(text, n, 0, NULL) : NULL;
-    free(text);
+    bo_status st = BO_OK;
+    json_t *doc = find_batch(req->srv, req->route.job_id, &st, &err);
     if (doc == NULL) {
         *r = st == BO_ERR_NOT_FOUND
                  ? svc_respond_problem(req, 404, "not-found", "no batch with this id", NULL)
@@ -242,6 +294,12 @@ static json_t *batch_resource(job_store *store, json_t *doc, bool *all_done) {
 
 enum MHD_Result svc_handle_post_batch(svc_request *req) {
     svc_server *srv = req->srv;
+    const char *key = svc_header(req, "Idempotency-Key");
+    if (key != NULL && !svc_jobs__key_is_valid(key)) {
+        return svc_respond_problem(req, 400, "invalid-request",
+                                   "Idempotency-Key: expected 1-200 printable ASCII characters",
+                                   NULL);
+    }
     json_error_t jerr;
     json_t *doc = req->json ? json_loadb(req->json, req->json_len, 0, &jerr) : NULL;
     if (!json_is_object(doc)) {
@@ -254,27 +312,33 @@ enum MHD_Result svc_handle_post_batch(svc_request *req) {
     unsigned status = 422;
     const char *slug = "invalid-spec";
     char id[JOB_ID_SIZE] = "";
+    bool replayed = false;
     bo_error err;
     bo_error_clear(&err);
     enum MHD_Result r;
-    if (!parse_batch(srv, doc, &items, &n, &status, &slug, &err)) {
+    pthread_rwlock_rdlock(&srv->scene_lock); /* as for one job (svc_jobs.c) */
+    bool parsed = parse_batch(srv, doc, &items, &n, &status, &slug, &err);
+    bo_status queued = parsed ? queue_batch(srv, doc, items, n, key, id, &replayed, &err) : BO_OK;
+    pthread_rwlock_unlock(&srv->scene_lock);
+    if (!parsed) {
         r = svc_respond_problem(req, status, slug, err.message, &err);
-    } else if (new_batch_id(id, &err) != BO_OK || queue_items(srv, items, n, &err) != BO_OK) {
-        r = err.status == BO_ERR_LIMIT
-                ? svc_respond_problem(req, 429, "queue-full", err.message, NULL)
+    } else if (queued != BO_OK) {
+        r = err.status == BO_ERR_LIMIT ? svc_respond_problem(req, 429, "queue-full", err.message,
+                                                             NULL)
+            : err.status == BO_ERR_CONFLICT
+                ? svc_respond_problem(req, 422, "idempotency-key-reused",
+                                      "this Idempotency-Key was used with another request body",
+                                      NULL)
                 : svc_respond_error(req, err.status, &err);
-    } else if (save_batch(srv, id, doc, items, n, &err) != BO_OK) {
-        r = svc_respond_error(req, err.status, &err);
     } else {
-        svc_workers_wake(srv->workers);
-        svc_log("info", "batch_queued",
-                json_pack("{s:s, s:I, s:s}", "batch_id", id, "jobs", (json_int_t)n, "request_id",
-                          req->id));
-        char path[SVC_FS_PATH_SIZE];
-        json_t *stored = NULL;
-        if (batch_path(srv, id, path, sizeof path, NULL) == BO_OK) {
-            stored = json_load_file(path, 0, NULL);
+        if (!replayed) {
+            svc_workers_wake(srv->workers);
+            svc_log("info", "batch_queued",
+                    json_pack("{s:s, s:I, s:s}", "batch_id", id, "jobs", (json_int_t)n,
+                              "request_id", req->id));
         }
+        bo_status found = BO_OK;
+        json_t *stored = find_batch(srv, id, &found, &err);
         job_store *store = svc_dbpool_acquire(srv->db);
         bool done = false;
         struct MHD_Response *resp =
@@ -285,8 +349,11 @@ enum MHD_Result svc_handle_post_batch(svc_request *req) {
         (void)snprintf(loc, sizeof loc, "/v1/batches/%s", id);
         if (resp != NULL) {
             (void)MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
+            if (replayed) {
+                (void)MHD_add_response_header(resp, "Idempotent-Replayed", "true");
+            }
         }
-        r = svc_respond(req, 202, resp);
+        r = svc_respond(req, replayed ? 200 : 202, resp);
     }
     free(items);
     json_decref(doc);

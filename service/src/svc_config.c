@@ -18,7 +18,9 @@ static const char usage_text[] =
     "               [--max-triangles N] [--max-pixels N] [--povray PATH]\n"
     "               [--http-threads N] [--max-connections N] [--per-ip N]\n"
     "               [--timeout SECONDS] [--max-attempts N] [--openapi FILE]\n"
-    "               [--drain-timeout SECONDS]\n"
+    "               [--drain-timeout SECONDS] [--header-timeout SECONDS]\n"
+    "               [--retain-days N] [--max-disk SIZE] [--sweep-interval SECONDS]\n"
+    "               [--sync full|normal]\n"
     "  --listen       address to bind (default 127.0.0.1:8080; port 0 = ephemeral)\n"
     "  --data         state folder: jobs.db, jobs/<id>/, scenes/ (default ./bvhoptd-data)\n"
     "  --tokens       bearer tokens, one per line (required for a non-loopback --listen)\n"
@@ -27,6 +29,16 @@ static const char usage_text[] =
     "  --max-triangles, --max-pixels  per-job caps (default 50000000 and 8192*8192; 0 = none)\n"
     "  --drain-timeout  seconds SIGTERM waits for running jobs to stop before requeueing\n"
     "                 them and exiting anyway (default 10)\n"
+    "  --header-timeout  seconds a client has to send its whole request headers before\n"
+    "                 the connection is closed (default 10)\n"
+    "  --retain-days  ended jobs' artifacts and unused uploads are removed after N days\n"
+    "                 (default 0: kept)\n"
+    "  --max-disk     artifacts and uploads past SIZE (e.g. 20G) are removed, ended jobs\n"
+    "                 oldest first, then uploads no kept job uses (default 0: no cap)\n"
+    "  --sweep-interval  seconds between retention sweeps (default 60; one runs at start)\n"
+    "  --sync         full (default): a job is on disk before its 202, and survives a power\n"
+    "                 loss; normal: no fsync per commit, so a power loss (not a crash) may\n"
+    "                 lose the last accepted jobs\n"
     "On start, one JSON line {\"event\":\"listening\",...} is printed on stdout.\n";
 
 const char *svc_config_usage(void) {
@@ -55,6 +67,8 @@ void svc_config_defaults(svc_config *cfg) {
     cfg->timeout_seconds = 30;
     cfg->max_attempts = 3;
     cfg->drain_timeout_seconds = 10;
+    cfg->header_timeout_seconds = 10;
+    cfg->sweep_interval_seconds = 60;
 }
 
 bool svc_config_host_is_loopback(const char *host) {
@@ -112,6 +126,35 @@ bo_status svc_config_parse_listen(const char *text, char host[SVC_HOST_SIZE], ui
         host[n] = '\0';
     }
     *port = (uint16_t)p;
+    return BO_OK;
+}
+
+bo_status svc_config_parse_size(const char *opt, const char *text, uint64_t *out, bo_error *err) {
+    if (text == NULL || text[0] < '0' || text[0] > '9') {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "%s: expected a size like 500M or 20G, got '%s'", opt,
+                            text ? text : "");
+    }
+    errno = 0;
+    char *end = NULL;
+    unsigned long long v = strtoull(text, &end, 10);
+    static const char units[] = "KMGT";
+    unsigned shift = 0;
+    const char *unit = *end != '\0' ? strchr(units, *end & ~0x20) : NULL;
+    if (unit != NULL) {
+        shift = 10u * (unsigned)(unit - units + 1);
+        end++;
+    }
+    if (shift > 0 && end[0] == 'i' && end[1] == 'B') {
+        end += 2;
+    } else if (end[0] == 'B') {
+        end++;
+    }
+    if (errno != 0 || *end != '\0' || v > (UINT64_C(1) << 50) >> shift) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "%s: expected a size like 500M or 20G, got '%s'", opt, text);
+    }
+    *out = (uint64_t)v << shift;
     return BO_OK;
 }
 
@@ -173,6 +216,23 @@ static bo_status parse_option(svc_config *cfg, const char *opt, const char *val,
     } else if (strcmp(opt, "--drain-timeout") == 0) {
         st = parse_u64(opt, val, 0, 3600, &v, err);
         cfg->drain_timeout_seconds = (uint32_t)v;
+    } else if (strcmp(opt, "--header-timeout") == 0) {
+        st = parse_u64(opt, val, 1, 3600, &v, err);
+        cfg->header_timeout_seconds = (uint32_t)v;
+    } else if (strcmp(opt, "--retain-days") == 0) {
+        st = parse_u64(opt, val, 0, 36500, &v, err);
+        cfg->retain_days = (uint32_t)v;
+    } else if (strcmp(opt, "--sweep-interval") == 0) {
+        st = parse_u64(opt, val, 1, 86400, &v, err);
+        cfg->sweep_interval_seconds = (uint32_t)v;
+    } else if (strcmp(opt, "--sync") == 0) {
+        if (strcmp(val, "full") != 0 && strcmp(val, "normal") != 0) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG, "%s: expected full or normal, got '%s'",
+                                opt, val);
+        }
+        cfg->sync_normal = strcmp(val, "normal") == 0;
+    } else if (strcmp(opt, "--max-disk") == 0) {
+        return svc_config_parse_size(opt, val, &cfg->max_disk, err);
     } else if (strcmp(opt, "--max-attempts") == 0) {
         st = parse_u64(opt, val, 1, 100, &v, err);
         cfg->max_attempts = (int)v;

@@ -14,6 +14,8 @@
 #include "svc_metrics.h"
 #include "svc_query.h"
 #include "svc_route.h"
+#include "svc_retention.h"
+#include "svc_scene_check.h"
 #include "svc_waiters.h"
 #include "svc_workers.h"
 
@@ -44,6 +46,13 @@ typedef struct svc_server {
     svc_metrics *metrics;
     svc_workers *workers;
     svc_job_cache *job_cache; /* rendered GET /v1/jobs/{id} bodies */
+    svc_scene_checks *scene_checks; /* scenes that parsed at submission */
+    /* Submissions read-lock it from the scene lookup to the job insert; retention
+     * write-locks it to remove a scene (svc_retention.h). */
+    pthread_rwlock_t scene_lock;
+    bool scene_lock_made;
+    svc_retention_config retention_cfg;
+    svc_retention *retention; /* NULL without --retain-days or --max-disk */
     struct MHD_Daemon *mhd;
     int listen_fd;
     uint16_t port;
@@ -135,8 +144,11 @@ enum MHD_Result svc_scenes__respond_failure(svc_request *req, bo_status st, cons
 /* {scene_id, files, bytes, main_file, existed}. */
 json_t *svc_scenes__info_json(const scene_store_info *info);
 
-/* Submission checks that need the server (pixel cap, scene exists): false with the
- * HTTP status and problem slug to answer (svc_jobs.c). */
+/* Whether an Idempotency-Key header value is acceptable: 1-200 printable ASCII. */
+bool svc_jobs__key_is_valid(const char *key);
+
+/* Submission checks that need the server (pixel cap, scene exists and parses): false with
+ * the HTTP status and problem slug to answer (svc_jobs.c). */
 bool svc_jobs__check_spec(svc_server *srv, const job_spec *spec, unsigned *status,
                           const char **slug, bo_error *err);
 

@@ -3,6 +3,9 @@
 #include "svc_internal.h"
 #include "svc_log.h"
 #include "svc_problem.h"
+#include "svc_retention.h"
+
+#include "jobs/job_store_retention.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -146,7 +149,48 @@ enum MHD_Result svc_handle_get_job(svc_request *req) {
     return r;
 }
 
+/* DELETE ?purge=true: an ended job's files go now (the job row stays). */
+static enum MHD_Result purge_job(svc_request *req) {
+    svc_server *srv = req->srv;
+    job_store *store = svc_dbpool_acquire(srv->db);
+    job_state state = JOB_STATE_QUEUED;
+    uint64_t freed = 0;
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st =
+        svc_retention_expire_job(store, srv->jobs_root, req->route.job_id, &state, &freed, &err);
+    enum MHD_Result r = MHD_NO;
+    job_record *rec = NULL;
+    if (st == BO_ERR_CONFLICT) {
+        char detail[128];
+        (void)snprintf(detail, sizeof detail,
+                       "the job is %s: cancel it (DELETE without purge) and purge it when it ended",
+                       job_state_name(state));
+        r = svc_respond_problem(req, 409, "state-conflict", detail, NULL);
+    } else if (st == BO_ERR_NOT_FOUND) {
+        r = svc_respond_problem(req, 404, "not-found", "no job with this id", NULL);
+    } else if (st != BO_OK) {
+        r = svc_respond_error(req, st, &err);
+    } else if (load_job(req, store, &rec, &r)) {
+        svc_log("info", "job_purged",
+                json_pack("{s:s, s:I, s:s}", "job_id", req->route.job_id, "bytes_freed",
+                          (json_int_t)freed, "request_id", req->id));
+        r = svc_respond_json(req, 200, svc_job_json(store, srv->events, rec));
+    }
+    job_record_free(rec);
+    svc_dbpool_release(srv->db, store);
+    return r;
+}
+
 enum MHD_Result svc_handle_delete_job(svc_request *req) {
+    const char *purge = svc_query_arg(req, "purge");
+    if (purge != NULL && strcmp(purge, "true") == 0) {
+        return purge_job(req);
+    }
+    if (purge != NULL && strcmp(purge, "false") != 0) {
+        return svc_respond_problem(req, 400, "invalid-request", "purge: expected true or false",
+                                   NULL);
+    }
     svc_server *srv = req->srv;
     job_store *store = svc_dbpool_acquire(srv->db);
     job_state after = JOB_STATE_QUEUED;
@@ -222,6 +266,14 @@ static enum MHD_Result serve_file(svc_request *req, const char *path, const char
     return svc_respond(req, 200, resp);
 }
 
+/* 410: retention (or a purge) removed the job's files; the job itself is still there. */
+static enum MHD_Result respond_expired(svc_request *req) {
+    return svc_respond_problem(req, 410, "artifacts-expired",
+                               "the job's files were removed by the retention policy or a purge "
+                               "(GET /v1/jobs/{id} still shows the job)",
+                               NULL);
+}
+
 static enum MHD_Result serve_artifact(svc_request *req, job_store *store, const char *name) {
     job_artifact art;
     memset(&art, 0, sizeof art);
@@ -229,7 +281,11 @@ static enum MHD_Result serve_artifact(svc_request *req, job_store *store, const 
     bo_error_clear(&err);
     bo_status st = job_store_get_artifact(store, req->route.job_id, name, &art, &err);
     enum MHD_Result r;
-    if (st == BO_ERR_NOT_FOUND) {
+    bool expired = false;
+    if (st == BO_ERR_NOT_FOUND &&
+        job_store_is_expired(store, req->route.job_id, &expired, NULL) == BO_OK && expired) {
+        r = respond_expired(req);
+    } else if (st == BO_ERR_NOT_FOUND) {
         r = svc_respond_problem(req, 404, "not-found", "no such artifact for this job", NULL);
     } else if (st != BO_OK) {
         r = svc_respond_error(req, st, &err);
@@ -293,6 +349,8 @@ enum MHD_Result svc_handle_report(svc_request *req) {
             (void)snprintf(detail, sizeof detail, "the job is %s; the report comes when it ends",
                            job_state_name(rec->state));
             r = svc_respond_problem(req, 409, "not-finished", detail, NULL);
+        } else if (rec->artifacts_expired) {
+            r = respond_expired(req);
         } else if (job_store_get_artifact(store, rec->id, "report.json", &art, NULL) == BO_OK) {
             r = serve_file(req, art.path, "report.json");
         } else {

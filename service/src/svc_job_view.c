@@ -31,6 +31,9 @@ json_t *svc_job_summary_json(const job_record *rec) {
     rc |= json_object_set_new(o, "version", json_integer((json_int_t)rec->version));
     rc |= json_object_set_new(o, "created_at", json_integer((json_int_t)rec->created_at));
     rc |= json_object_set_new(o, "updated_at", json_integer((json_int_t)rec->updated_at));
+    rc |= json_object_set_new(o, "seq", json_integer((json_int_t)rec->seq));
+    rc |= json_object_set_new(o, "batch_id", str_or_null(rec->batch_id));
+    rc |= json_object_set_new(o, "artifacts_expired", json_boolean(rec->artifacts_expired));
     if (rc != 0) {
         json_decref(o);
         return NULL;

@@ -6,6 +6,7 @@
 #include "svc_files.h"
 #include "svc_http.h"
 #include "svc_log.h"
+#include "svc_orphans.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +14,8 @@
 
 /* Job resources kept rendered: about 1 KiB each. */
 #define SVC_JOB_CACHE_SLOTS 4096
+/* Scenes remembered as parsed: a key each. */
+#define SVC_SCENE_CHECK_SLOTS 1024
 
 /* Folders under DATA. */
 static bo_status make_layout(svc_server *srv, bo_error *err) {
@@ -58,6 +61,10 @@ static bo_status recover(svc_server *srv, bo_error *err) {
         st = scene_store_open(srv->scenes_root, err);
     }
     if (st == BO_OK) {
+        /* POV-Ray that outlived the crash, before its job can run again. */
+        st = svc_orphans_sweep(srv->jobs_root, err);
+    }
+    if (st == BO_OK) {
         st = svc_remove_stale_tmp(srv->jobs_root, srv->uploads_root, &n_tmp, err);
     }
     if (st == BO_OK) {
@@ -97,6 +104,9 @@ static bo_status start_parts(svc_server *srv, bo_error *err) {
         st = svc_job_cache_create(SVC_JOB_CACHE_SLOTS, &srv->job_cache, err);
     }
     if (st == BO_OK) {
+        st = svc_scene_checks_create(SVC_SCENE_CHECK_SLOTS, &srv->scene_checks, err);
+    }
+    if (st == BO_OK) {
         /* One connection per HTTP thread, plus slack for the SSE readers. */
         st = svc_dbpool_create(srv->db_path, &srv->store_opts, srv->cfg.http_threads + 2u, &srv->db,
                                err);
@@ -117,6 +127,19 @@ static bo_status start_parts(svc_server *srv, bo_error *err) {
         st = svc_workers_start(&env, srv->cfg.workers, &srv->workers, err);
     }
     if (st == BO_OK) {
+        srv->retention_cfg = (svc_retention_config){
+            .db_path = srv->db_path,
+            .store_opts = srv->store_opts,
+            .jobs_root = srv->jobs_root,
+            .scenes_root = srv->scenes_root,
+            .retain_days = srv->cfg.retain_days,
+            .max_disk = srv->cfg.max_disk,
+            .interval_seconds = srv->cfg.sweep_interval_seconds,
+            .scene_lock = &srv->scene_lock,
+        };
+        st = svc_retention_start(&srv->retention_cfg, &srv->retention, err);
+    }
+    if (st == BO_OK) {
         st = svc_http__start(srv, err);
     }
     return st;
@@ -130,11 +153,14 @@ bo_status svc_server_create(const svc_config *cfg, svc_server **out, bo_error *e
     }
     srv->cfg = *cfg;
     srv->listen_fd = -1;
+    srv->scene_lock_made = pthread_rwlock_init(&srv->scene_lock, NULL) == 0;
     atomic_init(&srv->draining, false);
     atomic_init(&srv->n_requests, 0);
     job_store_options_defaults(&srv->store_opts);
     srv->store_opts.max_attempts = cfg->max_attempts;
-    bo_status st = load_extras(srv, err);
+    srv->store_opts.sync_full = !cfg->sync_normal;
+    bo_status st = srv->scene_lock_made ? load_extras(srv, err)
+                                        : bo_error_set(err, BO_ERR_NOMEM, "cannot make a lock");
     if (st == BO_OK) {
         st = make_layout(srv, err);
     }
@@ -203,6 +229,8 @@ void svc_server_destroy(svc_server *srv) {
         svc_waiters_close(srv->waiters); /* nothing may stay suspended at MHD_stop_daemon */
     }
     svc_http__stop(srv);
+    svc_retention_stop(srv->retention);
+    srv->retention = NULL;
     if (srv->workers_running) {
         return; /* a worker still uses the rest; process exit reclaims it */
     }
@@ -210,9 +238,13 @@ void svc_server_destroy(svc_server *srv) {
     svc_waiters_destroy(srv->waiters);
     svc_dbpool_destroy(srv->db);
     svc_job_cache_destroy(srv->job_cache);
+    svc_scene_checks_destroy(srv->scene_checks);
     svc_events_destroy(srv->events);
     svc_metrics_destroy(srv->metrics);
     svc_tokens_destroy(srv->tokens);
     free(srv->openapi);
+    if (srv->scene_lock_made) {
+        pthread_rwlock_destroy(&srv->scene_lock);
+    }
     free(srv);
 }

@@ -28,6 +28,14 @@ bo_add_service_test(bad_input 180)
 bo_add_service_test(concurrency 180)
 bo_add_service_test(longpoll 120)
 bo_add_service_test(recovery 240)
+# No orphaned POV-Ray: kill -9, cancel, drain and wall limit during a reference render.
+# Exits 77 (skipped) without povray, unless CI=true (then it fails).
+bo_add_service_test(orphans 240 needs_povray)
+set_tests_properties(test_service_orphans PROPERTIES SKIP_RETURN_CODE 77)
+bo_add_service_test(scene_safety 120)
+bo_add_service_test(batches 120 threads)
+bo_add_service_test(retention 180 threads)
+bo_add_service_test(slow_clients 120 threads)
 # The README's curl examples; exits 77 (skipped) until README.md has the section.
 bo_add_service_test(readme 180)
 set_tests_properties(test_service_readme PROPERTIES SKIP_RETURN_CODE 77)

@@ -53,7 +53,9 @@ typedef struct scene_store_info {
 bo_status scene_store_open(const char *root, bo_error *err);
 
 /* Stores the upload held in the file upload_path (the daemon streams bodies to a temp
- * file; that file is left in place). lim NULL means defaults. */
+ * file; that file is left in place). lim NULL means defaults. A put of a stored scene
+ * sets its folder's modification time to now: retention counts a scene's age from its
+ * last upload. */
 bo_status scene_store_put(const char *root, const char *upload_path, scene_upload_kind kind,
                           const scene_store_limits *lim, scene_store_info *out /* out */,
                           bo_error *err);
@@ -62,6 +64,11 @@ bo_status scene_store_put(const char *root, const char *upload_path, scene_uploa
  * BO_ERR_INVALID_ARG for a malformed id, BO_ERR_NOT_FOUND when not stored. */
 bo_status scene_store_main_path(const char *root, const char *id, char *buf, size_t size,
                                 bo_error *err);
+
+/* Removes stored scene id: its folder is first renamed to a ROOT/.tmp-* name (so a crash
+ * never leaves half a scene under its id; scene_store_open removes the rest), then
+ * deleted. BO_ERR_NOT_FOUND when not stored, BO_ERR_INVALID_ARG for a malformed id. */
+bo_status scene_store_remove(const char *root, const char *id, bo_error *err);
 
 #ifdef __cplusplus
 }

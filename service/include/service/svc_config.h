@@ -35,6 +35,11 @@ typedef struct svc_config {
     uint32_t timeout_seconds;         /* idle connection timeout, 30 */
     int max_attempts;                 /* per job before a crash fails it, 3 */
     uint32_t drain_timeout_seconds;   /* SIGTERM waits this long for workers, 10 */
+    uint32_t header_timeout_seconds;  /* whole request headers within this, 10 */
+    uint32_t retain_days;             /* ended jobs' artifacts kept this long; 0 = forever */
+    uint64_t max_disk;                /* bytes of artifacts and uploads kept; 0 = no cap */
+    uint32_t sweep_interval_seconds;  /* between retention sweeps, 60 */
+    bool sync_normal;                 /* --sync normal: no fsync per commit (default full) */
 } svc_config;
 
 /* The defaults above; data_dir "./bvhoptd-data", scenes_dir the compile-time
@@ -49,6 +54,11 @@ bo_status svc_config_parse_args(svc_config *cfg, int argc, char **argv, bool *sh
 /* Parses "HOST:PORT", "[V6]:PORT" or ":PORT" (host 127.0.0.1). */
 bo_status svc_config_parse_listen(const char *text, char host[SVC_HOST_SIZE] /* out */,
                                   uint16_t *port /* out */, bo_error *err);
+
+/* Parses a byte size: digits with an optional K, M, G or T (powers of 1024, optional
+ * trailing "B" or "iB"), e.g. "500M", "20G", "1048576". */
+bo_status svc_config_parse_size(const char *opt, const char *text, uint64_t *out /* out */,
+                                bo_error *err);
 
 /* True for 127.0.0.0/8, ::1 and "localhost". */
 bool svc_config_host_is_loopback(const char *host);
