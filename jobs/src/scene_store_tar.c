@@ -36,6 +36,7 @@ typedef struct extract {
     uint32_t n_entries;
     uint64_t declared; /* sum of the entry sizes in the headers */
     uint64_t copied;   /* bytes actually copied */
+    uint64_t allowed;  /* bytes the current entry's header still allows */
     hashing_reader rd;
     char copy[SCENE_STORE_CHUNK];
 } extract;
@@ -118,14 +119,16 @@ static bo_status read_fail(extract *x, const char *quoted, bo_error *err) {
 }
 
 /* A failure of archive_write_disk: names that clash inside the tar (a file where a
- * folder is needed) are the upload's fault; the rest is I/O. */
+ * folder is needed, or a file over a folder the tar filled: ENOTEMPTY from libarchive's
+ * rmdir) are the upload's fault; the rest is I/O. */
 static bo_status write_fail(extract *x, const char *quoted, bo_error *err) {
     bool fresh = err && err->status == BO_OK;
     int e = archive_errno(x->out);
     bo_status st = BO_ERR_IO;
     if (e == ENOMEM) {
         st = BO_ERR_NOMEM;
-    } else if (e == EEXIST || e == ENOTDIR || e == EISDIR || e == ELOOP || e == ENAMETOOLONG) {
+    } else if (e == EEXIST || e == ENOTEMPTY || e == ENOTDIR || e == EISDIR || e == ELOOP ||
+               e == ENAMETOOLONG) {
         st = BO_ERR_INVALID_ARG;
     }
     st = bo_error_set(err, st, "tar entry %" PRIu32 " '%s': cannot extract: %s", x->n_entries,
@@ -223,6 +226,15 @@ static bo_status copy_data(extract *x, const char *quoted, bo_error *err) {
         if (n == 0) {
             return BO_OK;
         }
+        /* More data than the header declared (a GNU sparse map can do it): the upload's
+         * fault, before archive_write_disk refuses it for a reason of its own. */
+        if ((uint64_t)n > x->allowed) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG,
+                                "tar entry %" PRIu32 " '%s': holds more data than its header "
+                                "declares",
+                                x->n_entries, quoted);
+        }
+        x->allowed -= (uint64_t)n;
         if ((uint64_t)n > x->lim->max_unpacked_bytes - x->copied) { /* copied <= max */
             return bo_error_set(err, BO_ERR_LIMIT,
                                 "tar entry %" PRIu32 " '%s': the unpacked files exceed the limit "
@@ -293,6 +305,7 @@ static bo_status extract_entry(extract *x, struct archive_entry *e, bo_error *er
                             x->n_entries, quoted, x->lim->max_unpacked_bytes);
     }
     x->declared += usize;
+    x->allowed = archive_entry_size_is_set(e) ? usize : UINT64_MAX;
     char *norm = normalize(name);
     char *full = norm && norm[0] ? scene_store__join(x->dest, norm) : NULL;
     bo_status st = BO_OK;
