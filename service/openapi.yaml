@@ -27,6 +27,10 @@ info:
       seconds (default 10) and the daemon exits anyway. Waiting long-polls and SSE
       streams are answered at once. The exit status is 0.
     - `--workers 0` runs a queue-only daemon: jobs are accepted and stay queued.
+    - A connection has `--header-timeout` seconds (default 10) to send its request
+      headers, however steadily it trickles them, or it is closed without an answer.
+      Conflicting `Content-Length` headers, or `Content-Length` with `Transfer-Encoding`,
+      are 400 and close the connection; an upload the client abandons is logged as 499.
     - Timestamps (`created_at`, `updated_at`) are milliseconds since the Unix epoch.
 
     Job states (the only ones): `queued` (waiting for a worker), `running` (claimed),
@@ -199,11 +203,22 @@ paths:
 
         Checked at submission: the spec (400 for malformed JSON, 422 `invalid-spec` for an
         invalid member or, one-shot, an unknown or invalid query parameter, with its name
-        in `detail`; a `scene` query parameter is refused the same way), the scene's existence (422 `unknown-scene`),
-        width*height against `--max-pixels` (422 `limit-exceeded`), queue capacity (429 +
+        in `detail`; a `scene` query parameter is refused the same way), the scene's
+        existence (422 `unknown-scene`), width*height against `--max-pixels` (422
+        `limit-exceeded`), the scene itself (422 `invalid-scene`), queue capacity (429 +
         Retry-After when `--max-queue` queued jobs are waiting).
-        Not checked at submission: scene syntax. A broken scene makes the job fail with
-        reason `parse_error`; the job's `error.errors` then holds file:line:column.
+
+        The scene is parsed, includes and all, before the answer: a syntax error, a missing
+        include or an include that leaves the scene's folder is 422 `invalid-scene` with
+        `errors` (file, line, column, message). Scenes are confined: every `#include` must
+        resolve inside the scene's own folder after symlinks (no absolute path, no `..`
+        step, no link out); the refusal is placed at the include. Paths in every message
+        are relative to the scene's folder. A scene that breaks after it was accepted (an
+        include removed from the bundled scenes folder) fails the job with reason
+        `parse_error` and the same `errors`.
+
+        Durability: the 202 (or 200) is sent after the job is committed to disk
+        (SQLite, WAL, `synchronous=FULL`).
       parameters:
         - name: Idempotency-Key
           in: header
@@ -254,7 +269,11 @@ paths:
               schema: {$ref: "#/components/schemas/Problem"}
         "503": {$ref: "#/components/responses/Draining"}
     get:
-      summary: List jobs, oldest first, with keyset pagination.
+      summary: List jobs in submission order, with keyset pagination.
+      description: |
+        Jobs come in the order they were accepted (the job's `seq`, assigned by the store
+        at submission: monotonic whatever the clock does). A page's `next_cursor` is the
+        last `seq` of the page; the next page starts after it.
       parameters:
         - name: state
           in: query
@@ -318,13 +337,24 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
     delete:
-      summary: Cancel (idempotent).
+      summary: Cancel (idempotent), or with purge=true remove an ended job's files.
+      description: |
+        Without `purge` (or `purge=false`) the job is canceled. With `purge=true` an ended
+        job's files (images, report, every artifact) are removed now: 200 with the job,
+        now `artifacts_expired: true`; its report and artifacts then answer 410. The job
+        itself stays. A job that has not ended is 409 (cancel it first). Purging twice is
+        200.
+      parameters:
+        - name: purge
+          in: query
+          schema: {type: string, enum: ["true", "false"]}
       responses:
         "200":
-          description: Was queued, now canceled.
+          description: Was queued, now canceled; or (purge) its files are removed.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Job"}
+        "400": {$ref: "#/components/responses/Problem"}
         "202":
           description: Running; now (or already) cancel_requested. The worker stops at its next check.
           content:
@@ -333,7 +363,9 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
         "409":
-          description: Already terminal (`state-conflict`; `detail` names the state).
+          description: |
+            Already terminal (`state-conflict`; `detail` names the state); with purge, not
+            ended yet.
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
@@ -354,6 +386,11 @@ paths:
           description: |
             Not finished (`not-finished`), or finished without a report (`job-failed` for a
             failed job, with the job's error and `errors` for a parse error; `job-canceled`).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "410":
+          description: The job's files were removed by retention or a purge (`artifacts-expired`).
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
@@ -380,6 +417,11 @@ paths:
             application/json: {schema: {type: object}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/Problem"}
+        "410":
+          description: The job's files were removed by retention or a purge (`artifacts-expired`).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /v1/jobs/{id}/events:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -414,12 +456,21 @@ paths:
       description: |
         Every element of `jobs` is a JobSpec, or `{"name": "...", "spec": JobSpec}`; a row's
         name (for baseline matching) is `name`, else the spec's `scene`, and must be unique.
-        Everything is checked before anything is queued (422 naming `jobs[i]`); when the
-        queue fills up midway (429) the jobs already queued are canceled again. `baseline`
+        Everything is checked before anything is queued (422 naming `jobs[i]`; every scene
+        is parsed as for POST /v1/jobs). The batch and all its jobs are one transaction:
+        all are queued or none (429 when they do not all fit the queue). `baseline`
         is a previous batch report (or baseline) JSON as GET /v1/batches/{id}/report
         returns it; `thresholds` overrides the defaults member by member. The JSON body
-        is capped at 1 MiB. The batch record lives in DATA/batches/{id}.json; its jobs are
-        ordinary jobs (they show in GET /v1/jobs and can be canceled one by one).
+        is capped at 1 MiB. Its jobs are ordinary jobs (they show in GET /v1/jobs, in
+        batch order, with `batch_id`, and can be canceled one by one).
+
+        `Idempotency-Key` works as for POST /v1/jobs (its own name space): the same key with
+        the same body (members in any order) answers the batch first made (200,
+        `Idempotent-Replayed: true`); with another body 422 `idempotency-key-reused`.
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          schema: {type: string, maxLength: 200}
       requestBody:
         required: true
         content:
@@ -449,6 +500,16 @@ paths:
           headers:
             Location:
               schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Batch"}
+        "200":
+          description: Idempotent replay; the batch first made with this key.
+          headers:
+            Location:
+              schema: {type: string}
+            Idempotent-Replayed:
+              schema: {type: string, const: "true"}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Batch"}
@@ -553,7 +614,8 @@ components:
       description: |
         RFC 9457. `type` slugs: invalid-request (400), unauthorized (401), not-found (404),
         method-not-allowed (405), state-conflict (409), not-finished (409), job-failed
-        (409), job-canceled (409), too-large (413), limit-exceeded (413 or 422),
+        (409), job-canceled (409), artifacts-expired (410), too-large (413),
+        limit-exceeded (413 or 422),
         unsupported-media-type (415), invalid-spec (422), invalid-scene (422),
         unknown-scene (422), idempotency-key-reused (422), queue-full (429),
         draining (503), storage-error (500), internal-error (500).
@@ -605,30 +667,33 @@ components:
           properties:
             width: {type: integer, minimum: 1, maximum: 16384, default: 640}
             height: {type: integer, minimum: 1, maximum: 16384, default: 480}
-            threads: {type: integer, minimum: 0, default: 0}
+            threads: {type: integer, minimum: 0, maximum: 1024, default: 0,
+                      description: "0 = all cores"}
         bvh:
           type: object
           additionalProperties: false
           properties:
             builder: {type: string, enum: [median, sweep, binned], default: sweep}
             bins: {type: integer, minimum: 2, maximum: 256, default: 32}
-            ct: {type: number, default: 3}
-            ci: {type: number, default: 2}
+            ct: {type: number, exclusiveMinimum: 0, maximum: 1000000, default: 3}
+            ci: {type: number, exclusiveMinimum: 0, maximum: 1000000, default: 2}
             optimize: {type: boolean, default: true}
             select: {type: string, enum: [combined, area, random], default: combined}
             batch: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01}
-            converge: {type: integer, minimum: 0, default: 20}
-            seed: {type: integer, minimum: 0, default: 1}
+            converge: {type: integer, minimum: 0, maximum: 1000000, default: 20}
+            seed: {type: integer, minimum: 0, maximum: 9007199254740992, default: 1}
             collapse: {type: boolean, default: true}
             max_leaf: {type: integer, minimum: 1, maximum: 64, default: 8}
         limits:
           type: object
           additionalProperties: false
           properties:
-            time_limit: {type: number, minimum: 0, default: 10}
-            max_batches: {type: integer, minimum: 0, default: 0}
+            time_limit: {type: number, minimum: 0, maximum: 86400, default: 10,
+                         description: seconds of optimization}
+            max_batches: {type: integer, minimum: 0, maximum: 100000000, default: 0}
             target_cost: {type: number, minimum: 0, default: 0}
-            wall_seconds: {type: number, minimum: 0, default: 600}
+            wall_seconds: {type: number, minimum: 0, maximum: 604800, default: 600,
+                           description: "seconds for the whole job; 0 = no limit"}
         reference: {type: string, enum: [povray, none], default: none}
         priority: {type: integer, minimum: 0, maximum: 100, default: 50}
     Artifact:
@@ -655,6 +720,11 @@ components:
         version: {type: integer}
         created_at: {type: integer}
         updated_at: {type: integer}
+        seq: {type: integer, description: "submission order (the list's order and cursor)"}
+        batch_id: {type: [string, "null"]}
+        artifacts_expired:
+          type: boolean
+          description: retention or a purge removed the job's files; the job stays
     Job:
       allOf:
         - $ref: "#/components/schemas/JobSummary"
