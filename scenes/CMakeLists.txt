@@ -23,6 +23,7 @@ add_library(bvhopt_scenes STATIC
     src/parse_texture.c
     src/parse_camera.c
     src/parse_object.c
+    src/parse_union.c
     src/parse_mesh.c
     src/parse_mesh2.c
     src/colors_inc.c

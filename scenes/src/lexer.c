@@ -57,6 +57,7 @@ void scene__lexer_init(lexer *lx, const char *src, size_t len, uint32_t file,
         src += 3;
         len -= 3;
     }
+    lx->begin = src;
     lx->p = src;
     lx->end = src + len;
     lx->line_start = src;
@@ -584,6 +585,25 @@ static tok_kind punct_kind(char c) {
     }
 }
 
+/* The end of the buffer, at lx->p: a file's last newline belongs to its last line, so an
+ * error at the end ("found end of file") names a line the file has. */
+static void place_eof(const lexer *lx, token *tok) {
+    const char *p = lx->p;
+    if (p != lx->line_start || p == lx->begin) {
+        return; /* no final newline, or an empty buffer: the position is right as is */
+    }
+    const char *nl = p - 1, *text_end = nl;
+    if (text_end > lx->begin && text_end[-1] == '\r') {
+        --text_end; /* CRLF: the '\r' is part of the line break, not of the line */
+    }
+    const char *start = nl;
+    while (start > lx->begin && start[-1] != '\n') {
+        --start;
+    }
+    tok->line = lx->line - 1;
+    tok->col = (uint32_t)(text_end - start) + 1;
+}
+
 bo_status scene__lexer_next(lexer *lx, token *tok, bo_error *err) {
     bo_status st = skip_space(lx, err);
     if (st != BO_OK) {
@@ -599,6 +619,7 @@ bo_status scene__lexer_next(lexer *lx, token *tok, bo_error *err) {
     if (p >= lx->end) {
         tok->kind = TOK_EOF;
         tok->len = 0;
+        place_eof(lx, tok);
         return BO_OK;
     }
     char c = *p;

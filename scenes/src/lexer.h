@@ -78,6 +78,7 @@ typedef struct token {
 } token;
 
 typedef struct lexer {
+    const char *begin; /* the buffer, for the position of its end */
     const char *p, *end;
     const char *line_start;
     uint32_t line;
@@ -89,7 +90,9 @@ typedef struct lexer {
 void scene__lexer_init(lexer *lx, const char *src, size_t len, uint32_t file,
                        const char *file_name);
 
-/* The next token. At the end of the buffer, TOK_EOF (again on every later call).
+/* The next token. At the end of the buffer, TOK_EOF (again on every later call), placed
+ * just past the last character of the last line: a final newline ends that line, it
+ * does not open an empty one (so "a {\n" ends at 1:4, not 2:1).
  * Fails with BO_ERR_PARSE, err holding file:line:col, for an unterminated comment or
  * string, a character that starts no token, a malformed or out-of-range number
  * (1e400), an unknown directive. */

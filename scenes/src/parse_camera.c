@@ -1,7 +1,47 @@
 /* camera, light_source, background and global_settings. */
 #include "parse_internal.h"
 
+#include <math.h>
 #include <string.h>
+
+/* angle F with the keyword current. POV-Ray refuses a negative angle and one of 180 or
+ * more, and scales the direction only for an angle > 0: `angle 0` is ignored (an earlier
+ * angle with it, since only the last one given counts). */
+static bo_status parse_angle(parser *p, scene_camera *c) {
+    TRY(scene__next(p));
+    token at = p->tok;
+    TRY(scene__parse_float(p, &c->angle));
+    if (!(c->angle >= 0.0 && c->angle < 180.0)) {
+        return scene__error_at(p, &at, BO_ERR_PARSE,
+                               "camera angle must be at least 0 and less than 180 degrees, "
+                               "found %g",
+                               c->angle);
+    }
+    c->has_angle = c->angle > 0.0;
+    if (!c->has_angle) {
+        c->angle = 0.0; /* -0 too */
+    }
+    return BO_OK;
+}
+
+/* POV-Ray applies look_at once the block is read, with the final location, and refuses a
+ * direction whose squared length is below its EPSILON (1e-10), i.e. a look_at closer
+ * than 1e-5 to the location. Reported at the look_at that counts (the last one). */
+static bo_status check_look_at(parser *p, const scene_camera *c, const token *at) {
+    double d2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        double d = c->look_at[k] - c->location[k];
+        d2 += d * d;
+    }
+    if (d2 < PARSE_EPS) {
+        return scene__error_at(p, at, BO_ERR_PARSE,
+                               "camera: look_at must be at least 1e-5 away from the location "
+                               "(POV-Ray: \"Camera location and look_at point must be "
+                               "different.\"), found a distance of %g",
+                               sqrt(d2));
+    }
+    return BO_OK;
+}
 
 bo_status scene__parse_camera(parser *p) {
     token kw = p->tok;
@@ -32,19 +72,7 @@ bo_status scene__parse_camera(parser *p) {
                     c->has_look_at = true;
                     look_at_tok = item;
                     break;
-                case KW_ANGLE: {
-                    TRY(scene__next(p));
-                    token at = p->tok;
-                    TRY(scene__parse_float(p, &c->angle));
-                    if (!(c->angle > 0.0 && c->angle < 180.0)) {
-                        return scene__error_at(p, &at, BO_ERR_PARSE,
-                                               "camera angle must be greater than 0 and less "
-                                               "than 180 degrees, found %g",
-                                               c->angle);
-                    }
-                    c->has_angle = true;
-                    continue;
-                }
+                case KW_ANGLE: TRY(parse_angle(p, c)); continue;
                 default: break;
             }
         }
@@ -62,6 +90,9 @@ bo_status scene__parse_camera(parser *p) {
         c->transform = mat4_mul(&c->transform, &t);
     }
     TRY(scene__close_block(p, &kw));
+    if (c->has_look_at) {
+        TRY(check_look_at(p, c, &look_at_tok));
+    }
     scene_camera_view view;
     bo_error e;
     bo_error_clear(&e);

@@ -4,7 +4,10 @@
  * dispatch) and the top-level statement loop; each parse_*.c file reads one topic.
  * Every reader returns bo_status and stops at the first error, which lives in p->err
  * (first error wins). Nesting of blocks and parenthesised expressions is counted in
- * p->depth and capped at opt.max_nesting, so no input can drive the recursion deep. */
+ * p->depth and capped at opt.max_nesting, so no input can drive the recursion deep.
+ * Union and object blocks are the exception: POV-Ray nests them to any depth, so
+ * parse_union.c reads them with an explicit heap stack (capped at
+ * opt.max_object_nesting) and they do not count in p->depth. */
 #ifndef SCENES_PARSE_INTERNAL_H
 #define SCENES_PARSE_INTERNAL_H
 
@@ -127,6 +130,9 @@ typedef struct parser {
     uint32_t depth;
     bool in_directive;
     uint32_t n_statements; /* statements and directives seen, for "#version first" */
+    /* A top-level object statement was read, even one that placed nothing (its triangles
+     * dropped as degenerate): POV-Ray still has the object, for "No objects in scene.". */
+    bool any_object;
     bool colors_defined;
     uint32_t camera_line, camera_col;
     symtab syms;
@@ -165,6 +171,10 @@ bo_status scene__expect(parser *p, tok_kind kind, const char *what);
 bo_status scene__open_block(parser *p, const token *kw);
 /* '}' for a block opened by kw: "expected '}' to close mesh2 opened at 10:3, found ..." */
 bo_status scene__close_block(parser *p, const token *kw);
+/* The same for the '{' and '}' of a union or object block, not counted in p->depth:
+ * parse_union.c keeps those levels on its own stack. */
+bo_status scene__open_object_block(parser *p, const token *kw);
+bo_status scene__close_object_block(parser *p, const token *kw);
 bo_status scene__enter(parser *p, const token *at);
 void scene__leave(parser *p);
 
@@ -212,10 +222,20 @@ bo_status scene__parse_light(parser *p);
 bo_status scene__parse_background(parser *p);
 bo_status scene__parse_global_settings(parser *p);
 
+/* parse_union.c */
+/* Parses one object statement (mesh, mesh2, triangle, smooth_triangle, union, object)
+ * into *out (empty on entry). Nesting of unions and objects costs heap, not C stack. */
+bo_status scene__parse_object(parser *p, pobject *out);
+
 /* parse_object.c */
 bool scene__starts_object(const parser *p);
-/* Parses one object statement (mesh, mesh2, triangle, smooth_triangle, union, object). */
-bo_status scene__parse_object(parser *p, pobject *out);
+/* triangle or smooth_triangle with the keyword current, into *out (empty on entry). A
+ * degenerate one is warned about and dropped (*out is left with no leaf), as POV-Ray
+ * does with a standalone triangle. */
+bo_status scene__parse_triangle(parser *p, pobject *out);
+/* A union's own texture goes to its leaves that have none; then it is spent. Does
+ * nothing for an object that is not a union. */
+void scene__inherit_texture(pobject *o);
 void scene__pobject_free(pobject *o);
 bo_status scene__pobject_copy(const pobject *src, pobject *dst, bo_error *err);
 bo_status scene__pobject_add_leaf(pobject *o, const leaf *l, bo_error *err);

@@ -1,5 +1,6 @@
-/* Objects: triangle, smooth_triangle, union, object { Name }, their modifiers, and their
- * placement into the scene. (mesh and mesh2 bodies are in parse_mesh*.c.)
+/* Objects: triangle, smooth_triangle, the object modifiers, and the placement of a
+ * finished object into the scene. (mesh and mesh2 bodies are in parse_mesh*.c; union and
+ * object { } nesting in parse_union.c.)
  *
  * An object under construction is a flat list of leaves (pobject): a union only passes
  * its transforms, texture and no_shadow on to its children (POV-Ray, section 4), so
@@ -48,8 +49,7 @@ bo_status scene__pobject_copy(const pobject *src, pobject *dst, bo_error *err) {
     return BO_OK;
 }
 
-/* A union's texture goes to its leaves that have none; then it is spent. */
-static void inherit_texture(pobject *o) {
+void scene__inherit_texture(pobject *o) {
     if (!o->is_union || !o->has_texture) {
         return;
     }
@@ -261,7 +261,7 @@ static bool leaf_degenerate(const leaf *l) {
     return l->kind == LEAF_SMOOTH_TRIANGLE && (l->zero_normal || !normals_one_side(l->p, l->n));
 }
 
-static bo_status parse_triangle(parser *p, pobject *out) {
+bo_status scene__parse_triangle(parser *p, pobject *out) {
     token kw = p->tok;
     bool smooth = scene__is_kw(p, KW_SMOOTH_TRIANGLE);
     TRY(scene__next(p));
@@ -288,70 +288,21 @@ static bo_status parse_triangle(parser *p, pobject *out) {
             normalize3(n);
         }
     }
-    if (leaf_degenerate(&l)) {
+    /* Judged as written, before the modifiers: POV-Ray tests it right after the corners. */
+    bool degenerate = leaf_degenerate(&l);
+    if (degenerate) {
         scene__warn_at(p, kw.file, kw.line, kw.col, "Degenerate triangle. Please remove.");
     }
     out->is_union = false;
     TRY(scene__pobject_add_leaf(out, &l, p->err));
     TRY(scene__parse_object_mods(p, out));
-    return scene__close_block(p, &kw);
-}
-
-/* ---- union, object ------------------------------------------------------------------------ */
-
-static bo_status parse_union(parser *p, pobject *out) {
-    token kw = p->tok;
-    TRY(scene__next(p));
-    TRY(scene__open_block(p, &kw));
-    out->is_union = true;
-    uint32_t n_children = 0;
-    while (scene__starts_object(p)) {
-        pobject child = {0};
-        bo_status st = scene__parse_object(p, &child);
-        inherit_texture(&child);
-        for (uint32_t i = 0; st == BO_OK && i < child.n; ++i) {
-            st = scene__pobject_add_leaf(out, &child.leaves[i], p->err);
-        }
-        scene__pobject_free(&child);
-        TRY(st);
-        ++n_children;
+    TRY(scene__close_block(p, &kw));
+    if (degenerate) {
+        /* POV-Ray drops it (reference section 4): read to its end, then forgotten. A
+         * union still counts it as a child, as POV-Ray's CSG parser does. */
+        --out->n;
     }
-    if (n_children < 2) {
-        scene__warn_at(p, kw.file, kw.line, kw.col, "Should have at least 2 objects in csg.");
-    }
-    TRY(scene__parse_object_mods(p, out));
-    return scene__close_block(p, &kw);
-}
-
-static bo_status parse_object_ref(parser *p, pobject *out) {
-    token kw = p->tok;
-    TRY(scene__next(p));
-    TRY(scene__open_block(p, &kw));
-    const symbol *s = p->tok.kind == TOK_IDENT
-                          ? scene__symtab_find(&p->syms, p->tok.text, p->tok.len)
-                          : NULL;
-    if (s && s->val.kind == SYM_OBJECT) {
-        TRY(scene__pobject_copy(s->val.obj, out, p->err));
-        TRY(scene__next(p));
-    } else if (scene__starts_object(p)) {
-        TRY(scene__parse_object(p, out));
-    } else {
-        return scene__expected(p, "an object identifier");
-    }
-    TRY(scene__parse_object_mods(p, out));
-    return scene__close_block(p, &kw);
-}
-
-bo_status scene__parse_object(parser *p, pobject *out) {
-    switch ((kw_id)p->tok.id) {
-        case KW_MESH: return scene__parse_mesh(p, out);
-        case KW_MESH2: return scene__parse_mesh2(p, out);
-        case KW_TRIANGLE:
-        case KW_SMOOTH_TRIANGLE: return parse_triangle(p, out);
-        case KW_UNION: return parse_union(p, out);
-        case KW_OBJECT: return parse_object_ref(p, out);
-        default: return scene__expected(p, "an object");
-    }
+    return BO_OK;
 }
 
 /* ---- placement ---------------------------------------------------------------------------- */
@@ -398,21 +349,16 @@ static bo_status plain_mesh(parser *p, const leaf *l, uint32_t *mesh_idx) {
             m.normal_indices[k] = k;
         }
     }
-    if (smooth && l->zero_normal) {
-        /* A zero normal stays zero in POV-Ray (the triangle is dropped); store a unit one
-         * so the data stays well-formed: the triangle is never hit anyway. */
-        for (int k = 0; k < 9; ++k) {
-            m.normals_f64[k] = k % 3 == 0 ? 1.0 : 0.0;
-            m.normals[k] = (float)m.normals_f64[k];
-        }
-    }
+    /* Degenerate as written means dropped at parse time (zero normals included); this
+     * flags one that only its transform made degenerate, which POV-Ray keeps and never
+     * hits. */
     m.tri_flags[0] = (uint8_t)((smooth ? 0 : SCENE_TRI_FLAT) |
                                (leaf_degenerate(l) ? SCENE_TRI_DEGENERATE : 0));
     return scene_add_mesh(p->sc, &m, mesh_idx, p->err);
 }
 
 bo_status scene__place_object(parser *p, pobject *o) {
-    inherit_texture(o);
+    scene__inherit_texture(o);
     if (o->n == 0) {
         return BO_OK;
     }

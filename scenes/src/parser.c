@@ -8,11 +8,14 @@
 #include <string.h>
 
 #define DEFAULT_MAX_BYTES (UINT64_C(2) << 30)
+#define DEFAULT_MAX_NESTING 64
+#define DEFAULT_MAX_OBJECT_NESTING 100000
 
 void scene_parse_options_defaults(scene_parse_options *opt) {
     memset(opt, 0, sizeof *opt);
     opt->max_include_depth = 16;
-    opt->max_nesting = 64;
+    opt->max_nesting = DEFAULT_MAX_NESTING;
+    opt->max_object_nesting = DEFAULT_MAX_OBJECT_NESTING;
     opt->max_file_bytes = DEFAULT_MAX_BYTES;
     opt->max_warnings = 1000;
 }
@@ -310,7 +313,7 @@ void scene__leave(parser *p) {
     --p->depth;
 }
 
-bo_status scene__open_block(parser *p, const token *kw) {
+static bo_status open_brace(parser *p, const token *kw, bool counted) {
     if (p->tok.kind != TOK_LBRACE) {
         char what[64];
         char name[48];
@@ -318,11 +321,13 @@ bo_status scene__open_block(parser *p, const token *kw) {
         snprintf(what, sizeof what, "'{' after %s", name);
         return scene__expected(p, what);
     }
-    TRY(scene__enter(p, &p->tok));
+    if (counted) {
+        TRY(scene__enter(p, &p->tok));
+    }
     return scene__next(p);
 }
 
-bo_status scene__close_block(parser *p, const token *kw) {
+static bo_status close_brace(parser *p, const token *kw, bool counted) {
     if (p->tok.kind != TOK_RBRACE) {
         char what[BO_ERROR_FILE_MAX + 96], name[48];
         clip(name, sizeof name, kw->text, kw->len);
@@ -335,8 +340,26 @@ bo_status scene__close_block(parser *p, const token *kw) {
         }
         return scene__expected(p, what);
     }
-    scene__leave(p);
+    if (counted) {
+        scene__leave(p);
+    }
     return scene__next(p);
+}
+
+bo_status scene__open_block(parser *p, const token *kw) {
+    return open_brace(p, kw, true);
+}
+
+bo_status scene__close_block(parser *p, const token *kw) {
+    return close_brace(p, kw, true);
+}
+
+bo_status scene__open_object_block(parser *p, const token *kw) {
+    return open_brace(p, kw, false);
+}
+
+bo_status scene__close_object_block(parser *p, const token *kw) {
+    return close_brace(p, kw, false);
 }
 
 /* ---- statements -------------------------------------------------------------------------- */
@@ -355,6 +378,7 @@ static bo_status parse_statement(parser *p) {
         pobject o = {0};
         bo_status st = scene__parse_object(p, &o);
         if (st == BO_OK) {
+            p->any_object = true;
             st = scene__place_object(p, &o);
         }
         scene__pobject_free(&o);
@@ -396,6 +420,12 @@ static bo_status parse_all(parser *p) {
         ++p->n_statements;
     }
     scene *s = p->sc;
+    if (!p->any_object && s->n_lights == 0) {
+        /* POV-Ray's own check, made before its version and gamma ones, over its object
+         * list, which holds the light sources too. It goes on and renders the background.
+         * Given at the end of the main file, where it is noticed. */
+        scene__warn_at(p, p->tok.file, p->tok.line, p->tok.col, "No objects in scene.");
+    }
     if (!s->has_version) {
         scene__warn_at(p, 0, 1, 1,
                        "no #version: POV-Ray 3.7 reads the scene in 3.6 mode (legacy gamma "
@@ -436,7 +466,10 @@ static bo_status run(src_file *f, const scene_parse_options *opt, scene **out,
         scene_parse_options_defaults(&p.opt);
     }
     if (p.opt.max_nesting == 0) {
-        p.opt.max_nesting = 64;
+        p.opt.max_nesting = DEFAULT_MAX_NESTING;
+    }
+    if (p.opt.max_object_nesting == 0) {
+        p.opt.max_object_nesting = DEFAULT_MAX_OBJECT_NESTING;
     }
     if (p.opt.max_include_depth == 0) {
         p.opt.max_include_depth = 16;

@@ -54,9 +54,10 @@ enum {
      * without normals; for mesh/mesh2 faces whose three unit normals are equal (squared
      * differences <= 1e-10). Never set for a standalone `smooth_triangle`. */
     SCENE_TRI_FLAT = 1u << 0,
-    /* Kept but never hit: a mesh2 face, or a plain triangle, whose cross product is
-     * exactly zero; a standalone smooth_triangle with a zero normal or with normals not
-     * all strictly on one side of its plane. (mesh{} drops such triangles instead.) */
+    /* Kept but never hit: a mesh2 face whose cross product is exactly zero, and a plain
+     * triangle or smooth_triangle that only its transform made degenerate. (The parser
+     * drops plain triangles degenerate as written, as POV-Ray does, and mesh{} drops
+     * degenerate triangles.) */
     SCENE_TRI_DEGENERATE = 1u << 1,
 };
 

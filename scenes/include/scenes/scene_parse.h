@@ -43,7 +43,12 @@ typedef struct scene_parse_options {
      * other than "colors.inc" is an error. Ignored by scene_parse_file. */
     const char *base_dir;
     uint32_t max_include_depth; /* default 16 nested files */
-    uint32_t max_nesting;       /* default 64: blocks and expression nesting together */
+    /* default 64: blocks and expression nesting together, counted within each object
+     * (union and object blocks are not counted here but in max_object_nesting) */
+    uint32_t max_nesting;
+    /* default 100000: union and object blocks nested in one another. They are read with
+     * a heap stack, not recursion; the cap bounds its memory (about 200 bytes a level). */
+    uint32_t max_object_nesting;
     uint64_t max_file_bytes;    /* per file, default 2 GiB */
     uint32_t max_warnings;      /* warnings stored (all are counted), default 1000 */
 } scene_parse_options;

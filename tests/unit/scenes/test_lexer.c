@@ -171,6 +171,40 @@ static void test_bom_skipped(void) {
     CHECK_EQ(t[0].col, 1);
 }
 
+/* The end of the buffer sits on the last line: a final newline (LF or CRLF) ends that
+ * line rather than opening a new one; blank lines after it are lines of their own. The
+ * same position comes back on every later call. */
+static void test_eof_position(void) {
+    static const struct {
+        const char *src;
+        uint32_t line, col;
+    } cases[] = {
+        {"", 1, 1},          {"\n", 1, 1},        {"ab", 1, 3},        {"ab\n", 1, 3},
+        {"ab\r\n", 1, 3},    {"a\nbcd\n", 2, 4},   {"a\n\n", 2, 1},     {"a\n\r\n", 2, 1},
+        {"a // c\n", 1, 7}, {"\xef\xbb\xbf" "ab\n", 1, 3},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+        token t[4];
+        int n;
+        bo_error err;
+        lex_all(cases[i].src, t, 4, &n, &err);
+        CHECK_EQ(err.status, BO_OK);
+        CHECK_EQ(t[n - 1].kind, TOK_EOF);
+        CHECK_EQ(t[n - 1].line, cases[i].line);
+        CHECK_EQ(t[n - 1].col, cases[i].col);
+    }
+    lexer lx;
+    token a, b;
+    scene__lexer_init(&lx, "x\n", 2, 0, "t.pov");
+    CHECK_OK(scene__lexer_next(&lx, &a, NULL), NULL);
+    CHECK_OK(scene__lexer_next(&lx, &a, NULL), NULL);
+    CHECK_OK(scene__lexer_next(&lx, &b, NULL), NULL);
+    CHECK_EQ(b.kind, TOK_EOF);
+    CHECK_EQ(a.line, b.line);
+    CHECK_EQ(a.col, b.col);
+    CHECK_EQ(b.col, 2);
+}
+
 /* scene__lexer_vector on text after a '<': the values, and the lexer left past '>' */
 static bool fast_vec(const char *after_lt, double v[5], uint32_t *n, lexer *lx) {
     scene__lexer_init(lx, after_lt, strlen(after_lt), 0, "t.pov");
@@ -200,7 +234,9 @@ static void test_vector_fast_path(void) {
     bo_error err;
     CHECK_OK(scene__lexer_next(&lx, &t, &err), &err);
     CHECK_EQ(t.kind, TOK_EOF);
-    CHECK_EQ(t.line, 5);
+    CHECK_EQ(lx.line, 5); /* the final newline was counted... */
+    CHECK_EQ(t.line, 4);  /* ...but the end is placed on the last line, past its '>' */
+    CHECK_EQ(t.col, 2);
     CHECK(fast_vec("-0, 3., .25>", v, &n, &lx));
     CHECK(signbit(v[0]));
     CHECK_DBL_EQ(v[1], 3.0);
@@ -334,8 +370,8 @@ int main(int argc, char **argv) {
         BO_TEST(test_nested_comments),      BO_TEST(test_numbers_exact),
         BO_TEST(test_errors),               BO_TEST(test_directives),
         BO_TEST(test_tiny_and_dot),         BO_TEST(test_bom_skipped),
-        BO_TEST(test_vector_fast_path),     BO_TEST(test_vector_numbers_exact),
-        BO_TEST(test_next_lt),
+        BO_TEST(test_eof_position),         BO_TEST(test_vector_fast_path),
+        BO_TEST(test_vector_numbers_exact), BO_TEST(test_next_lt),
     };
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
