@@ -29,7 +29,6 @@ add_library(bvhopt_core STATIC
     src/tri_watertight.c
     src/render.c
     src/render_trace.c
-    src/render_rebase.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

@@ -22,28 +22,9 @@ typedef struct flat_ctx {
     const bvh_tree *tree;
     const mesh *m;
     ray_bvh *rb;
-    uint32_t node_cap;  /* nodes allocated */
-    const double *base; /* NULL, or the point subtracted from every coordinate */
+    uint32_t node_cap; /* nodes allocated */
     bo_error *err;
 } flat_ctx;
-
-/* (float)(v - b) in double: the move of ray__bvh_create_moved, rounded once. */
-static float moved(float v, double b) {
-    return (float)((double)v - b);
-}
-
-/* The box as flattened: moved by -base when there is one. */
-static aabb flat_box(const double *base, const aabb *b) {
-    if (!base) {
-        return *b;
-    }
-    aabb r;
-    for (int k = 0; k < 3; ++k) {
-        r.min[k] = moved(b->min[k], base[k]);
-        r.max[k] = moved(b->max[k], base[k]);
-    }
-    return r;
-}
 
 /* Writes child c of flattened node dst. */
 static void set_child(ray_bvh *rb, uint32_t dst, uint32_t c, const aabb *b, uint32_t ref,
@@ -78,7 +59,7 @@ static void set_ref(ray_bvh *rb, uint32_t dst, uint32_t c, uint32_t ref) {
 /* The children of a flattened node: the source node's two children, then, while there
  * is room, the inner child with the largest area replaced by its own two children
  * (the usual collapse of a binary tree into a wider one; the leaves stay the same). */
-static uint32_t gather_children(const bvh_tree *t, const double *base, uint32_t src, uint32_t width,
+static uint32_t gather_children(const bvh_tree *t, uint32_t src, uint32_t width,
                                 uint32_t out[4]) {
     const bvh_node *sn = &t->nodes[src];
     uint32_t n = 2;
@@ -92,7 +73,7 @@ static uint32_t gather_children(const bvh_tree *t, const double *base, uint32_t 
             if (bvh__is_leaf(c)) {
                 continue;
             }
-            aabb box = flat_box(base, &c->box); /* the areas the flattened boxes have */
+            aabb box = c->box;
             double area = aabb_half_area(&box);
             if (area > pick_area) {
                 pick = i;
@@ -124,16 +105,11 @@ static bo_status emit_leaf(flat_ctx *cx, const bvh_node *leaf, uint32_t *ref, ui
         uint32_t p = cx->tree->prim_idx[leaf->child[0] + i];
         ray__tri *slot = &rb->tris[rb->n_tris];
         mesh_triangle(cx->m, p, slot->v, slot->v + 3, slot->v + 6);
-        if (cx->base) {
-            for (size_t c = 0; c < 9; ++c) {
-                slot->v[c] = moved(slot->v[c], cx->base[c % 3]);
-            }
-        }
         aabb tb = aabb_empty();
         for (size_t c = 0; c < 3; ++c) {
             aabb_grow_point(&tb, slot->v + 3 * c);
         }
-        aabb leaf_box = flat_box(cx->base, &leaf->box);
+        aabb leaf_box = leaf->box;
         if (!aabb_contains(&leaf_box, &tb)) {
             return bo_error_set(cx->err, BO_ERR_INVALID_ARG,
                                 "ray_bvh_create: triangle %u lies outside the box of its leaf "
@@ -159,7 +135,7 @@ static bo_status emit_inner(flat_ctx *cx, const flat_item *it, flat_item *stack,
         set_ref(rb, it->parent, it->which, dst);
     }
     uint32_t ch[4];
-    uint32_t n = gather_children(cx->tree, cx->base, it->src, rb->width, ch);
+    uint32_t n = gather_children(cx->tree, it->src, rb->width, ch);
     aabb empty = aabb_empty();
     for (uint32_t c = n; c < rb->width; ++c) {
         set_child(rb, dst, c, &empty, 0, 0);
@@ -172,7 +148,7 @@ static bo_status emit_inner(flat_ctx *cx, const flat_item *it, flat_item *stack,
             if (st != BO_OK) {
                 return st;
             }
-            aabb box = flat_box(cx->base, &cn->box);
+            aabb box = cn->box;
             set_child(rb, dst, c, &box, ref, count);
             if (it->depth + 1 > rb->depth) {
                 rb->depth = it->depth + 1;
@@ -184,7 +160,7 @@ static bo_status emit_inner(flat_ctx *cx, const flat_item *it, flat_item *stack,
                                     "ray_bvh_create: the tree has more inner nodes than "
                                     "primitives");
             }
-            aabb box = flat_box(cx->base, &cn->box);
+            aabb box = cn->box;
             set_child(rb, dst, c, &box, BVH_NONE, RAY__INNER); /* ref patched later */
             flat_item *ci = &stack[(*sp)++];
             ci->src = ch[c];
@@ -206,7 +182,7 @@ static bo_status emit_root_leaf(flat_ctx *cx) {
     if (st != BO_OK) {
         return st;
     }
-    aabb box = flat_box(cx->base, &sn->box);
+    aabb box = sn->box;
     set_child(rb, dst, 0, &box, ref, count);
     aabb empty = aabb_empty();
     for (uint32_t c = 1; c < rb->width; ++c) {
@@ -220,7 +196,7 @@ static bo_status emit_root_leaf(flat_ctx *cx) {
  * source nodes only. Exact, so that the node array is allocated once at its size (an
  * upper bound plus a shrinking copy cost the copy and the first touch of both arrays'
  * pages). `stack` has room for n_prims + 1 entries. */
-static uint32_t count_flat_nodes(const bvh_tree *tree, const double *base, uint32_t width,
+static uint32_t count_flat_nodes(const bvh_tree *tree, uint32_t width,
                                  uint32_t *stack) {
     if (bvh__is_leaf(&tree->nodes[tree->root])) {
         return 1;
@@ -234,7 +210,7 @@ static uint32_t count_flat_nodes(const bvh_tree *tree, const double *base, uint3
             return UINT32_MAX; /* not a valid tree: flatten reports it */
         }
         uint32_t ch[4];
-        uint32_t n = gather_children(tree, base, src, width, ch);
+        uint32_t n = gather_children(tree, src, width, ch);
         for (uint32_t c = 0; c < n; ++c) {
             if (!bvh__is_leaf(&tree->nodes[ch[c]])) {
                 if (sp > tree->n_prims) {
@@ -299,11 +275,6 @@ static void set_node_mem(ray_bvh *rb, void *mem) {
 
 bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_config *cfg,
                          ray_bvh **out, bo_error *err) {
-    return ray__bvh_create_moved(tree, m, NULL, cfg, out, err);
-}
-
-bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const double *base,
-                                const ray_bvh_config *cfg, ray_bvh **out, bo_error *err) {
     *out = NULL;
     ray_bvh_config def;
     if (!cfg) {
@@ -334,7 +305,7 @@ bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const doubl
     if (!count_stack) {
         goto nomem;
     }
-    uint32_t n_alloc = count_flat_nodes(tree, base, rb->width, count_stack);
+    uint32_t n_alloc = count_flat_nodes(tree, rb->width, count_stack);
     free(count_stack);
     if (n_alloc > tree->n_prims) {
         n_alloc = tree->n_prims; /* >= inner nodes + 1; flatten stops there with an error */
@@ -344,7 +315,7 @@ bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const doubl
     if (!node_mem(rb) || !rb->tris) {
         goto nomem;
     }
-    flat_ctx cx = {tree, m, rb, n_alloc, base, err};
+    flat_ctx cx = {tree, m, rb, n_alloc, err};
     st = flatten(&cx);
     if (st != BO_OK) {
         goto fail;

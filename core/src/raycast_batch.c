@@ -45,9 +45,14 @@ static void run_items(worker *w) {
         for (size_t i = begin; i < end; ++i) {
             ray_counters c = {0, 0};
             if (b->occlusion) {
-                b->occluded[i] = ray__occluded_stack(b->rb, &b->rays[i], w->stack, &c) ? 1 : 0;
+                ray__aux aux;
+                ray__aux_plain(&b->rays[i], &aux);
+                b->occluded[i] =
+                    ray__occluded_stack(b->rb, &b->rays[i], &aux, w->stack, &c) ? 1 : 0;
             } else {
-                ray__intersect_stack(b->rb, &b->rays[i], w->stack, &b->hits[i], &c);
+                ray__aux aux;
+                ray__aux_plain(&b->rays[i], &aux);
+                ray__intersect_stack(b->rb, &b->rays[i], &aux, w->stack, &b->hits[i], &c);
             }
             if (b->per_ray) {
                 b->per_ray[i] = c;

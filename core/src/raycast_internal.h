@@ -68,16 +68,25 @@ typedef struct ray__entry {
     float tnear;
 } ray__entry;
 
-/* ray_bvh_create over the tree and mesh moved by -base (base NULL: not moved): every
- * box and triangle coordinate v becomes (float)((double)v - base[axis]), which is
- * monotonic, so boxes still contain their triangles. The same ray_bvh as
- * ray_bvh_create over copies of both moved that way, without making the copies
- * (render_rebase.c). */
-bo_status ray__bvh_create_moved(const bvh_tree *tree, const mesh *m, const double *base,
-                                const ray_bvh_config *cfg, ray_bvh **out /* out */, bo_error *err);
-
 /* Fills tr for a ray with a non-zero finite direction. */
 void ray__tri_setup(const float org[3], const float dir[3], ray__tri_ray *tr);
+
+/* What a kernel needs of a ray besides the float ray itself: the triangle tests' origin,
+ * and the box tests' origins. A box [min, max] widened by slack on every side is tested
+ * with (min - org_lo) and (max - org_hi), org_lo = org + slack, org_hi = org - slack, on
+ * whichever side is near. slack is 0 (org_lo = org_hi = org) for a plain float ray. */
+typedef struct ray__aux {
+    ray__tri_ray tr;
+    float org_lo[3], org_hi[3];
+} ray__aux;
+
+/* aux for the float ray r (its own origin, no slack). */
+void ray__aux_plain(const ray *r, ray__aux *aux);
+
+/* The float ray of a precise one (origin rounded to nearest) and its aux: triangle tests
+ * from the double origin, boxes widened by 2 ulp of the rounded origin where it is not
+ * exact. Returns false when the origin is not finite or does not fit a float. */
+bool ray__aux_precise(const ray_precise *rp, ray *r, ray__aux *aux);
 
 /* Closest-hit update over tris[0..n): a triangle replaces *best when its t (float) is in
  * [tmin, best->t] and it is nearer, or equally near with a lower id. best->t starts at
@@ -101,22 +110,25 @@ bool ray__prepare(const ray *r, float *tmin, float *tmax);
 
 /* The traversal kernels, for rb->width 2 and 4, and the dispatch between them. stack
  * has rb->stack_need entries at least. */
-bool ray__intersect2(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit *hit,
-                     ray_counters *cnt);
-bool ray__occluded2(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_counters *cnt);
-bool ray__intersect4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit *hit,
-                     ray_counters *cnt);
-bool ray__occluded4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_counters *cnt);
+bool ray__intersect2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                     ray_hit *hit, ray_counters *cnt);
+bool ray__occluded2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                    ray_counters *cnt);
+bool ray__intersect4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                     ray_hit *hit, ray_counters *cnt);
+bool ray__occluded4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                    ray_counters *cnt);
 
-static inline bool ray__intersect_stack(const ray_bvh *rb, const ray *r, ray__entry *stack,
-                                        ray_hit *hit, ray_counters *cnt) {
-    return rb->width == 4 ? ray__intersect4(rb, r, stack, hit, cnt)
-                          : ray__intersect2(rb, r, stack, hit, cnt);
+static inline bool ray__intersect_stack(const ray_bvh *rb, const ray *r, const ray__aux *aux,
+                                        ray__entry *stack, ray_hit *hit, ray_counters *cnt) {
+    return rb->width == 4 ? ray__intersect4(rb, r, aux, stack, hit, cnt)
+                          : ray__intersect2(rb, r, aux, stack, hit, cnt);
 }
 
-static inline bool ray__occluded_stack(const ray_bvh *rb, const ray *r, ray__entry *stack,
-                                       ray_counters *cnt) {
-    return rb->width == 4 ? ray__occluded4(rb, r, stack, cnt) : ray__occluded2(rb, r, stack, cnt);
+static inline bool ray__occluded_stack(const ray_bvh *rb, const ray *r, const ray__aux *aux,
+                                       ray__entry *stack, ray_counters *cnt) {
+    return rb->width == 4 ? ray__occluded4(rb, r, aux, stack, cnt)
+                          : ray__occluded2(rb, r, aux, stack, cnt);
 }
 
 /* 1 + 4 gamma_3 (Ize 2013): the widening of a box's far distance that makes the float
@@ -126,8 +138,9 @@ static inline bool ray__occluded_stack(const ray_bvh *rb, const ray *r, ray__ent
 
 /* The same queries as a loop over every stored triangle (the fallback when no stack
  * can be had, and a reference for tests). */
-bool ray__intersect_all(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_counters *cnt);
-bool ray__occluded_all(const ray_bvh *rb, const ray *r, ray_counters *cnt);
+bool ray__intersect_all(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray_hit *hit,
+                        ray_counters *cnt);
+bool ray__occluded_all(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray_counters *cnt);
 
 static inline void ray__hit_miss(ray_hit *hit) {
     hit->t = (float)INFINITY;

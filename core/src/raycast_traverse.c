@@ -46,27 +46,60 @@ bool ray__prepare(const ray *r, float *tmin, float *tmax) {
     return *tmin <= *tmax;
 }
 
+void ray__aux_plain(const ray *r, ray__aux *aux) {
+    ray__tri_setup(r->org, r->dir, &aux->tr);
+    for (int k = 0; k < 3; ++k) {
+        aux->org_lo[k] = aux->org_hi[k] = r->org[k];
+    }
+}
+
+bool ray__aux_precise(const ray_precise *rp, ray *r, ray__aux *aux) {
+    for (int k = 0; k < 3; ++k) {
+        if (!isfinite(rp->org[k]) || fabs(rp->org[k]) > (double)FLT_MAX) {
+            return false;
+        }
+        r->org[k] = (float)rp->org[k];
+        r->dir[k] = rp->dir[k];
+    }
+    r->tmin = rp->tmin;
+    r->tmax = rp->tmax;
+    ray__aux_plain(r, aux);
+    for (int k = 0; k < 3; ++k) {
+        aux->tr.org[k] = rp->org[k];
+        if ((double)r->org[k] != rp->org[k]) {
+            /* Rounding moved the origin by at most half an ulp: 2 ulp of slack (at a
+             * binade edge org +- 2 ulp rounds to at least 1 ulp away) covers it. */
+            float a = fabsf(r->org[k]);
+            float ulp = nextafterf(a, INFINITY) - a;
+            aux->org_lo[k] = r->org[k] + 2.0f * ulp;
+            aux->org_hi[k] = r->org[k] - 2.0f * ulp;
+        }
+    }
+    return true;
+}
+
 /* Per-ray constants of the box test. */
 typedef struct box_ray {
 #if RAY_SSE
-    __m128 org[3], inv[3], neg[3];
+    __m128 org[3], inv[3], neg[3]; /* org lanes: the min planes' origin twice, the max's */
 #else
-    float org[3], inv[3];
+    float org_near[3], org_far[3], inv[3];
     int near_off[3]; /* 0: near plane is the min (lanes 0, 1); 2: the max */
 #endif
 } box_ray;
 
-static void box_setup(const ray *r, box_ray *br) {
+static void box_setup(const ray *r, const ray__aux *aux, box_ray *br) {
     for (int k = 0; k < 3; ++k) {
         float inv = 1.0f / r->dir[k]; /* +-inf for +-0 */
 #if RAY_SSE
-        br->org[k] = _mm_set1_ps(r->org[k]);
+        br->org[k] = _mm_set_ps(aux->org_hi[k], aux->org_hi[k], aux->org_lo[k], aux->org_lo[k]);
         br->inv[k] = _mm_set1_ps(inv);
         br->neg[k] = _mm_castsi128_ps(_mm_set1_epi32(signbit(inv) ? -1 : 0));
 #else
-        br->org[k] = r->org[k];
         br->inv[k] = inv;
         br->near_off[k] = signbit(inv) ? 2 : 0;
+        br->org_near[k] = signbit(inv) ? aux->org_hi[k] : aux->org_lo[k];
+        br->org_far[k] = signbit(inv) ? aux->org_lo[k] : aux->org_hi[k];
 #endif
     }
 }
@@ -91,8 +124,8 @@ static inline int box2(const box_ray *br, const ray__node *n, float tmin, float 
     for (int c = 0; c < 2; ++c) {
         float near = tmin, far = tmax;
         for (int k = 0; k < 3; ++k) {
-            float lo = (n->bounds[k][c + br->near_off[k]] - br->org[k]) * br->inv[k];
-            float hi = (n->bounds[k][c + 2 - br->near_off[k]] - br->org[k]) * br->inv[k];
+            float lo = (n->bounds[k][c + br->near_off[k]] - br->org_near[k]) * br->inv[k];
+            float hi = (n->bounds[k][c + 2 - br->near_off[k]] - br->org_far[k]) * br->inv[k];
             near = lo > near ? lo : near; /* NaN in lo: keeps near */
             far = hi < far ? hi : far;
         }
@@ -103,17 +136,16 @@ static inline int box2(const box_ray *br, const ray__node *n, float tmin, float 
 #endif
 }
 
-bool ray__intersect2(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit *hit,
-                     ray_counters *cnt) {
+bool ray__intersect2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                     ray_hit *hit, ray_counters *cnt) {
     ray__hit_miss(hit);
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
     box_ray br;
-    box_setup(r, &br);
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
+    box_setup(r, aux, &br);
+    const ray__tri_ray tr = aux->tr;
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
     uint64_t visits = 0, tests = 0;
     size_t sp = 0;
@@ -168,15 +200,15 @@ done:
     return true;
 }
 
-bool ray__occluded2(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_counters *cnt) {
+bool ray__occluded2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                    ray_counters *cnt) {
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
     box_ray br;
-    box_setup(r, &br);
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
+    box_setup(r, aux, &br);
+    const ray__tri_ray tr = aux->tr;
     uint64_t visits = 0, tests = 0;
     bool found = false;
     size_t sp = 0;
@@ -223,16 +255,15 @@ bool ray__occluded2(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_coun
     return found;
 }
 
-bool ray__intersect_all(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_counters *cnt) {
+bool ray__intersect_all(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray_hit *hit,
+                        ray_counters *cnt) {
     ray__hit_miss(hit);
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
-    ray__tri_closest(&tr, rb->tris, rb->n_tris, tmin, &best);
+    ray__tri_closest(&aux->tr, rb->tris, rb->n_tris, tmin, &best);
     if (cnt) {
         cnt->tri_tests += rb->n_tris;
     }
@@ -243,43 +274,71 @@ bool ray__intersect_all(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_count
     return true;
 }
 
-bool ray__occluded_all(const ray_bvh *rb, const ray *r, ray_counters *cnt) {
+bool ray__occluded_all(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray_counters *cnt) {
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
     if (cnt) {
         cnt->tri_tests += rb->n_tris;
     }
-    return ray__tri_any(&tr, rb->tris, rb->n_tris, tmin, tmax);
+    return ray__tri_any(&aux->tr, rb->tris, rb->n_tris, tmin, tmax);
 }
 
-bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_counters *cnt) {
+static bool intersect_aux(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray_hit *hit,
+                          ray_counters *cnt) {
     ray__entry local[RAY__STACK_LOCAL];
     if (rb->stack_need <= RAY__STACK_LOCAL) {
-        return ray__intersect_stack(rb, r, local, hit, cnt);
+        return ray__intersect_stack(rb, r, aux, local, hit, cnt);
     }
     ray__entry *heap = malloc(sizeof *heap * rb->stack_need);
     if (!heap) {
-        return ray__intersect_all(rb, r, hit, cnt); /* same result, no memory needed */
+        return ray__intersect_all(rb, r, aux, hit, cnt); /* same result, no memory needed */
     }
-    bool h = ray__intersect_stack(rb, r, heap, hit, cnt);
+    bool h = ray__intersect_stack(rb, r, aux, heap, hit, cnt);
     free(heap);
     return h;
 }
 
+bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_counters *cnt) {
+    ray__aux aux;
+    float tmin, tmax;
+    if (!ray__prepare(r, &tmin, &tmax)) {
+        ray__hit_miss(hit);
+        return false;
+    }
+    ray__aux_plain(r, &aux);
+    return intersect_aux(rb, r, &aux, hit, cnt);
+}
+
+bool ray_bvh_intersect_precise(const ray_bvh *rb, const ray_precise *rp, ray_hit *hit,
+                               ray_counters *cnt) {
+    ray r;
+    ray__aux aux;
+    float tmin, tmax;
+    if (!ray__aux_precise(rp, &r, &aux) || !ray__prepare(&r, &tmin, &tmax)) {
+        ray__hit_miss(hit);
+        return false;
+    }
+    return intersect_aux(rb, &r, &aux, hit, cnt);
+}
+
 bool ray_bvh_occluded(const ray_bvh *rb, const ray *r, ray_counters *cnt) {
+    float tmin, tmax;
+    if (!ray__prepare(r, &tmin, &tmax)) {
+        return false;
+    }
+    ray__aux aux;
+    ray__aux_plain(r, &aux);
     ray__entry local[RAY__STACK_LOCAL];
     if (rb->stack_need <= RAY__STACK_LOCAL) {
-        return ray__occluded_stack(rb, r, local, cnt);
+        return ray__occluded_stack(rb, r, &aux, local, cnt);
     }
     ray__entry *heap = malloc(sizeof *heap * rb->stack_need);
     if (!heap) {
-        return ray__occluded_all(rb, r, cnt);
+        return ray__occluded_all(rb, r, &aux, cnt);
     }
-    bool h = ray__occluded_stack(rb, r, heap, cnt);
+    bool h = ray__occluded_stack(rb, r, &aux, heap, cnt);
     free(heap);
     return h;
 }

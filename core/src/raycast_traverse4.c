@@ -25,21 +25,26 @@
 /* Per-ray constants of the box test. */
 typedef struct box_ray4 {
 #if RAY_SSE
-    __m128 org[3], inv[3];
+    __m128 org_near[3], org_far[3], inv[3];
 #else
-    float org[3], inv[3];
+    float org_near[3], org_far[3], inv[3];
 #endif
     int near_row[3], far_row[3]; /* rows of ray__node4.bounds */
 } box_ray4;
 
-static void box_setup4(const ray *r, box_ray4 *br) {
+static void box_setup4(const ray *r, const ray__aux *aux, box_ray4 *br) {
     for (int k = 0; k < 3; ++k) {
         float inv = 1.0f / r->dir[k]; /* +-inf for +-0 */
+        /* The min row is tested from org_lo, the max row from org_hi (ray__aux). */
+        float on = signbit(inv) ? aux->org_hi[k] : aux->org_lo[k];
+        float of = signbit(inv) ? aux->org_lo[k] : aux->org_hi[k];
 #if RAY_SSE
-        br->org[k] = _mm_set1_ps(r->org[k]);
+        br->org_near[k] = _mm_set1_ps(on);
+        br->org_far[k] = _mm_set1_ps(of);
         br->inv[k] = _mm_set1_ps(inv);
 #else
-        br->org[k] = r->org[k];
+        br->org_near[k] = on;
+        br->org_far[k] = of;
         br->inv[k] = inv;
 #endif
         br->near_row[k] = 2 * k + (signbit(inv) ? 1 : 0);
@@ -54,9 +59,11 @@ static inline int box4(const box_ray4 *br, const ray__node4 *n, float tmin, floa
     __m128 near = _mm_set1_ps(tmin), far = _mm_set1_ps(tmax);
     for (int k = 0; k < 3; ++k) {
         __m128 lo =
-            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->near_row[k]]), br->org[k]), br->inv[k]);
+            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->near_row[k]]), br->org_near[k]),
+                       br->inv[k]);
         __m128 hi =
-            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->far_row[k]]), br->org[k]), br->inv[k]);
+            _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n->bounds[br->far_row[k]]), br->org_far[k]),
+                       br->inv[k]);
         near = _mm_max_ps(lo, near); /* NaN in lo: keeps near */
         far = _mm_min_ps(hi, far);
     }
@@ -68,8 +75,8 @@ static inline int box4(const box_ray4 *br, const ray__node4 *n, float tmin, floa
     for (int c = 0; c < 4; ++c) {
         float near = tmin, far = tmax;
         for (int k = 0; k < 3; ++k) {
-            float lo = (n->bounds[br->near_row[k]][c] - br->org[k]) * br->inv[k];
-            float hi = (n->bounds[br->far_row[k]][c] - br->org[k]) * br->inv[k];
+            float lo = (n->bounds[br->near_row[k]][c] - br->org_near[k]) * br->inv[k];
+            float hi = (n->bounds[br->far_row[k]][c] - br->org_far[k]) * br->inv[k];
             near = lo > near ? lo : near;
             far = hi < far ? hi : far;
         }
@@ -134,17 +141,16 @@ static inline int push_all_but_nearest(ray__entry *stack, size_t *sp, const ray_
     return c[k - 1];
 }
 
-bool ray__intersect4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_hit *hit,
-                     ray_counters *cnt) {
+bool ray__intersect4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                     ray_hit *hit, ray_counters *cnt) {
     ray__hit_miss(hit);
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
     box_ray4 br;
-    box_setup4(r, &br);
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
+    box_setup4(r, aux, &br);
+    const ray__tri_ray tr = aux->tr;
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
     uint64_t visits = 0, tests = 0;
     size_t sp = 0;
@@ -189,15 +195,15 @@ done:
     return true;
 }
 
-bool ray__occluded4(const ray_bvh *rb, const ray *r, ray__entry *stack, ray_counters *cnt) {
+bool ray__occluded4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__entry *stack,
+                    ray_counters *cnt) {
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
         return false;
     }
     box_ray4 br;
-    box_setup4(r, &br);
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
+    box_setup4(r, aux, &br);
+    const ray__tri_ray tr = aux->tr;
     uint64_t visits = 0, tests = 0;
     bool found = false;
     size_t sp = 0;

@@ -5,6 +5,8 @@
 #include "raycast_internal.h"
 #include "render_internal.h"
 
+#include <float.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -25,8 +27,8 @@ static double now_seconds(void) {
 }
 
 /* A BVH (binned SAH: the fastest build, and hits do not depend on the tree) over the
- * listed triangles of `world` moved by -base (base NULL: not moved), prim i = tris[i]. */
-static bo_status bvh_over(const mesh *world, const double *base, const uint32_t *tris, uint32_t n,
+ * listed triangles of `world`, prim i = tris[i]. */
+static bo_status bvh_over(const mesh *world, const uint32_t *tris, uint32_t n,
                           const ray_bvh_config *rcfg, ray_bvh **out, bo_error *err) {
     *out = NULL;
     float *pos = malloc((size_t)n * 9 * sizeof *pos);
@@ -41,9 +43,6 @@ static bo_status bvh_over(const mesh *world, const double *base, const uint32_t 
     for (uint32_t i = 0; i < n; ++i) {
         float *c = pos + 9 * (size_t)i;
         mesh_triangle(world, tris[i], c, c + 3, c + 6);
-        if (base != NULL) {
-            render__rebase_corners(c, base);
-        }
         for (uint32_t k = 0; k < 3; ++k) {
             idx[3 * (size_t)i + k] = 3 * i + k;
         }
@@ -71,8 +70,8 @@ static uint32_t instance_tris(const scene *s, uint32_t i) {
     return s->meshes[s->instances[i].mesh_idx].n_triangles;
 }
 
-static bo_status prepare_shadows(render_scene *rs, const mesh *world, const double *base,
-                                 const ray_bvh_config *rcfg, bo_error *err) {
+static bo_status prepare_shadows(render_scene *rs, const mesh *world, const ray_bvh_config *rcfg,
+                                 bo_error *err) {
     const scene *s = rs->s;
     uint32_t n_obj = s->n_objects;
     rs->objects = calloc(n_obj > 0 ? n_obj : 1, sizeof *rs->objects);
@@ -132,7 +131,7 @@ static bo_status prepare_shadows(render_scene *rs, const mesh *world, const doub
                 }
             }
         }
-        st = bvh_over(world, base, rs->shadow_map, n_cast, rcfg, &rs->shadow_bvh, err);
+        st = bvh_over(world, rs->shadow_map, n_cast, rcfg, &rs->shadow_bvh, err);
         if (st != BO_OK) {
             return st;
         }
@@ -140,7 +139,7 @@ static bo_status prepare_shadows(render_scene *rs, const mesh *world, const doub
     for (uint32_t o = 0; o < n_obj; ++o) {
         render__object *ob = &rs->objects[o];
         if (!ob->all_casters && ob->count > RENDER__OBJECT_LOOP_MAX) {
-            st = bvh_over(world, base, rs->obj_tris + ob->first, ob->count, rcfg, &ob->bvh, err);
+            st = bvh_over(world, rs->obj_tris + ob->first, ob->count, rcfg, &ob->bvh, err);
             if (st != BO_OK) {
                 return st;
             }
@@ -164,6 +163,34 @@ static bo_status map_slots(render_scene *rs, bo_error *err) {
         rs->tri_slot[rb->tris[k].prim_idx] = k;
     }
     return BO_OK;
+}
+
+/* Frobenius norm of the 3x3 part: at least the largest factor by which it stretches a
+ * direction. */
+static double frobenius3(const mat4 *a) {
+    double sum = 0.0;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            sum += a->m[r][c] * a->m[r][c];
+        }
+    }
+    return sqrt(sum);
+}
+
+/* A unit world ray has, in instance i's space, a direction of length len_i with
+ * 1/|M_i| <= len_i <= |M_i^-1| (Frobenius norms bound the stretch): object depth
+ * t * len_i is <= 1e-6 for every instance below 1e-6 / max |M_i^-1|, and >= 1e7 beyond
+ * 1e7 * max |M_i|. Rounded outwards to float, with room for the float t. */
+static void depth_window(render_scene *rs) {
+    double max_inv = 1.0, max_fwd = 1.0; /* plain triangles: the identity */
+    for (uint32_t i = 0; i < rs->s->n_instances; ++i) {
+        double a = frobenius3(&rs->inv[i]), b = frobenius3(&rs->s->instances[i].transform);
+        max_inv = a > max_inv ? a : max_inv;
+        max_fwd = b > max_fwd ? b : max_fwd;
+    }
+    rs->depth_lo = (float)(0.5 * RENDER__DEPTH_TOLERANCE / max_inv);
+    double hi = 2.0 * RENDER__MAX_DISTANCE * max_fwd;
+    rs->depth_hi = hi < (double)FLT_MAX ? (float)hi : FLT_MAX;
 }
 
 bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree *tree,
@@ -190,8 +217,9 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
     rs->n_tris = (uint32_t)n64;
     rs->inst_first = malloc(((size_t)s->n_instances + 1) * sizeof *rs->inst_first);
     rs->inv = malloc((s->n_instances > 0 ? s->n_instances : 1) * sizeof *rs->inv);
+    rs->inv_identity = malloc((s->n_instances > 0 ? s->n_instances : 1) * sizeof *rs->inv_identity);
     bo_status st = BO_OK;
-    if (rs->inst_first == NULL || rs->inv == NULL) {
+    if (rs->inst_first == NULL || rs->inv == NULL || rs->inv_identity == NULL) {
         st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u instances",
                           s->n_instances);
         goto fail;
@@ -203,16 +231,18 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
                               "render: the transform of instance %u cannot be inverted", i);
             goto fail;
         }
+        rs->inv_identity[i] = mat4_is_identity(&rs->inv[i]);
         rs->inst_first[i] = t;
         t += instance_tris(s, i);
     }
     rs->inst_first[s->n_instances] = t;
-    /* Far from the origin, everything is moved by -base as it is copied (render_rebase.c). */
-    const double *base = render__rebase_point(world, rs->base) ? rs->base : NULL;
+    depth_window(rs);
+    /* The corners stay the world floats POV-Ray stores, however far from the origin:
+     * rays start in double precision (ray_precise), not in a frame moved near the scene. */
     ray_bvh_config rcfg;
     ray_bvh_config_defaults(&rcfg);
     rcfg.width = cfg->bvh_width;
-    st = ray__bvh_create_moved(tree, world, base, &rcfg, &rs->camera_bvh, err);
+    st = ray_bvh_create(tree, world, &rcfg, &rs->camera_bvh, err);
     if (st == BO_OK) {
         st = map_slots(rs, err);
     }
@@ -225,7 +255,7 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
         }
     }
     if (rs->shadows) {
-        st = prepare_shadows(rs, world, base, &rcfg, err);
+        st = prepare_shadows(rs, world, &rcfg, err);
         if (st != BO_OK) {
             goto fail;
         }
@@ -257,6 +287,7 @@ void render_scene_destroy(render_scene *rs) {
     free(rs->obj_tris);
     free(rs->shadow_map);
     free(rs->inv);
+    free(rs->inv_identity);
     free(rs->inst_first);
     free(rs->tri_slot);
     free(rs);

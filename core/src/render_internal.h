@@ -12,6 +12,11 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+/* POV-Ray's triangle window, in the triangle's own (object) space: a hit counts for its
+ * mesh only at DEPTH_TOLERANCE < t < MAX_DISTANCE (docs/povray-rules.md). */
+#define RENDER__DEPTH_TOLERANCE 1e-6
+#define RENDER__MAX_DISTANCE    1e7
+
 /* Objects with at most this many shadow-casting triangles are tested by a loop. */
 #define RENDER__OBJECT_LOOP_MAX 16u
 
@@ -23,15 +28,19 @@ typedef struct render__object {
 
 struct render_scene {
     const scene *s;
-    double base[3]; /* every coordinate below is world minus base (render_rebase.c) */
     uint32_t n_tris;
-    /* Per world triangle, its slot in camera_bvh->tris, whose corners are the world
-     * triangle's moved by -base; RENDER__NO_SLOT for a degenerate one (never hit, so
+    /* Per world triangle, its slot in camera_bvh->tris, which holds its corners;
+     * RENDER__NO_SLOT for a degenerate one (never hit, so
      * left out of the flattened tree). One index instead of a second copy of the 9
      * corners: a first touch of a page costs 10-20 us on the shared machines. */
     uint32_t *tri_slot;
     uint32_t *inst_first;    /* n_instances + 1: each instance's first world triangle */
     mat4 *inv;               /* per instance: the inverse transform */
+    bool *inv_identity;      /* per instance: no transform (a ray's object space is world) */
+    /* World distances along a unit ray outside which no instance can have a hit inside
+     * POV-Ray's object-space window (DEPTH_TOLERANCE, MAX_DISTANCE): every traversal
+     * starts at depth_lo and ends at depth_hi; each hit is then checked exactly. */
+    float depth_lo, depth_hi;
     ray_bvh *camera_bvh;     /* all triangles */
     bool shadows;            /* some light casts shadows */
     ray_bvh *shadow_bvh;     /* casters only; == camera_bvh when every object casts */
@@ -62,14 +71,5 @@ static inline uint32_t render__instance_of(const render_scene *rs, uint32_t t) {
     }
     return lo;
 }
-
-/* The base point for a world mesh far from the origin (on each axis, the median vertex
- * coordinate rounded to an integer when it is farther than 1024 from 0, else 0); false
- * when it is the origin. */
-bool render__rebase_point(const mesh *world, double base[3]);
-
-/* Moves a triangle's 9 corner coordinates by -base, rounded to float as
- * ray__bvh_create_moved moves the flattened tree's (so corners and tree agree). */
-void render__rebase_corners(float v[9], const double base[3]);
 
 #endif

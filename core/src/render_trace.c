@@ -26,6 +26,12 @@ typedef struct job {
     atomic_bool stop; /* the caller's cancel said so: every thread ends after its block */
     bool (*cancel)(void *user);
     void *cancel_user;
+    /* The start gate: the clock starts once every thread is running, so that thread
+     * start-up is not counted as rendering. */
+    pthread_mutex_t gate_mu;
+    pthread_cond_t gate_cv;
+    uint32_t n_waiting; /* helper threads at the gate */
+    bool open;
 } job;
 
 typedef struct worker {
@@ -35,6 +41,7 @@ typedef struct worker {
     pthread_t thread;
     bool started;
     bool polls_cancel; /* the calling thread: the only one that asks cancel */
+    double t_end;      /* when it found no block left */
 } worker;
 
 static double now_seconds(void) {
@@ -62,91 +69,189 @@ static void normalize3(double v[3]) {
     }
 }
 
-/* The closest hit of r on the shadow-casting triangles of `bvh` (prim i = map[i], or i
- * when map is NULL) other than triangle `self`, the one the shadow ray starts on: rays are
- * float, so the start point is off that triangle's plane by up to half a float step
- * (3e-5 at 1,000 units), which POV-Ray, computing in double from a point on the plane,
- * never sees. Returns the world triangle, or RAY_NO_HIT. */
-static uint32_t closest_other(const ray_bvh *bvh, const uint32_t *map, ray r, uint32_t self,
-                              ray_counters *cnt) {
-    for (int tries = 0; tries < 4; ++tries) {
-        ray_hit h;
-        if (!ray_bvh_intersect(bvh, &r, &h, cnt)) {
-            return RAY_NO_HIT;
-        }
-        uint32_t t = map != NULL ? map[h.prim_idx] : h.prim_idx;
-        if (t != self) {
-            return t;
-        }
-        r.tmin = nextafterf(h.t, INFINITY);
-        if (!(r.tmin <= r.tmax)) {
-            return RAY_NO_HIT;
-        }
-    }
-    return RAY_NO_HIT;
-}
+/* Instances ruled out for one ray: POV-Ray takes one hit per mesh, its nearest, and
+ * applies the ray's window to that hit alone (docs/povray-rules.md), so a mesh whose
+ * nearest hit falls before the window gives no hit at all for that ray. */
+#define MASK_MAX 32u
 
-/* The cached object has a hit at depth in [1e-4, dist) (other than on `self`). */
-static bool object_blocks(const render_scene *rs, uint32_t obj, const ray *r, uint32_t self,
-                          render_stats *st) {
-    const render__object *o = &rs->objects[obj];
-    if (o->all_casters) {
-        return closest_other(rs->shadow_bvh, rs->shadow_map, *r, self, &st->shadow) != RAY_NO_HIT;
-    }
-    if (o->bvh != NULL) {
-        return closest_other(o->bvh, rs->obj_tris + o->first, *r, self, &st->shadow) != RAY_NO_HIT;
-    }
-    for (uint32_t i = 0; i < o->count; ++i) {
-        uint32_t t = rs->obj_tris[o->first + i];
-        if (t == self) {
-            continue;
-        }
-        const float *c = render__corners(rs, t);
-        ray_hit h;
-        st->shadow.tri_tests++;
-        if (c == NULL) {
-            continue; /* degenerate: ray_triangle_intersect never hits it */
-        }
-        if (ray_triangle_intersect(r, c, c + 3, c + 6, &h) && h.t >= r->tmin && h.t <= r->tmax) {
+typedef struct inst_mask {
+    uint32_t n;
+    uint32_t inst[MASK_MAX];
+} inst_mask;
+
+static bool is_masked(const inst_mask *m, uint32_t ii) {
+    for (uint32_t k = 0; k < m->n; ++k) {
+        if (m->inst[k] == ii) {
             return true;
         }
     }
     return false;
 }
 
-/* Section 7: whether light l is blocked between p and the light at distance dist. */
-static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const double p[3],
-                     const double dir[3], double dist, uint32_t self) {
-    ray r;
-    for (int k = 0; k < 3; ++k) {
-        r.org[k] = (float)p[k];
-        r.dir[k] = (float)dir[k];
+/* False when the mask is full (then the ray is given up as a miss: 32 meshes each with a
+ * hit before the window, on one ray, is no scene anyone renders). */
+static bool mask_add(inst_mask *m, uint32_t ii) {
+    if (m->n == MASK_MAX) {
+        return false;
     }
+    m->inst[m->n++] = ii;
+    return true;
+}
+
+/* The length, in instance ii's object space, of the world direction d: the factor from
+ * world depth to the object depth POV-Ray's triangle window applies to. */
+static double object_len(const render_scene *rs, uint32_t ii, const float d[3]) {
+    double w[3] = {(double)d[0], (double)d[1], (double)d[2]}, o[3];
+    if (rs->inv_identity[ii]) {
+        return sqrt(dot3(w, w));
+    }
+    mat4_apply_dir(&rs->inv[ii], w, o);
+    return sqrt(dot3(o, o));
+}
+
+/* Along r, the nearest triangle hit that counts for its mesh, among instances not in
+ * mask: its object depth in (DEPTH_TOLERANCE, MAX_DISTANCE). bvh's prim i is world
+ * triangle map[i] (i when map is NULL). Returns the world triangle, or RAY_NO_HIT; *h is
+ * the hit and *inst its instance. r->tmin moves past hits that do not count; a mesh hit
+ * beyond MAX_DISTANCE joins the mask (its farther hits are beyond too). */
+static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
+                         ray_precise *r, inst_mask *mask, ray_hit *h, uint32_t *inst,
+                         ray_counters *cnt) {
+    for (;;) {
+        if (!ray_bvh_intersect_precise(bvh, r, h, cnt)) {
+            return RAY_NO_HIT;
+        }
+        uint32_t t = map != NULL ? map[h->prim_idx] : h->prim_idx;
+        uint32_t ii = render__instance_of(rs, t);
+        if (is_masked(mask, ii)) {
+            r->tmin = nextafterf(h->t, INFINITY);
+            continue;
+        }
+        double depth = (double)h->t * object_len(rs, ii, r->dir);
+        if (depth <= RENDER__DEPTH_TOLERANCE) {
+            r->tmin = nextafterf(h->t, INFINITY);
+            continue;
+        }
+        if (depth >= RENDER__MAX_DISTANCE) {
+            if (!mask_add(mask, ii)) {
+                return RAY_NO_HIT;
+            }
+            continue;
+        }
+        *inst = ii;
+        return t;
+    }
+}
+
+/* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
+ * counts has that hit at depth >= from; *inst is the nearest such mesh. */
+static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
+                            ray_precise r, double from, uint32_t *inst, ray_counters *cnt) {
+    inst_mask mask = {0};
+    for (;;) {
+        ray_hit h;
+        uint32_t ii = 0;
+        if (next_hit(rs, bvh, map, &r, &mask, &h, &ii, cnt) == RAY_NO_HIT) {
+            return false;
+        }
+        if ((double)h.t > from) {
+            *inst = ii;
+            return true;
+        }
+        if (!mask_add(&mask, ii)) {
+            return false;
+        }
+    }
+}
+
+/* The same for an object small enough to be tested by a loop over its triangles. */
+static bool first_mesh_from_loop(const render_scene *rs, const render__object *o,
+                                 const ray_precise *r, double from, render_stats *st) {
+    /* Each instance's nearest counting hit, then the window on those. */
+    uint32_t inst[RENDER__OBJECT_LOOP_MAX];
+    double near[RENDER__OBJECT_LOOP_MAX];
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < o->count; ++i) {
+        uint32_t t = rs->obj_tris[o->first + i];
+        const float *c = render__corners(rs, t);
+        ray_hit h;
+        st->shadow.tri_tests++;
+        if (c == NULL || !ray_triangle_intersect_precise(r, c, c + 3, c + 6, &h)) {
+            continue; /* degenerate ones are never hit */
+        }
+        uint32_t ii = render__instance_of(rs, t);
+        double depth = (double)h.t * object_len(rs, ii, r->dir);
+        if (depth <= RENDER__DEPTH_TOLERANCE || depth >= RENDER__MAX_DISTANCE) {
+            continue;
+        }
+        uint32_t k = 0;
+        while (k < n && inst[k] != ii) {
+            ++k;
+        }
+        if (k == n) {
+            inst[n] = ii;
+            near[n++] = (double)h.t;
+        } else if ((double)h.t < near[k]) {
+            near[k] = (double)h.t;
+        }
+    }
+    for (uint32_t k = 0; k < n; ++k) {
+        if (near[k] > from) {
+            return true;
+        }
+    }
+    return false;
+}
+
+/* The cached object blocks: one of its meshes has its nearest hit at depth in
+ * (MIN_ISECT_DEPTH, dist). */
+static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, render_stats *st) {
+    const render__object *o = &rs->objects[obj];
+    uint32_t ii = 0;
+    if (o->all_casters) {
+        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, MIN_DEPTH, &ii, &st->shadow);
+    }
+    if (o->bvh != NULL) {
+        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, MIN_DEPTH, &ii,
+                               &st->shadow);
+    }
+    return first_mesh_from_loop(rs, o, &r, MIN_DEPTH, st);
+}
+
+/* Section 7: whether light l is blocked between p and the light at distance dist. The
+ * shadow ray starts at p itself, in double (povray-rules.md). */
+static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const double p[3],
+                     const double dir[3], double dist) {
     if (rs->shadow_bvh == NULL) {
         return false; /* nothing casts */
     }
+    ray_precise r;
+    for (int k = 0; k < 3; ++k) {
+        r.org[k] = p[k];
+        r.dir[k] = (float)dir[k];
+    }
+    r.tmin = rs->depth_lo;
     uint32_t cached = wk->cache[l];
     if (cached != NO_OBJECT) {
-        r.tmin = (float)MIN_DEPTH;
         r.tmax = nextafterf((float)dist, 0.0f);
         wk->st.cache_tests++;
-        if (object_blocks(rs, cached, &r, self, &wk->st)) {
+        if (object_blocks(rs, cached, r, &wk->st)) {
             wk->st.cache_hits++;
             wk->st.shadow_blocked++;
             return true;
         }
     }
-    r.tmin = nextafterf((float)SHADOW_TOL, INFINITY);
     r.tmax = nextafterf((float)(dist - SHADOW_TOL), 0.0f);
     wk->st.shadow_rays++;
     if (!(r.tmax >= r.tmin)) {
         return false;
     }
-    uint32_t t = closest_other(rs->shadow_bvh, rs->shadow_map, r, self, &wk->st.shadow);
-    if (t == RAY_NO_HIT) {
+    uint32_t ii = 0;
+    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, SHADOW_TOL, &ii,
+                         &wk->st.shadow)) {
         return false;
     }
-    wk->cache[l] = rs->s->instances[render__instance_of(rs, t)].object_idx;
+    wk->cache[l] = rs->s->instances[ii].object_idx;
     wk->st.shadow_blocked++;
     return true;
 }
@@ -221,23 +326,34 @@ static const scene_material *material_of(const render_scene *rs, uint32_t t) {
 static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], const double d[3],
                         float out[3]) {
     const scene *s = rs->s;
-    ray r;
+    ray_precise r;
     for (int k = 0; k < 3; ++k) {
-        r.org[k] = (float)o[k];
+        r.org[k] = o[k];
         r.dir[k] = (float)d[k];
     }
-    r.tmin = (float)MIN_DEPTH;
-    r.tmax = INFINITY;
-    ray_hit h;
+    r.tmin = rs->depth_lo;
+    r.tmax = rs->depth_hi;
     wk->st.primary_rays++;
-    if (!ray_bvh_intersect(rs->camera_bvh, &r, &h, &wk->st.primary)) {
+    /* The nearest mesh whose own nearest hit is at MIN_ISECT_DEPTH or farther. */
+    inst_mask mask = {0};
+    ray_hit h;
+    uint32_t ii = 0;
+    uint32_t t = RAY_NO_HIT;
+    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, &mask, &h, &ii, &wk->st.primary)) !=
+               RAY_NO_HIT &&
+           (double)h.t < MIN_DEPTH) {
+        if (!mask_add(&mask, ii)) {
+            t = RAY_NO_HIT;
+            break;
+        }
+    }
+    if (t == RAY_NO_HIT) {
         for (int k = 0; k < 3; ++k) {
             out[k] = s->has_background ? (float)s->background[k] : 0.0f;
         }
         return;
     }
     wk->st.primary_hits++;
-    uint32_t t = h.prim_idx;
     /* The hit point, in double, on the plane of the world triangle (hit, so not
      * degenerate: it has its corners). */
     const float *c = render__corners(rs, t);
@@ -276,7 +392,7 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
         const scene_light *li = &s->lights[l];
         double lv[3];
         for (int k = 0; k < 3; ++k) {
-            lv[k] = (li->position[k] - rs->base[k]) - p[k];
+            lv[k] = li->position[k] - p[k];
         }
         double dist = sqrt(dot3(lv, lv));
         for (int k = 0; k < 3; ++k) {
@@ -291,7 +407,7 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
         if (cosl < EPS) {
             continue;
         }
-        if (!li->shadowless && shadowed(rs, wk, l, p, lv, dist, t)) {
+        if (!li->shadowless && shadowed(rs, wk, l, p, lv, dist)) {
             continue;
         }
         double dif = f->diffuse * (f->brilliance == 1.0 ? cosl : pow(cosl, f->brilliance));
@@ -362,6 +478,15 @@ static void render_block(job *jb, worker *wk, uint32_t b) {
 static void *worker_main(void *arg) {
     worker *wk = arg;
     job *jb = wk->jb;
+    if (!wk->polls_cancel) {
+        pthread_mutex_lock(&jb->gate_mu);
+        jb->n_waiting++;
+        pthread_cond_broadcast(&jb->gate_cv);
+        while (!jb->open) {
+            pthread_cond_wait(&jb->gate_cv, &jb->gate_mu);
+        }
+        pthread_mutex_unlock(&jb->gate_mu);
+    }
     while (!atomic_load_explicit(&jb->stop, memory_order_relaxed)) {
         uint32_t b = atomic_fetch_add_explicit(&jb->next, 1u, memory_order_relaxed);
         if (b >= jb->n_blocks) {
@@ -372,6 +497,7 @@ static void *worker_main(void *arg) {
             atomic_store_explicit(&jb->stop, true, memory_order_relaxed);
         }
     }
+    wk->t_end = now_seconds();
     return NULL;
 }
 
@@ -403,15 +529,11 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
         return bo_error_set(err, BO_ERR_LIMIT, "render: %u threads, %u x %u pixels: too many",
                             cfg->n_threads, cfg->width, cfg->height);
     }
-    double t0 = now_seconds();
     job jb;
     memset(&jb, 0, sizeof jb);
     bo_status st = scene_camera_resolve(&rs->s->camera, &jb.view, err);
     if (st != BO_OK) {
         return st;
-    }
-    for (int k = 0; k < 3; ++k) {
-        jb.view.location[k] -= rs->base[k]; /* rays in the moved frame of render_rebase.c */
     }
     jb.rs = rs;
     jb.w = cfg->width;
@@ -437,24 +559,44 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
         w[i].cache = caches + (size_t)i * nl;
     }
     w[0].polls_cancel = true;
+    pthread_mutex_init(&jb.gate_mu, NULL);
+    pthread_cond_init(&jb.gate_cv, NULL);
+    uint32_t n_started = 0;
     for (uint32_t i = 1; i < nw; ++i) {
         w[i].started = pthread_create(&w[i].thread, NULL, worker_main, &w[i]) == 0;
+        n_started += w[i].started ? 1u : 0u;
     }
+    /* Every page of the image is touched once before the clock starts: first-touch page
+     * faults are not rendering either (every pixel is written below). */
+    memset(rgb, 0, (size_t)jb.w * jb.h * 3 * sizeof *rgb);
+    pthread_mutex_lock(&jb.gate_mu);
+    while (jb.n_waiting < n_started) {
+        pthread_cond_wait(&jb.gate_cv, &jb.gate_mu);
+    }
+    double t0 = now_seconds();
+    jb.open = true;
+    pthread_cond_broadcast(&jb.gate_cv);
+    pthread_mutex_unlock(&jb.gate_mu);
     worker_main(&w[0]);
     render_stats sum;
     memset(&sum, 0, sizeof sum);
     stats_add(&sum, &w[0].st);
+    double t_end = w[0].t_end;
     for (uint32_t i = 1; i < nw; ++i) {
         if (w[i].started) {
             pthread_join(w[i].thread, NULL);
+            t_end = w[i].t_end > t_end ? w[i].t_end : t_end;
         }
         stats_add(&sum, &w[i].st);
     }
+    pthread_cond_destroy(&jb.gate_cv);
+    pthread_mutex_destroy(&jb.gate_mu);
     free(caches);
     free(w);
     if (stats != NULL) {
         stats_add(stats, &sum);
-        stats->trace_seconds = now_seconds() - t0;
+        /* From the gate to the last thread's end: not the joins, not the set-up. */
+        stats->trace_seconds = t_end - t0;
     }
     if (atomic_load(&jb.stop)) {
         return bo_error_set(err, BO_ERR_CANCELLED, "render: canceled");

@@ -138,8 +138,8 @@ bool ray__tri_degenerate(const float *v) {
     return cx == 0.0 && cy == 0.0 && cz == 0.0;
 }
 
-bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], const float v2[3],
-                            ray_hit *hit) {
+static bool triangle_intersect(const ray *r, const ray__tri_ray *tr, const float v0[3],
+                               const float v1[3], const float v2[3], ray_hit *hit) {
     ray__hit_miss(hit);
     float tmin, tmax;
     if (!ray__prepare(r, &tmin, &tmax)) {
@@ -154,10 +154,8 @@ bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], 
     if (ray__tri_degenerate(v)) {
         return false;
     }
-    ray__tri_ray tr;
-    ray__tri_setup(r->org, r->dir, &tr);
     double t, u, w;
-    if (!ray__tri_one(&tr, v, tmin, tmax, &t, &u, &w)) {
+    if (!ray__tri_one(tr, v, tmin, tmax, &t, &u, &w)) {
         return false;
     }
     hit->t = (float)t;
@@ -165,4 +163,22 @@ bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], 
     hit->v = (float)w;
     hit->prim_idx = 0;
     return true;
+}
+
+bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], const float v2[3],
+                            ray_hit *hit) {
+    ray__tri_ray tr;
+    ray__tri_setup(r->org, r->dir, &tr);
+    return triangle_intersect(r, &tr, v0, v1, v2, hit);
+}
+
+bool ray_triangle_intersect_precise(const ray_precise *rp, const float v0[3], const float v1[3],
+                                    const float v2[3], ray_hit *hit) {
+    ray r;
+    ray__aux aux;
+    if (!ray__aux_precise(rp, &r, &aux)) {
+        ray__hit_miss(hit);
+        return false;
+    }
+    return triangle_intersect(&r, &aux.tr, v0, v1, v2, hit);
 }

@@ -187,7 +187,16 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
     return st;
 }
 
-static bo_status run_pipeline(const render_options *o, render_outcome *out, bo_error *err) {
+/* Waits for the image module's background load: before a phase that runs on every core,
+ * so that the load, which takes a core for about half a second, falls inside no timing
+ * (it had made the first of two renders look up to 0.3 s slower). */
+static void finish_preload(img_preload **preload) {
+    img_preload_join(*preload);
+    *preload = NULL;
+}
+
+static bo_status run_pipeline(const render_options *o, render_outcome *out, img_preload **preload,
+                              bo_error *err) {
     double t0 = job__build_now_seconds();
     bo_status st = job__scene_load(o->spec.path, &o->spec.lib, &out->s, NULL, err);
     out->parse_seconds = job__build_now_seconds() - t0;
@@ -205,6 +214,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, bo_e
     st = job__build_tree(&o->spec, &out->res, err);
     if (st == BO_OK && o->optimize) {
         st = bvh_clone(out->res.tree, &out->initial, err);
+        finish_preload(preload);
         if (st == BO_OK) {
             out->run.cfg = o->opt_cfg;
             st = job__optimize_tree(&o->spec, &out->res, &out->run, err);
@@ -216,6 +226,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, bo_e
     if (st != BO_OK) {
         return st;
     }
+    finish_preload(preload);
     if (o->optimize) {
         job__optimize_measure(&o->spec, &out->res, &out->run);
         st = render_tree(o, out, out->initial, &out->img_initial, &out->stats_initial, err);
@@ -392,7 +403,7 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     (void)img_preload_async(&preload, NULL);
     bo_error err;
     bo_error_clear(&err);
-    bo_status st = run_pipeline(&o, out, &err);
+    bo_status st = run_pipeline(&o, out, &preload, &err);
     img_preload_join(preload);
     if (st == BO_OK && o.report_path != NULL) {
         st = write_report(&o, out, &err);

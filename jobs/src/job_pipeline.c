@@ -606,6 +606,9 @@ bo_status job_pipeline_run(const job_pipeline_input *in, const job_pipeline_hook
         res->fail_reason = "out_of_memory";
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the job");
     }
+    /* The image module loads now, before the job's clock starts: its half second of
+     * library loading belongs to no phase (a daemon has loaded it at start-up). */
+    (void)job_pipeline_warm_up();
     pipe_init(ps, in, hooks, res);
     bo_status st = BO_OK;
     for (size_t i = 0; i < sizeof phases / sizeof phases[0] && st == BO_OK; ++i) {

@@ -132,6 +132,23 @@ bool ray_bvh_occluded(const ray_bvh *rb, const ray *r, ray_counters *cnt);
 bool ray_triangle_intersect(const ray *r, const float v0[3], const float v1[3], const float v2[3],
                             ray_hit *hit /* out */);
 
+/* A ray whose origin is known in double precision: a shadow ray from a hit point far
+ * from the origin, which float would move by more than POV-Ray's tolerances. The
+ * direction is float, as in `ray`. The triangle tests run from the double origin; the
+ * box tests from its float rounding, with every box widened by that rounding error, so
+ * no hit of the exact ray is lost. A ray whose origin is a float gives exactly the hits
+ * of the plain query. */
+typedef struct ray_precise {
+    double org[3];
+    float dir[3];
+    float tmin, tmax; /* as in ray */
+} ray_precise;
+
+bool ray_bvh_intersect_precise(const ray_bvh *rb, const ray_precise *r, ray_hit *hit /* out */,
+                               ray_counters *cnt);
+bool ray_triangle_intersect_precise(const ray_precise *r, const float v0[3], const float v1[3],
+                                    const float v2[3], ray_hit *hit /* out */);
+
 /* Batches of rays on several threads. */
 typedef struct ray_batch_config {
     uint32_t n_threads;  /* >= 1; threads are started per call (the caller's thread is

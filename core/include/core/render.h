@@ -14,28 +14,26 @@
  *   object alone (a small BVH per object with more than 16 triangles, else a loop).
  * Nothing is built for shadows when no light casts them.
  *
- * render_image then traces one ray through each pixel centre (section 3) with hits at
- * depth >= 1e-4, shades it (section 6: ambient with ambient_light, diffuse with
- * brilliance, phong, specular, fade, shadowless lights; no clamping) and writes linear
- * RGB floats, row 0 at the top.
+ * render_image then traces one ray through each pixel centre (section 3), shades the hit
+ * (section 6: ambient with ambient_light, diffuse with brilliance, phong, specular, fade,
+ * shadowless lights; no clamping) and writes linear RGB floats, row 0 at the top.
  *
- * Shadow rays (section 7) start at the hit point with no offset. Per light, a cache of
- * the last blocking object is tried first (blocked if it has a hit at depth in
- * [1e-4, dist)); otherwise the closest shadow-casting hit with depth > 1e-3 blocks when
- * its depth is < dist - 1e-3, and its object goes into the cache.
+ * Which hits count (docs/povray-rules.md section 2): a triangle hit counts for its mesh
+ * only at an object-space depth in (1e-6, 1e7) (DEPTH_TOLERANCE, MAX_DISTANCE: the world
+ * depth times the length of the ray's direction in the mesh's space). POV-Ray then
+ * takes each mesh's nearest such hit and applies the ray's window to it: a camera ray
+ * keeps it at depth >= 1e-4; a shadow ray, at depth in (1e-3, dist - 1e-3). A mesh whose
+ * nearest hit falls before the window gives the ray nothing, so its farther hits do not
+ * count either (a box hovering 0.5 mm above the ground casts no shadow just beside its
+ * footprint). POV-Ray's walk of its own mesh tree can push a few more hits than the
+ * nearest one (from boxes entered before that hit); those are not reproduced.
  *
- * Float rays and POV-Ray's double arithmetic: ray_bvh takes float rays, so a shadow ray's
- * start is the hit point rounded to float, up to half a float step off the surface
- * (3e-5 at 1,000 units; 4e-3 at 80,000, past the 1e-3 shadow tolerance). Two measures
- * keep that from shadowing the surface itself, which POV-Ray (a start point exactly on the
- * plane, in double) never does:
- * - both shadow tests ignore hits on the triangle the shadow ray starts on (in exact
- *   arithmetic it can only be hit at depth 0);
- * - a scene whose median vertex lies more than 1024 from the origin on some axis is moved,
- *   with its tree and rays, by that point (rounded to an integer) before tracing, so hit
- *   points are near the origin where float resolves them. The tree's shape is kept, and
- *   shading uses differences only, so nothing else changes.
- * POV-Ray's own float plane constants still give it shadow acne far from the origin
+ * Shadow rays (section 7) start at the hit point itself, in double, with no offset
+ * (ray_precise), so the surface's own triangle is hit at depth ~0, below 1e-6. Per light,
+ * a cache of the last blocking object is tried first (window [1e-4, dist)); otherwise
+ * the first mesh whose nearest hit lies in the window blocks, and its object goes into
+ * the cache. The triangles keep their world float corners however far from the origin;
+ * only POV-Ray's own float plane constants still give it shadow acne far away
  * (`bvhopt generate far`: ~500 speckled pixels at 320x240 that we do not reproduce).
  *
  * Pixel order and threads: the image is cut into POV-Ray's 32x32 blocks (block rows top

@@ -12,7 +12,3 @@ bo_add_test(test_core_raycast SOURCES test_raycast.c LIBS bvhopt_core LABELS uni
     TIMEOUT 300)
 target_include_directories(test_core_raycast PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
-# White-box: the base point of render_rebase.c (a quickselect) against a full sort.
-bo_add_test(test_core_render_rebase SOURCES test_render_rebase.c LIBS bvhopt_core LABELS unit
-    TIMEOUT 60)
-target_include_directories(test_core_render_rebase PRIVATE ${CMAKE_SOURCE_DIR}/core/src)

@@ -44,6 +44,11 @@ set(bo_render_cases
     "gen_coplanar|generate|coplanar"
     "gen_axis|generate|axis"
     "lucy_100k|convert|${BO_SHARED_DIR}/scenes/lucy_100k.obj.gz")
+# POV-Ray's rules that stiff scenes showed (tests/fidelity: MAX_DISTANCE, DEPTH_TOLERANCE
+# in a scaled mesh's space, mm contact shadows, dropped smooth triangles, deep unions).
+foreach(f max_distance scaled_mesh_depth contact_mm smooth_straddle deep_union)
+    list(APPEND bo_render_cases "fid_${f}|file|${CMAKE_SOURCE_DIR}/tests/fidelity/${f}.pov")
+endforeach()
 add_test(NAME test_jobs_cli_render_usage COMMAND test_jobs_cli_render usage)
 set_tests_properties(test_jobs_cli_render_usage PROPERTIES TIMEOUT 60 LABELS integration)
 foreach(c ${bo_render_cases})
