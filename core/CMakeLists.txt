@@ -27,6 +27,7 @@ add_library(bvhopt_core STATIC
     src/raycast_traverse4.c
     src/raycast_batch.c
     src/tri_watertight.c
+    src/tri_povray.c
     src/render.c
     src/render_trace.c
 )

@@ -12,3 +12,7 @@ bo_add_test(test_core_raycast SOURCES test_raycast.c LIBS bvhopt_core LABELS uni
     TIMEOUT 300)
 target_include_directories(test_core_raycast PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
+# White-box: POV-Ray's triangle numerics (tri_povray.c) through core's private header.
+bo_add_test(test_core_tri_povray SOURCES test_tri_povray.c LIBS bvhopt_core LABELS unit
+    TIMEOUT 60)
+target_include_directories(test_core_tri_povray PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
