@@ -78,7 +78,13 @@ void ray__tri_setup(const float org[3], const float dir[3], ray__tri_ray *tr);
 typedef struct ray__aux {
     ray__tri_ray tr;
     float org_lo[3], org_hi[3];
+    ray_tri_test test; /* NULL: the watertight test on the leaf's corners */
+    void *test_ctx;
 } ray__aux;
+
+/* Closest-hit update over a leaf, by aux->test when set, else ray__tri_closest. */
+bool ray__leaf_closest(const ray__aux *aux, const ray__tri *tris, uint32_t n, float tmin,
+                       ray_hit *best);
 
 /* aux for the float ray r (its own origin, no slack). */
 void ray__aux_plain(const ray *r, ray__aux *aux);

@@ -46,7 +46,28 @@ bool ray__prepare(const ray *r, float *tmin, float *tmax) {
     return *tmin <= *tmax;
 }
 
+bool ray__leaf_closest(const ray__aux *aux, const ray__tri *tris, uint32_t n, float tmin,
+                       ray_hit *best) {
+    if (aux->test == NULL) {
+        return ray__tri_closest(&aux->tr, tris, n, tmin, best);
+    }
+    bool changed = false;
+    for (uint32_t i = 0; i < n; ++i) {
+        float t;
+        uint32_t id = tris[i].prim_idx;
+        if (!aux->test(aux->test_ctx, id, tmin, best->t, &t) || !(t >= tmin && t <= best->t) ||
+            (t == best->t && id > best->prim_idx)) {
+            continue;
+        }
+        *best = (ray_hit){t, 0.0f, 0.0f, id};
+        changed = true;
+    }
+    return changed;
+}
+
 void ray__aux_plain(const ray *r, ray__aux *aux) {
+    aux->test = NULL;
+    aux->test_ctx = NULL;
     ray__tri_setup(r->org, r->dir, &aux->tr);
     for (int k = 0; k < 3; ++k) {
         aux->org_lo[k] = aux->org_hi[k] = r->org[k];
@@ -145,7 +166,6 @@ bool ray__intersect2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__
     }
     box_ray br;
     box_setup(r, aux, &br);
-    const ray__tri_ray tr = aux->tr;
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
     uint64_t visits = 0, tests = 0;
     size_t sp = 0;
@@ -174,7 +194,7 @@ bool ray__intersect2(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__
             }
         } else if (count > 0) {
             tests += count;
-            ray__tri_closest(&tr, rb->tris + ref, count, tmin, &best);
+            ray__leaf_closest(aux, rb->tris + ref, count, tmin, &best);
         }
         for (;;) { /* pop the next child still nearer than the best hit */
             if (sp == 0) {
@@ -263,7 +283,7 @@ bool ray__intersect_all(const ray_bvh *rb, const ray *r, const ray__aux *aux, ra
         return false;
     }
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
-    ray__tri_closest(&aux->tr, rb->tris, rb->n_tris, tmin, &best);
+    ray__leaf_closest(aux, rb->tris, rb->n_tris, tmin, &best);
     if (cnt) {
         cnt->tri_tests += rb->n_tris;
     }
@@ -319,6 +339,25 @@ bool ray_bvh_intersect_precise(const ray_bvh *rb, const ray_precise *rp, ray_hit
     if (!ray__aux_precise(rp, &r, &aux) || !ray__prepare(&r, &tmin, &tmax)) {
         ray__hit_miss(hit);
         return false;
+    }
+    return intersect_aux(rb, &r, &aux, hit, cnt);
+}
+
+bool ray_bvh_intersect_with(const ray_bvh *rb, const ray_precise *rp, ray_tri_test test, void *ctx,
+                            float slack, ray_hit *hit, ray_counters *cnt) {
+    ray r;
+    ray__aux aux;
+    float tmin, tmax;
+    if (!ray__aux_precise(rp, &r, &aux) || !ray__prepare(&r, &tmin, &tmax) || !(slack >= 0.0f)) {
+        ray__hit_miss(hit);
+        return false;
+    }
+    aux.test = test;
+    aux.test_ctx = ctx;
+    for (int k = 0; k < 3; ++k) {
+        /* Widened outwards, rounding included: org_lo up, org_hi down. */
+        aux.org_lo[k] = nextafterf(aux.org_lo[k] + slack, INFINITY);
+        aux.org_hi[k] = nextafterf(aux.org_hi[k] - slack, -INFINITY);
     }
     return intersect_aux(rb, &r, &aux, hit, cnt);
 }

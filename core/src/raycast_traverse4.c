@@ -150,7 +150,6 @@ bool ray__intersect4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__
     }
     box_ray4 br;
     box_setup4(r, aux, &br);
-    const ray__tri_ray tr = aux->tr;
     ray_hit best = {tmax, 0.0f, 0.0f, RAY_NO_HIT};
     uint64_t visits = 0, tests = 0;
     size_t sp = 0;
@@ -169,7 +168,7 @@ bool ray__intersect4(const ray_bvh *rb, const ray *r, const ray__aux *aux, ray__
             }
         } else if (count > 0) {
             tests += count;
-            ray__tri_closest(&tr, rb->tris + ref, count, tmin, &best);
+            ray__leaf_closest(aux, rb->tris + ref, count, tmin, &best);
         }
         for (;;) { /* pop the next child still nearer than the best hit */
             if (sp == 0) {

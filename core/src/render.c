@@ -16,6 +16,7 @@ void render_config_defaults(render_config *cfg) {
     cfg->height = 240;
     cfg->n_threads = 1;
     cfg->bvh_width = 4;
+    cfg->intersect = RENDER_INTERSECT_WATERTIGHT;
     cfg->cancel = NULL;
     cfg->cancel_user = NULL;
 }
@@ -165,6 +166,45 @@ static bo_status map_slots(render_scene *rs, bo_error *err) {
     return BO_OK;
 }
 
+/* POV-Ray's record of every scene triangle, mesh by mesh (shared by a mesh's
+ * instances), and the box slack its hits need: a hit on POV-Ray's float plane (and, in a
+ * transformed mesh, on the object-space triangle taken back to world space) can lie a
+ * few float steps off the world corners the tree was built over. */
+static bo_status prepare_povray(render_scene *rs, const mesh *world, bo_error *err) {
+    const scene *s = rs->s;
+    rs->pov_first = malloc(((size_t)s->n_meshes + 1) * sizeof *rs->pov_first);
+    if (rs->pov_first == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for POV-Ray's triangles");
+    }
+    uint64_t n = 0;
+    for (uint32_t i = 0; i < s->n_meshes; ++i) {
+        rs->pov_first[i] = (uint32_t)n;
+        n += s->meshes[i].n_triangles;
+    }
+    if (n > UINT32_MAX) {
+        return bo_error_set(err, BO_ERR_LIMIT, "render: too many triangles");
+    }
+    rs->pov_first[s->n_meshes] = (uint32_t)n;
+    rs->pov = malloc((n > 0 ? (size_t)n : 1) * sizeof *rs->pov);
+    if (rs->pov == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for POV-Ray's triangles");
+    }
+    for (uint32_t i = 0; i < s->n_meshes; ++i) {
+        bo_status st = core__pov_tri_setup_mesh(&s->meshes[i], rs->pov + rs->pov_first[i], err);
+        if (st != BO_OK) {
+            return st;
+        }
+    }
+    aabb b = mesh_bounds(world);
+    rs->pov_bounds = b;
+    float big = 0.0f;
+    for (int k = 0; k < 3; ++k) {
+        big = fmaxf(big, fmaxf(fabsf(b.min[k]), fabsf(b.max[k])));
+    }
+    rs->pov_slack = 8.0f * FLT_EPSILON * big + 1e-6f;
+    return BO_OK;
+}
+
 /* Frobenius norm of the 3x3 part: at least the largest factor by which it stretches a
  * direction. */
 static double frobenius3(const mat4 *a) {
@@ -260,6 +300,12 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
             goto fail;
         }
     }
+    if (cfg->intersect == RENDER_INTERSECT_POVRAY) {
+        st = prepare_povray(rs, world, err);
+        if (st != BO_OK) {
+            goto fail;
+        }
+    }
     if (stats != NULL) {
         stats->prepare_seconds = now_seconds() - t0;
     }
@@ -288,6 +334,8 @@ void render_scene_destroy(render_scene *rs) {
     free(rs->shadow_map);
     free(rs->inv);
     free(rs->inv_identity);
+    free(rs->pov);
+    free(rs->pov_first);
     free(rs->inst_first);
     free(rs->tri_slot);
     free(rs);

@@ -8,6 +8,7 @@
 #include "core/render.h"
 #include "core/scene.h"
 #include "raycast_internal.h"
+#include "tri_povray.h"
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -41,6 +42,12 @@ struct render_scene {
      * POV-Ray's object-space window (DEPTH_TOLERANCE, MAX_DISTANCE): every traversal
      * starts at depth_lo and ends at depth_hi; each hit is then checked exactly. */
     float depth_lo, depth_hi;
+    /* RENDER_INTERSECT_POVRAY: POV-Ray's record of every triangle of every mesh
+     * (pov_first[mesh] + local index), and the box slack its hits need; else NULL. */
+    pov_tri *pov;
+    uint32_t *pov_first;
+    float pov_slack;
+    aabb pov_bounds; /* the world mesh's: no ray travels farther than its far corner */
     ray_bvh *camera_bvh;     /* all triangles */
     bool shadows;            /* some light casts shadows */
     ray_bvh *shadow_bvh;     /* casters only; == camera_bvh when every object casts */

@@ -109,16 +109,94 @@ static double object_len(const render_scene *rs, uint32_t ii, const float d[3]) 
     return sqrt(dot3(o, o));
 }
 
+/* POV-Ray's test (RENDER_INTERSECT_POVRAY) on one world triangle, for ray_bvh's
+ * traversal: the world ray taken into the triangle's mesh space once per instance
+ * (rays meet a mesh's triangles in runs), POV-Ray's record tested there, the depth back
+ * in world units (t / len). */
+typedef struct pov_ctx {
+    const render_scene *rs;
+    const uint32_t *map; /* the BVH's prim -> world triangle; NULL: identity */
+    const double *org, *dir; /* the world ray: the point and unit direction, in double */
+    uint32_t inst;           /* the instance of o_org, o_dir, len; UINT32_MAX: none yet */
+    double o_org[3], o_dir[3], len;
+} pov_ctx;
+
+static const pov_tri *pov_record(const render_scene *rs, uint32_t t, uint32_t ii) {
+    const scene_instance *in = &rs->s->instances[ii];
+    return rs->pov + rs->pov_first[in->mesh_idx] + (t - rs->inst_first[ii]);
+}
+
+/* The world depth of the POV-Ray hit of world triangle t (instance ii), if any. */
+static bool pov_depth(pov_ctx *c, uint32_t t, uint32_t ii, double *depth) {
+    const render_scene *rs = c->rs;
+    if (ii != c->inst) {
+        const scene_mesh *m = &rs->s->meshes[rs->s->instances[ii].mesh_idx];
+        /* A plain triangle is set up in world space (POV-Ray transforms its corners). */
+        const mat4 *inv = m->positions_f64 != NULL || rs->inv_identity[ii] ? NULL : &rs->inv[ii];
+        core__pov_ray_to_object(inv, c->org, c->dir, c->o_org, c->o_dir, &c->len);
+        c->inst = ii;
+    }
+    double t_obj;
+    if (!core__pov_tri_intersect(pov_record(rs, t, ii), c->o_org, c->o_dir, &t_obj)) {
+        return false;
+    }
+    *depth = t_obj / c->len;
+    return true;
+}
+
+static bool pov_test(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
+    pov_ctx *c = ctx;
+    uint32_t wt = c->map != NULL ? c->map[prim] : prim;
+    double depth;
+    if (!pov_depth(c, wt, render__instance_of(c->rs, wt), &depth)) {
+        return false;
+    }
+    *t = (float)depth;
+    return *t >= tmin && *t <= tmax;
+}
+
+/* The box slack of a POV-Ray query: the scene's (prepare_povray), plus how far the
+ * double direction of the test strays from the float one of the boxes over the ray's
+ * longest possible path (to the far end of the window). */
+static float pov_query_slack(const render_scene *rs, const ray_precise *r, const double *dir) {
+    double dev = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        dev += fabs(dir[k] - (double)r->dir[k]);
+    }
+    double far2 = 0.0; /* squared distance to the bounds' farthest corner */
+    for (int k = 0; k < 3; ++k) {
+        double a = fabs((double)rs->pov_bounds.min[k] - r->org[k]);
+        double b = fabs((double)rs->pov_bounds.max[k] - r->org[k]);
+        far2 += (a > b ? a : b) * (a > b ? a : b);
+    }
+    double reach = sqrt(far2);
+    if ((double)r->tmax < reach) {
+        reach = (double)r->tmax;
+    }
+    return (float)((double)rs->pov_slack + 2.0 * dev * reach);
+}
+
+/* One closest-hit query of r over bvh, by the scene's triangle test. dir: r's direction
+ * in double (the POV-Ray test uses it; the watertight one uses r->dir). */
+static bool query_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
+                      const ray_precise *r, const double *dir, ray_hit *h, ray_counters *cnt) {
+    if (rs->pov == NULL) {
+        return ray_bvh_intersect_precise(bvh, r, h, cnt);
+    }
+    pov_ctx c = {.rs = rs, .map = map, .org = r->org, .dir = dir, .inst = UINT32_MAX};
+    return ray_bvh_intersect_with(bvh, r, pov_test, &c, pov_query_slack(rs, r, dir), h, cnt);
+}
+
 /* Along r, the nearest triangle hit that counts for its mesh, among instances not in
  * mask: its object depth in (DEPTH_TOLERANCE, MAX_DISTANCE). bvh's prim i is world
  * triangle map[i] (i when map is NULL). Returns the world triangle, or RAY_NO_HIT; *h is
  * the hit and *inst its instance. r->tmin moves past hits that do not count; a mesh hit
  * beyond MAX_DISTANCE joins the mask (its farther hits are beyond too). */
 static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                         ray_precise *r, inst_mask *mask, ray_hit *h, uint32_t *inst,
-                         ray_counters *cnt) {
+                         ray_precise *r, const double *dir, inst_mask *mask, ray_hit *h,
+                         uint32_t *inst, ray_counters *cnt) {
     for (;;) {
-        if (!ray_bvh_intersect_precise(bvh, r, h, cnt)) {
+        if (!query_hit(rs, bvh, map, r, dir, h, cnt)) {
             return RAY_NO_HIT;
         }
         uint32_t t = map != NULL ? map[h->prim_idx] : h->prim_idx;
@@ -127,7 +205,8 @@ static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint3
             r->tmin = nextafterf(h->t, INFINITY);
             continue;
         }
-        double depth = (double)h->t * object_len(rs, ii, r->dir);
+        /* (POV-Ray's own test has applied its window already.) */
+        double depth = rs->pov != NULL ? 1.0 : (double)h->t * object_len(rs, ii, r->dir);
         if (depth <= RENDER__DEPTH_TOLERANCE) {
             r->tmin = nextafterf(h->t, INFINITY);
             continue;
@@ -146,12 +225,13 @@ static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint3
 /* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
  * counts has that hit at depth >= from; *inst is the nearest such mesh. */
 static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                            ray_precise r, double from, uint32_t *inst, ray_counters *cnt) {
+                            ray_precise r, const double *dir, double from, uint32_t *inst,
+                            ray_counters *cnt) {
     inst_mask mask = {0};
     for (;;) {
         ray_hit h;
         uint32_t ii = 0;
-        if (next_hit(rs, bvh, map, &r, &mask, &h, &ii, cnt) == RAY_NO_HIT) {
+        if (next_hit(rs, bvh, map, &r, dir, &mask, &h, &ii, cnt) == RAY_NO_HIT) {
             return false;
         }
         if ((double)h.t > from) {
@@ -166,7 +246,8 @@ static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const ui
 
 /* The same for an object small enough to be tested by a loop over its triangles. */
 static bool first_mesh_from_loop(const render_scene *rs, const render__object *o,
-                                 const ray_precise *r, double from, render_stats *st) {
+                                 const ray_precise *r, const double *dir, double from,
+                                 render_stats *st) {
     /* Each instance's nearest counting hit, then the window on those. */
     uint32_t inst[RENDER__OBJECT_LOOP_MAX];
     double near[RENDER__OBJECT_LOOP_MAX];
@@ -176,13 +257,20 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
         const float *c = render__corners(rs, t);
         ray_hit h;
         st->shadow.tri_tests++;
-        if (c == NULL || !ray_triangle_intersect_precise(r, c, c + 3, c + 6, &h)) {
-            continue; /* degenerate ones are never hit */
-        }
         uint32_t ii = render__instance_of(rs, t);
-        double depth = (double)h.t * object_len(rs, ii, r->dir);
-        if (depth <= RENDER__DEPTH_TOLERANCE || depth >= RENDER__MAX_DISTANCE) {
-            continue;
+        if (rs->pov != NULL) {
+            pov_ctx pc = {.rs = rs, .org = r->org, .dir = dir, .inst = UINT32_MAX};
+            if (!pov_test(&pc, t, r->tmin, r->tmax, &h.t)) {
+                continue;
+            }
+        } else {
+            if (c == NULL || !ray_triangle_intersect_precise(r, c, c + 3, c + 6, &h)) {
+                continue; /* degenerate ones are never hit */
+            }
+            double depth = (double)h.t * object_len(rs, ii, r->dir);
+            if (depth <= RENDER__DEPTH_TOLERANCE || depth >= RENDER__MAX_DISTANCE) {
+                continue;
+            }
         }
         uint32_t k = 0;
         while (k < n && inst[k] != ii) {
@@ -205,17 +293,19 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
 
 /* The cached object blocks: one of its meshes has its nearest hit at depth in
  * (MIN_ISECT_DEPTH, dist). */
-static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, render_stats *st) {
+static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, const double *dir,
+                          render_stats *st) {
     const render__object *o = &rs->objects[obj];
     uint32_t ii = 0;
     if (o->all_casters) {
-        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, MIN_DEPTH, &ii, &st->shadow);
-    }
-    if (o->bvh != NULL) {
-        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, MIN_DEPTH, &ii,
+        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, MIN_DEPTH, &ii,
                                &st->shadow);
     }
-    return first_mesh_from_loop(rs, o, &r, MIN_DEPTH, st);
+    if (o->bvh != NULL) {
+        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, MIN_DEPTH, &ii,
+                               &st->shadow);
+    }
+    return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, st);
 }
 
 /* Section 7: whether light l is blocked between p and the light at distance dist. The
@@ -235,7 +325,7 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
     if (cached != NO_OBJECT) {
         r.tmax = nextafterf((float)dist, 0.0f);
         wk->st.cache_tests++;
-        if (object_blocks(rs, cached, r, &wk->st)) {
+        if (object_blocks(rs, cached, r, dir, &wk->st)) {
             wk->st.cache_hits++;
             wk->st.shadow_blocked++;
             return true;
@@ -247,7 +337,7 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
         return false;
     }
     uint32_t ii = 0;
-    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, SHADOW_TOL, &ii,
+    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, SHADOW_TOL, &ii,
                          &wk->st.shadow)) {
         return false;
     }
@@ -310,6 +400,79 @@ static void shading_normal(const render_scene *rs, uint32_t t, double u, double 
     normalize3(n);
 }
 
+/* RENDER_INTERSECT_POVRAY: POV-Ray's hit point (rule 4.1: o + depth * d in world space,
+ * in double) and its unit world normal: the stored plane normal of a flat face, or
+ * POV-Ray's interpolation at the object-space point for a smooth one. */
+static void pov_point_normal(const render_scene *rs, uint32_t t, uint32_t ii, const double o[3],
+                             const double d[3], double p[3], double n[3]) {
+    pov_ctx c = {.rs = rs, .org = o, .dir = d, .inst = UINT32_MAX};
+    double depth = 0.0;
+    (void)pov_depth(&c, t, ii, &depth); /* the traversal found this hit */
+    for (int k = 0; k < 3; ++k) {
+        p[k] = o[k] + depth * d[k];
+    }
+    const pov_tri *rec = pov_record(rs, t, ii);
+    const scene_mesh *m = &rs->s->meshes[rs->s->instances[ii].mesh_idx];
+    uint32_t lt = t - rs->inst_first[ii];
+    bool plain = m->positions_f64 != NULL;
+    bool to_world = !plain && !rs->inv_identity[ii];
+    double on[3];
+    if ((m->tri_flags[lt] & SCENE_TRI_FLAT) != 0 || m->n_normals == 0) {
+        for (int k = 0; k < 3; ++k) {
+            on[k] = rec->precision == POV_TRI_F64 ? rec->f64.n[k] : (double)rec->f32.n[k];
+        }
+    } else {
+        double nn[3][3], ip[3];
+        for (int v = 0; v < 3; ++v) {
+            uint32_t cn = rec->corner[v];
+            for (int k = 0; k < 3; ++k) {
+                nn[v][k] = plain ? m->normals_f64[3 * cn + (uint32_t)k]
+                                 : (double)m->normals[3 * (size_t)m->normal_indices[3 * (size_t)lt + cn] +
+                                                      (size_t)k];
+            }
+        }
+        if (to_world) {
+            mat4_apply_point(&rs->inv[ii], p, ip);
+        } else {
+            memcpy(ip, p, sizeof ip);
+        }
+        core__pov_tri_smooth_normal(rec, nn[0], nn[1], nn[2], ip, on);
+    }
+    if (to_world) {
+        mat4_apply_normal(&rs->inv[ii], on, n);
+    } else {
+        memcpy(n, on, sizeof on);
+    }
+    normalize3(n);
+}
+
+/* RENDER_INTERSECT_WATERTIGHT: the hit point, in double, on the plane of the world
+ * triangle (hit, so not degenerate: it has its corners), and the shading normal. */
+static void watertight_point_normal(const render_scene *rs, uint32_t t, const ray_hit *h,
+                                    const double o[3], const double d[3], double p[3],
+                                    double n[3]) {
+    const float *c = render__corners(rs, t);
+    double e1[3], e2[3], gn[3], rel[3];
+    for (int k = 0; k < 3; ++k) {
+        e1[k] = (double)c[3 + k] - (double)c[k];
+        e2[k] = (double)c[6 + k] - (double)c[k];
+        rel[k] = (double)c[k] - o[k];
+    }
+    cross3(e1, e2, gn);
+    double nd = dot3(gn, d);
+    double depth = (double)h->t;
+    if (fabs(nd) > 0.0) {
+        double td = dot3(gn, rel) / nd;
+        if (isfinite(td) && td > 0.0) {
+            depth = td;
+        }
+    }
+    for (int k = 0; k < 3; ++k) {
+        p[k] = o[k] + depth * d[k];
+    }
+    shading_normal(rs, t, (double)h->u, (double)h->v, n);
+}
+
 static const scene_material *material_of(const render_scene *rs, uint32_t t) {
     const scene *s = rs->s;
     uint32_t ii = render__instance_of(rs, t), lt = t - rs->inst_first[ii];
@@ -339,7 +502,7 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
     ray_hit h;
     uint32_t ii = 0;
     uint32_t t = RAY_NO_HIT;
-    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, &mask, &h, &ii, &wk->st.primary)) !=
+    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, &mask, &h, &ii, &wk->st.primary)) !=
                RAY_NO_HIT &&
            (double)h.t < MIN_DEPTH) {
         if (!mask_add(&mask, ii)) {
@@ -354,30 +517,12 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
         return;
     }
     wk->st.primary_hits++;
-    /* The hit point, in double, on the plane of the world triangle (hit, so not
-     * degenerate: it has its corners). */
-    const float *c = render__corners(rs, t);
-    double e1[3], e2[3], gn[3], rel[3];
-    for (int k = 0; k < 3; ++k) {
-        e1[k] = (double)c[3 + k] - (double)c[k];
-        e2[k] = (double)c[6 + k] - (double)c[k];
-        rel[k] = (double)c[k] - o[k];
+    double p[3], n[3];
+    if (rs->pov != NULL) {
+        pov_point_normal(rs, t, ii, o, d, p, n);
+    } else {
+        watertight_point_normal(rs, t, &h, o, d, p, n);
     }
-    cross3(e1, e2, gn);
-    double nd = dot3(gn, d);
-    double depth = (double)h.t;
-    if (fabs(nd) > 0.0) {
-        double td = dot3(gn, rel) / nd;
-        if (isfinite(td) && td > 0.0) {
-            depth = td;
-        }
-    }
-    double p[3];
-    for (int k = 0; k < 3; ++k) {
-        p[k] = o[k] + depth * d[k];
-    }
-    double n[3];
-    shading_normal(rs, t, (double)h.u, (double)h.v, n);
     if (dot3(n, d) > 0.0) {
         for (int k = 0; k < 3; ++k) {
             n[k] = -n[k];
@@ -395,8 +540,15 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
             lv[k] = li->position[k] - p[k];
         }
         double dist = sqrt(dot3(lv, lv));
-        for (int k = 0; k < 3; ++k) {
-            lv[k] /= dist;
+        if (rs->pov != NULL) { /* POV-Ray's VInverseScaleEq: times 1/dist */
+            double inv = 1.0 / dist;
+            for (int k = 0; k < 3; ++k) {
+                lv[k] *= inv;
+            }
+        } else {
+            for (int k = 0; k < 3; ++k) {
+                lv[k] /= dist;
+            }
         }
         double att = 1.0;
         if (li->fade_power > 0.0 && fabs(li->fade_distance) > EPS) {
@@ -462,14 +614,24 @@ static void render_block(job *jb, worker *wk, uint32_t b) {
         wk->cache[l] = NO_OBJECT; /* per block: the image must not depend on the threads */
     }
     for (uint32_t j = y0; j < y1; ++j) {
-        double sy = 0.5 - ((double)j + 0.5) / (double)jb->h;
+        /* POV-Ray's own operand order in POV-Ray mode (povray-rules.md section 8.7). */
+        double sy = jb->rs->pov != NULL
+                        ? (((double)jb->h - 1.0) - ((double)j - 0.5)) / (double)jb->h - 0.5
+                        : 0.5 - ((double)j + 0.5) / (double)jb->h;
         for (uint32_t i = x0; i < x1; ++i) {
             double sx = ((double)i + 0.5) / (double)jb->w - 0.5;
             double d[3];
             for (int k = 0; k < 3; ++k) {
                 d[k] = cv->direction[k] + sx * cv->right[k] + sy * cv->up[k];
             }
-            normalize3(d);
+            if (jb->rs->pov != NULL) {
+                double inv = 1.0 / sqrt(dot3(d, d));
+                for (int k = 0; k < 3; ++k) {
+                    d[k] *= inv;
+                }
+            } else {
+                normalize3(d);
+            }
             trace_pixel(jb->rs, wk, cv->location, d, jb->rgb + 3 * ((size_t)j * jb->w + i));
         }
     }

@@ -35,8 +35,9 @@ static const job__cli_command commands[] = {
     {"generate", "KIND -o SCENE.pov [--seed N] [--size N]",
      "write a stiff test scene: room, far, slivers, coplanar, hairball or axis", job__cli_generate},
     {"render",
-     "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] [build and optimize "
-     "options] [--reference povray|REF.exr] [--report FILE.json] [-L DIR]... [--confine]",
+     "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] "
+     "[--intersect watertight|povray] [build and optimize options] "
+     "[--reference povray|REF.exr] [--report FILE.json] [-L DIR]... [--confine]",
      "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference",
      job__cli_render},
     {"batch",

@@ -94,6 +94,16 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
                                      CMD ": --threads must be an integer in 1..1024, got '%s'",
                                      v ? v : "");
             }
+        } else if (job__cli_option(argc, argv, &i, "--intersect", &v)) {
+            if (v != NULL && strcmp(v, "povray") == 0) {
+                o->rc.intersect = RENDER_INTERSECT_POVRAY;
+            } else if (v != NULL && strcmp(v, "watertight") == 0) {
+                o->rc.intersect = RENDER_INTERSECT_WATERTIGHT;
+            } else {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --intersect must be watertight or povray, got '%s'",
+                                     v ? v : "");
+            }
         } else if (job__cli_option(argc, argv, &i, "-o", &v) ||
                    job__cli_option(argc, argv, &i, "--output", &v)) {
             if (!v || !*v) {
@@ -312,6 +322,9 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     ok = ok && put(j, "width", json_integer(o->rc.width));
     ok = ok && put(j, "height", json_integer(o->rc.height));
     ok = ok && put(j, "threads", json_integer(o->rc.n_threads));
+    ok = ok && put(j, "intersect", json_string(o->rc.intersect == RENDER_INTERSECT_POVRAY
+                                                   ? "povray"
+                                                   : "watertight"));
     ok = ok && put(j, "triangles", json_integer(mesh_n_triangles(out->res.mesh)));
     ok = ok && put(j, "degenerate", json_integer(out->res.n_degenerate));
     ok = ok && put(j, "lights", json_integer(out->s->n_lights));

@@ -146,6 +146,17 @@ typedef struct ray_precise {
 
 bool ray_bvh_intersect_precise(const ray_bvh *rb, const ray_precise *r, ray_hit *hit /* out */,
                                ray_counters *cnt);
+
+/* Another triangle test in place of the watertight one: whether triangle prim_idx has a
+ * hit at t in [tmin, tmax] (*t set then). The traversal keeps the nearest hit, the
+ * lowest id on a tie, as for the built-in test; u and v of the result are 0. */
+typedef bool (*ray_tri_test)(void *ctx, uint32_t prim_idx, float tmin, float tmax, float *t);
+
+/* ray_bvh_intersect_precise with `test` for the triangles, each box widened by `slack`
+ * (world units, >= 0) besides the origin's rounding: room for a test whose hits may lie
+ * a little outside the corners the tree was built over. */
+bool ray_bvh_intersect_with(const ray_bvh *rb, const ray_precise *r, ray_tri_test test, void *ctx,
+                            float slack, ray_hit *hit /* out */, ray_counters *cnt);
 bool ray_triangle_intersect_precise(const ray_precise *r, const float v0[3], const float v1[3],
                                     const float v2[3], ray_hit *hit /* out */);
 

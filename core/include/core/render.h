@@ -68,8 +68,21 @@ extern "C" {
 
 typedef struct render_scene render_scene;
 
+/* The triangle test. WATERTIGHT (default): exact in double from the float corners, no
+ * ray slips through a shared edge or vertex. POVRAY: POV-Ray 3.7's own test with its
+ * stored precision (float plane normals and constants of mesh faces; the ray taken
+ * into each mesh's space; docs/povray-rules.md section 3), so the image has POV-Ray's
+ * own precision artefacts (specks far from the origin, rays lost between faces). Both
+ * follow the same hit rules and give the same image for any tree and thread count. */
+typedef enum render_intersect {
+    RENDER_INTERSECT_WATERTIGHT,
+    RENDER_INTERSECT_POVRAY,
+} render_intersect;
+
 typedef struct render_config {
     uint32_t width, height; /* pixels, >= 1 each; default 320 x 240 */
+    render_intersect intersect; /* default RENDER_INTERSECT_WATERTIGHT; set at
+                                   render_scene_create (render_image ignores it) */
     uint32_t n_threads;     /* >= 1, at most 1024; threads are started per call (the caller
                                is one of them); default 1 */
     uint32_t bvh_width;     /* ray_bvh_config.width: 2 or 4; default 4 */

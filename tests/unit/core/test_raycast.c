@@ -901,9 +901,128 @@ static void test_degenerate_and_args(void) {
     mesh_destroy(one);
 }
 
+
+/* (float)v, through memory: GCC 12 at -O2 was seen to keep the double in a loop that
+ * stored (float)v and read it back as double. */
+static float round_to_float(double v) {
+    volatile float f = (float)v;
+    return f;
+}
+
+/* A test for ray_bvh_intersect_with: the watertight test on one triangle, by id. */
+typedef struct precise_ctx {
+    const mesh *m;
+    const ray_precise *r;
+    uint64_t calls;
+} precise_ctx;
+
+static bool precise_test(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
+    precise_ctx *c = ctx;
+    c->calls++;
+    float a[3], b[3], d[3];
+    mesh_triangle(c->m, prim, a, b, d);
+    ray_hit h;
+    if (!ray_triangle_intersect_precise(c->r, a, b, d, &h)) {
+        return false;
+    }
+    *t = h.t;
+    return h.t >= tmin && h.t <= tmax;
+}
+
+/* ray_precise: origins that float cannot hold (a hit point far from the origin) give
+ * the hits of a brute-force loop of the exact test from that origin, through every tree
+ * and width; a float origin gives exactly the plain query's hit; a custom test through
+ * ray_bvh_intersect_with, with slack, finds the same hits. */
+static void test_precise_origins(void) {
+    for (int far = 0; far < 2; ++far) {
+        double off = far ? 60000.0 : 0.0;
+        mesh *m0 = soup_random(1500, 33 + (uint64_t)far, 20.0, 2.0);
+        /* The soup moved by off on x (exact: its coordinates are multiples of the float
+         * step there, as floats at 6e4 are). */
+        uint32_t nv = mesh_n_vertices(m0), nt = mesh_n_triangles(m0);
+        float *pos = malloc(sizeof *pos * 3 * nv);
+        memcpy(pos, mesh_positions(m0), sizeof *pos * 3 * nv);
+        for (uint32_t i = 0; i < nv; ++i) {
+            pos[3 * i] = (float)((double)pos[3 * i] + off);
+        }
+        mesh *m = NULL;
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK_OK(mesh_create(pos, nv, mesh_indices(m0), nt, &m, &err), &err);
+        uint64_t s = 99 + (uint64_t)far;
+        for (int which = 0; which < N_TREES; ++which) {
+            for (uint32_t width = 2; width <= 4; width += 2) {
+                g_width = width;
+                bvh_tree *t = make_tree(m, which);
+                ray_bvh *rb = flatten(t, m);
+                size_t bad = 0, hits = 0;
+                for (int k = 0; k < 400; ++k) {
+                    ray_precise r;
+                    for (int a = 0; a < 3; ++a) {
+                        /* Not a float: a point between float steps. */
+                        r.org[a] = (bo_test_rand01(&s) - 0.5) * 30.0 + (a == 0 ? off : 0.0) +
+                                   1e-9 * bo_test_rand01(&s);
+                        r.dir[a] = (float)(bo_test_rand01(&s) - 0.5);
+                    }
+                    r.tmin = 0.0f;
+                    r.tmax = INFINITY;
+                    ray_hit got, want = {INFINITY, 0, 0, RAY_NO_HIT};
+                    bool h = ray_bvh_intersect_precise(rb, &r, &got, NULL);
+                    for (uint32_t p = 0; p < nt; ++p) {
+                        float a[3], b[3], c[3];
+                        mesh_triangle(m, p, a, b, c);
+                        ray_hit one;
+                        if (ray_triangle_intersect_precise(&r, a, b, c, &one) &&
+                            (one.t < want.t || (one.t == want.t && p < want.prim_idx))) {
+                            want = one;
+                            want.prim_idx = p;
+                        }
+                    }
+                    hits += h;
+                    bad += h != (want.prim_idx != RAY_NO_HIT) ||
+                           (h && (got.prim_idx != want.prim_idx || got.t != want.t));
+                    precise_ctx c = {m, &r, 0};
+                    ray_hit cb;
+                    bool hc = ray_bvh_intersect_with(rb, &r, precise_test, &c, 0.01f, &cb, NULL);
+                    bad += hc != h || (h && (cb.prim_idx != got.prim_idx || cb.t != got.t));
+                    /* The same ray from the float nearest its origin: the plain query. */
+                    ray plain;
+                    ray_precise q = r;
+                    for (int a = 0; a < 3; ++a) {
+                        plain.org[a] = round_to_float(r.org[a]);
+                        q.org[a] = (double)plain.org[a];
+                        plain.dir[a] = r.dir[a];
+                    }
+                    plain.tmin = r.tmin;
+                    plain.tmax = r.tmax;
+                    ray_hit hp, hq;
+                    bool bp = ray_bvh_intersect(rb, &plain, &hp, NULL);
+                    bool bq = ray_bvh_intersect_precise(rb, &q, &hq, NULL);
+                    size_t b3 = bp != bq || (bp && (hp.prim_idx != hq.prim_idx || hp.t != hq.t ||
+                                               hp.u != hq.u || hp.v != hq.v));
+                    bad += b3;
+                }
+                if (bad != 0) {
+                    fprintf(stderr, "%s, width %u, offset %g: %zu of 400 rays wrong\n",
+                            tree_names[which], width, off, bad);
+                }
+                CHECK_EQ(bad, 0u);
+                CHECK_GT(hits, 20u);
+                ray_bvh_destroy(rb);
+                bvh_destroy(t);
+            }
+        }
+        g_width = 4;
+        mesh_destroy(m);
+        mesh_destroy(m0);
+        free(pos);
+    }
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_random_soups),    BO_TEST(test_grids_and_flat),
+        BO_TEST(test_precise_origins),
         BO_TEST(test_extreme_scales),  BO_TEST(test_triangle_vs_moller),
         BO_TEST(test_watertight),      BO_TEST(test_axis_aligned_room),
         BO_TEST(test_any_hit_windows), BO_TEST(test_batch_threads),

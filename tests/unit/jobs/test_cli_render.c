@@ -93,6 +93,41 @@ static void test_render_scene(const char *scene) {
     }
     json_decref(j);
 
+    /* POV-Ray's own test (--intersect povray): PASS against the same POV-Ray image, the
+     * same pixels for 1 and 2 threads, and for the initial and the optimized tree. */
+    char o4[600], o5[600], ref[600];
+    snprintf(o4, sizeof o4, "%s/t4.exr", tmp_dir);
+    snprintf(o5, sizeof o5, "%s/t5.exr", tmp_dir);
+    snprintf(ref, sizeof ref, "%s/t1_povray.exr", tmp_dir);
+    const char *a4[] = {"render",      scene, "-o",       o4,         "--threads", "1",
+                        "--intersect", "povray", "--reference", ref, "--report", rep1, NULL};
+    run_ok(a4);
+    j = load_report(rep1);
+    cmp = j ? json_object_get(j, "comparison") : NULL;
+    CHECK(cmp != NULL && json_is_object(cmp));
+    if (cmp) {
+        CHECK_STR_EQ(get_str(cmp, "verdict"), "PASS");
+        printf("%s (povray test): nfail %lld nwarn %lld\n", scene, get_int(cmp, "nfail"),
+               get_int(cmp, "nwarn"));
+    }
+    CHECK_STR_EQ(j ? get_str(j, "intersect") : "", "povray");
+    json_decref(j);
+    const char *a5[] = {"render",        scene,    "-o",          o5, "--threads", "2",
+                        "--max-batches", "20",     "--intersect", "povray",    "--reference",
+                        o4,              "--report", rep3,        NULL};
+    run_ok(a5);
+    expect_identical(rep3);
+    j = load_report(rep3);
+    opt = j ? json_object_get(j, "optimize") : NULL;
+    CHECK(opt != NULL && json_is_object(opt) && json_is_true(json_object_get(opt, "identical")));
+    json_decref(j);
+    remove(o4);
+    remove(o5);
+    for (int k = 4; k <= 5; ++k) {
+        snprintf(tmp, sizeof tmp, "%s/t%d.png", tmp_dir, k);
+        remove(tmp);
+    }
+
     const char *outs[] = {o1, o2, o3};
     for (int i = 0; i < 3; ++i) {
         remove(outs[i]);
