@@ -67,6 +67,9 @@ extern "C" bo_status img_module_write_exr(const char *path, const float *rgb, ui
     try {
         ImageSpec spec((int)width, (int)height, 3, TypeDesc::HALF);
         spec.attribute("compression", "zip");
+        /* No write time in the file: the same image gives the same bytes (artifacts are
+         * compared by their SHA-256), whenever it was written. */
+        spec.attribute("DateTime", "");
         return write_image(path, rgb, TypeDesc::FLOAT, width, height, spec, err);
     } catch (const std::bad_alloc &) {
         return fail(err, BO_ERR_NOMEM, "out of memory writing", path, "");

@@ -475,6 +475,33 @@ static void test_two_threads(void) {
     }
 }
 
+/* Artifacts are compared by SHA-256, so the same job gives the same bytes whenever it
+ * runs: no write time in the EXR (OpenImageIO would add one, to the second). */
+static void test_same_bytes_a_second_later(void) {
+    job_pipeline_result res[2];
+    char dir[2][300];
+    for (int i = 0; i < 2; ++i) {
+        if (i == 1) {
+            struct timespec nap = {1, 100 * 1000 * 1000};
+            nanosleep(&nap, NULL);
+        }
+        fresh_dir(dir[i], sizeof dir[i]);
+        job_spec s;
+        small_spec(&s, "gems");
+        s.optimize = false;
+        bo_error err;
+        bo_error_clear(&err);
+        job_pipeline_limits lim = {0, 0};
+        CHECK_OK(run(&s, SCENES "demo_gem_trio.pov", dir[i], NULL, lim, &res[i], &err), &err);
+    }
+    CHECK_STR_EQ(res[0].artifacts[0].name, "image.exr");
+    CHECK_STR_EQ(res[0].artifacts[0].sha256, res[1].artifacts[0].sha256);
+    for (int i = 0; i < 2; ++i) {
+        job_pipeline_result_release(&res[i]);
+        remove_dir(dir[i]);
+    }
+}
+
 int main(int argc, char **argv) {
     snprintf(tmp_root, sizeof tmp_root, "/tmp/bo_pipeline_XXXXXX");
     if (mkdtemp(tmp_root) == NULL) {
@@ -485,7 +512,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_full_with_reference), BO_TEST(test_phases_skipped_with_reasons),
         BO_TEST(test_no_shadow_casting_light), BO_TEST(test_failures),
         BO_TEST(test_hooks_cancel_and_timeout), BO_TEST(test_mesh_file_framed),
-        BO_TEST(test_two_threads),
+        BO_TEST(test_two_threads), BO_TEST(test_same_bytes_a_second_later),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     rmdir(tmp_root);
