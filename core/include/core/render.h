@@ -32,9 +32,10 @@
  * (ray_precise), so the surface's own triangle is hit at depth ~0, below 1e-6. Per light,
  * a cache of the last blocking object is tried first (window [1e-4, dist)); otherwise
  * the first mesh whose nearest hit lies in the window blocks, and its object goes into
- * the cache. The triangles keep their world float corners however far from the origin;
- * only POV-Ray's own float plane constants still give it shadow acne far away
- * (`bvhopt generate far`: ~500 speckled pixels at 320x240 that we do not reproduce).
+ * the cache. The triangles keep their world float corners however far from the origin.
+ * POV-Ray's own float plane constants give it shadow acne far away, which the
+ * watertight test does not reproduce (`bvhopt generate far`: ~500 speckled pixels at
+ * 320x240) and RENDER_INTERSECT_POVRAY mostly does (30-42 pixels left).
  *
  * Pixel order and threads: the image is cut into POV-Ray's 32x32 blocks (block rows top
  * to bottom, blocks left to right, pixels row by row inside a block). Threads take whole
