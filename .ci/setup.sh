@@ -59,7 +59,11 @@ case "$what" in
         configure_and_build "$build_root/asan" -DCMAKE_BUILD_TYPE=Debug -DBO_WERROR=ON \
             -DBO_SANITIZE=address,undefined
         cd "$build_root/asan"
-        ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+        # intercept_tls_get_addr=0: LeakSanitizer (gcc 12, glibc 2.36) can read a stale
+        # dynamic-TLS range of the image module's libraries and crash at exit ("Tracer
+        # caught signal 11"); without the interception it does not scan dynamic TLS, which
+        # can only add false leak reports, never hide one.
+        ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:intercept_tls_get_addr=0 \
             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
             exec ctest --output-on-failure -j "$jobs" -LE slow
         ;;
