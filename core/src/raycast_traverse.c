@@ -320,13 +320,9 @@ static bool intersect_aux(const ray_bvh *rb, const ray *r, const ray__aux *aux, 
     return h;
 }
 
+/* The kernels check the ray (ray__prepare) and write the miss record themselves. */
 bool ray_bvh_intersect(const ray_bvh *rb, const ray *r, ray_hit *hit, ray_counters *cnt) {
     ray__aux aux;
-    float tmin, tmax;
-    if (!ray__prepare(r, &tmin, &tmax)) {
-        ray__hit_miss(hit);
-        return false;
-    }
     ray__aux_plain(r, &aux);
     return intersect_aux(rb, r, &aux, hit, cnt);
 }
@@ -335,8 +331,7 @@ bool ray_bvh_intersect_precise(const ray_bvh *rb, const ray_precise *rp, ray_hit
                                ray_counters *cnt) {
     ray r;
     ray__aux aux;
-    float tmin, tmax;
-    if (!ray__aux_precise(rp, &r, &aux) || !ray__prepare(&r, &tmin, &tmax)) {
+    if (!ray__aux_precise(rp, &r, &aux)) {
         ray__hit_miss(hit);
         return false;
     }
@@ -347,8 +342,7 @@ bool ray_bvh_intersect_with(const ray_bvh *rb, const ray_precise *rp, ray_tri_te
                             float slack, ray_hit *hit, ray_counters *cnt) {
     ray r;
     ray__aux aux;
-    float tmin, tmax;
-    if (!ray__aux_precise(rp, &r, &aux) || !ray__prepare(&r, &tmin, &tmax) || !(slack >= 0.0f)) {
+    if (!ray__aux_precise(rp, &r, &aux) || !(slack >= 0.0f)) {
         ray__hit_miss(hit);
         return false;
     }

@@ -205,13 +205,13 @@ static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint3
             r->tmin = nextafterf(h->t, INFINITY);
             continue;
         }
-        /* (POV-Ray's own test has applied its window already.) */
-        double depth = rs->pov != NULL ? 1.0 : (double)h->t * object_len(rs, ii, r->dir);
-        if (depth <= RENDER__DEPTH_TOLERANCE) {
+        /* POV-Ray's own test applies its object-space window itself. */
+        double depth = rs->pov == NULL ? (double)h->t * object_len(rs, ii, r->dir) : 0.0;
+        if (rs->pov == NULL && depth <= RENDER__DEPTH_TOLERANCE) {
             r->tmin = nextafterf(h->t, INFINITY);
             continue;
         }
-        if (depth >= RENDER__MAX_DISTANCE) {
+        if (rs->pov == NULL && depth >= RENDER__MAX_DISTANCE) {
             if (!mask_add(mask, ii)) {
                 return RAY_NO_HIT;
             }
@@ -252,6 +252,8 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
     uint32_t inst[RENDER__OBJECT_LOOP_MAX];
     double near[RENDER__OBJECT_LOOP_MAX];
     uint32_t n = 0;
+    /* One object-space ray per instance, kept across the loop (pov_depth). */
+    pov_ctx pc = {.rs = rs, .org = r->org, .dir = dir, .inst = UINT32_MAX};
     for (uint32_t i = 0; i < o->count; ++i) {
         uint32_t t = rs->obj_tris[o->first + i];
         const float *c = render__corners(rs, t);
@@ -259,7 +261,6 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
         st->shadow.tri_tests++;
         uint32_t ii = render__instance_of(rs, t);
         if (rs->pov != NULL) {
-            pov_ctx pc = {.rs = rs, .org = r->org, .dir = dir, .inst = UINT32_MAX};
             if (!pov_test(&pc, t, r->tmin, r->tmax, &h.t)) {
                 continue;
             }
