@@ -28,8 +28,10 @@ add_library(bvhopt_core STATIC
     src/raycast_batch.c
     src/tri_watertight.c
     src/tri_povray.c
+    src/tri_povray_tree.c
     src/render.c
     src/render_trace.c
+    src/render_image.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

@@ -17,6 +17,7 @@ void render_config_defaults(render_config *cfg) {
     cfg->n_threads = 1;
     cfg->bvh_width = 4;
     cfg->intersect = RENDER_INTERSECT_WATERTIGHT;
+    cfg->povray_cache_order = false;
     cfg->cancel = NULL;
     cfg->cancel_user = NULL;
 }
@@ -189,8 +190,23 @@ static bo_status prepare_povray(render_scene *rs, const mesh *world, bo_error *e
     if (rs->pov == NULL) {
         return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for POV-Ray's triangles");
     }
+    rs->pov_up = malloc((n > 0 ? (size_t)n : 1) * sizeof *rs->pov_up);
+    if (rs->pov_up == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for POV-Ray's triangles");
+    }
     for (uint32_t i = 0; i < s->n_meshes; ++i) {
-        bo_status st = core__pov_tri_setup_mesh(&s->meshes[i], rs->pov + rs->pov_first[i], err);
+        const scene_mesh *m = &s->meshes[i];
+        pov_tri *recs = rs->pov + rs->pov_first[i];
+        uint32_t *up = rs->pov_up + rs->pov_first[i];
+        bo_status st = core__pov_tri_setup_mesh(m, recs, err);
+        for (uint32_t t = 0; t < m->n_triangles; ++t) {
+            up[t] = POV_TREE_NONE;
+        }
+        /* mesh and mesh2 are walked through their box tree; a plain triangle is its own
+         * object. */
+        if (st == BO_OK && m->positions_f64 == NULL) {
+            st = core__pov_tree_add_mesh(&rs->pov_tree, recs, m->n_triangles, up, err);
+        }
         if (st != BO_OK) {
             return st;
         }
@@ -336,6 +352,8 @@ void render_scene_destroy(render_scene *rs) {
     free(rs->inv_identity);
     free(rs->pov);
     free(rs->pov_first);
+    free(rs->pov_up);
+    core__pov_tree_release(&rs->pov_tree);
     free(rs->inst_first);
     free(rs->tri_slot);
     free(rs);

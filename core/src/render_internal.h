@@ -3,6 +3,7 @@
 #ifndef CORE_RENDER_INTERNAL_H
 #define CORE_RENDER_INTERNAL_H
 
+#include "core/camera.h"
 #include "core/mat4.h"
 #include "core/raycast.h"
 #include "core/render.h"
@@ -46,6 +47,10 @@ struct render_scene {
      * (pov_first[mesh] + local index), and the box slack its hits need; else NULL. */
     pov_tri *pov;
     uint32_t *pov_first;
+    /* POV-Ray's box tree of every mesh (not of plain triangles), and per record the
+     * tree node holding its face (POV_TREE_NONE: none). */
+    pov_tree pov_tree;
+    uint32_t *pov_up;
     float pov_slack;
     aabb pov_bounds; /* the world mesh's: no ray travels farther than its far corner */
     ray_bvh *camera_bvh;     /* all triangles */
@@ -58,6 +63,32 @@ struct render_scene {
 };
 
 #define RENDER__NO_SLOT UINT32_MAX
+
+/* POV-Ray's block size: renders go block by block (render_trace.c). */
+#define RENDER__BLOCK 32u
+
+/* One thread's tracing state: the scene, the resolved camera, the image and the
+ * per-light cache of the last blocking object. */
+typedef struct render__tracer {
+    const render_scene *rs;
+    scene_camera_view view;
+    uint32_t w, h, blocks_x;
+    float *rgb;       /* w x h x 3 */
+    uint32_t *cache;  /* n_lights entries (at least 1) */
+    bool keep_cache;  /* render_config.povray_cache_order: not emptied per block */
+    render_stats st;  /* counts only */
+    render_pixel_probe *probe; /* filled for the pixel `last` of render__trace_block */
+} render__tracer;
+
+/* Traces block b (block rows top to bottom, blocks left to right, pixels row by row)
+ * into tr->rgb from an empty shadow cache; stops after pixel `last` (y * w + x) when it
+ * is in the block, recording it into tr->probe (RENDER_NONE: the whole block, no
+ * record). */
+void render__trace_block(render__tracer *tr, uint32_t b, uint32_t last);
+
+/* The triangles pixel (x, y)'s camera ray meets within 1e-5 x depth of its hit (0 when
+ * it hits nothing): the camera ray alone, no shading. */
+uint32_t render__camera_ties(const render__tracer *tr, uint32_t x, uint32_t y);
 
 /* The corners of world triangle t as traced (9 floats), or NULL when it is degenerate. */
 static inline const float *render__corners(const render_scene *rs, uint32_t t) {

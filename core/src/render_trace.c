@@ -1,54 +1,17 @@
-/* render_image: camera rays, POV-Ray shading and shadow rays, in 32x32 blocks on threads. */
+/* One 32x32 block of a render: camera rays, POV-Ray shading and shadow rays, and the
+ * record of one pixel for render_inspect_pixel. */
 #include "core/camera.h"
 #include "core/render.h"
 #include "render_internal.h"
 
 #include <math.h>
-#include <pthread.h>
-#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#define BLOCK       32u
-#define EPS         1e-10
-#define MIN_DEPTH   1e-4
-#define SHADOW_TOL  1e-3
-#define NO_OBJECT   UINT32_MAX
-#define MAX_THREADS 1024u
-
-typedef struct job {
-    const render_scene *rs;
-    scene_camera_view view;
-    uint32_t w, h, blocks_x, n_blocks;
-    float *rgb;
-    atomic_uint next;
-    atomic_bool stop; /* the caller's cancel said so: every thread ends after its block */
-    bool (*cancel)(void *user);
-    void *cancel_user;
-    /* The start gate: the clock starts once every thread is running, so that thread
-     * start-up is not counted as rendering. */
-    pthread_mutex_t gate_mu;
-    pthread_cond_t gate_cv;
-    uint32_t n_waiting; /* helper threads at the gate */
-    bool open;
-} job;
-
-typedef struct worker {
-    job *jb;
-    uint32_t *cache; /* per light: last blocking object, NO_OBJECT when empty */
-    render_stats st;
-    pthread_t thread;
-    bool started;
-    bool polls_cancel; /* the calling thread: the only one that asks cancel */
-    double t_end;      /* when it found no block left */
-} worker;
-
-static double now_seconds(void) {
-    struct timespec ts;
-    timespec_get(&ts, TIME_UTC);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#define EPS        1e-10
+#define MIN_DEPTH  1e-4
+#define SHADOW_TOL 1e-3
+#define NO_OBJECT  UINT32_MAX
 
 static double dot3(const double a[3], const double b[3]) {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
@@ -119,11 +82,17 @@ typedef struct pov_ctx {
     const double *org, *dir; /* the world ray: the point and unit direction, in double */
     uint32_t inst;           /* the instance of o_org, o_dir, len; UINT32_MAX: none yet */
     double o_org[3], o_dir[3], len;
+    pov_rayinfo box_ray;     /* the object-space ray as the mesh's box walk sees it */
 } pov_ctx;
 
-static const pov_tri *pov_record(const render_scene *rs, uint32_t t, uint32_t ii) {
+/* The index of POV-Ray's record of world triangle t (instance ii) in rs->pov. */
+static uint32_t pov_index(const render_scene *rs, uint32_t t, uint32_t ii) {
     const scene_instance *in = &rs->s->instances[ii];
-    return rs->pov + rs->pov_first[in->mesh_idx] + (t - rs->inst_first[ii]);
+    return rs->pov_first[in->mesh_idx] + (t - rs->inst_first[ii]);
+}
+
+static const pov_tri *pov_record(const render_scene *rs, uint32_t t, uint32_t ii) {
+    return rs->pov + pov_index(rs, t, ii);
 }
 
 /* The world depth of the POV-Ray hit of world triangle t (instance ii), if any. */
@@ -134,10 +103,26 @@ static bool pov_depth(pov_ctx *c, uint32_t t, uint32_t ii, double *depth) {
         /* A plain triangle is set up in world space (POV-Ray transforms its corners). */
         const mat4 *inv = m->positions_f64 != NULL || rs->inv_identity[ii] ? NULL : &rs->inv[ii];
         core__pov_ray_to_object(inv, c->org, c->dir, c->o_org, c->o_dir, &c->len);
+        core__pov_rayinfo(c->o_org, c->o_dir, &c->box_ray);
         c->inst = ii;
     }
+    uint32_t ri = pov_index(rs, t, ii);
+    const pov_tri *rec = rs->pov + ri;
+    /* A mesh face is tested only when the walk of the mesh's box tree reaches its leaf
+     * box: every box on the way, its own and its ancestors' in POV-Ray's tree, tested
+     * with the float origin of the box-test ray (rules 3.6.2, 3.6.3). Rays through
+     * shared edges far from the origin, or where an ancestor's box rounds just short of
+     * a face's, miss faces the triangle test alone would accept. */
+    if (rs->pov_up[ri] != POV_TREE_NONE) {
+        float ll[3], len[3];
+        core__pov_tri_leaf_box(rec, ll, len);
+        if (!core__pov_box_entered(&c->box_ray, ll, len) ||
+            !core__pov_tree_reaches(&rs->pov_tree, rs->pov_up[ri], &c->box_ray)) {
+            return false;
+        }
+    }
     double t_obj;
-    if (!core__pov_tri_intersect(pov_record(rs, t, ii), c->o_org, c->o_dir, &t_obj)) {
+    if (!core__pov_tri_intersect(rec, c->o_org, c->o_dir, &t_obj)) {
         return false;
     }
     *depth = t_obj / c->len;
@@ -222,20 +207,28 @@ static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint3
     }
 }
 
+/* A shadow ray's blocker: the mesh instance, the world triangle of its nearest hit and
+ * that hit's world depth. */
+typedef struct blocker {
+    uint32_t inst, tri;
+    double depth;
+} blocker;
+
 /* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
- * counts has that hit at depth >= from; *inst is the nearest such mesh. */
+ * counts has that hit at depth >= from; *b is the nearest such mesh. */
 static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                            ray_precise r, const double *dir, double from, uint32_t *inst,
+                            ray_precise r, const double *dir, double from, blocker *b,
                             ray_counters *cnt) {
     inst_mask mask = {0};
     for (;;) {
         ray_hit h;
         uint32_t ii = 0;
-        if (next_hit(rs, bvh, map, &r, dir, &mask, &h, &ii, cnt) == RAY_NO_HIT) {
+        uint32_t t = next_hit(rs, bvh, map, &r, dir, &mask, &h, &ii, cnt);
+        if (t == RAY_NO_HIT) {
             return false;
         }
         if ((double)h.t > from) {
-            *inst = ii;
+            *b = (blocker){.inst = ii, .tri = t, .depth = (double)h.t};
             return true;
         }
         if (!mask_add(&mask, ii)) {
@@ -247,9 +240,9 @@ static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const ui
 /* The same for an object small enough to be tested by a loop over its triangles. */
 static bool first_mesh_from_loop(const render_scene *rs, const render__object *o,
                                  const ray_precise *r, const double *dir, double from,
-                                 render_stats *st) {
+                                 blocker *b, render_stats *st) {
     /* Each instance's nearest counting hit, then the window on those. */
-    uint32_t inst[RENDER__OBJECT_LOOP_MAX];
+    uint32_t inst[RENDER__OBJECT_LOOP_MAX], tri[RENDER__OBJECT_LOOP_MAX];
     double near[RENDER__OBJECT_LOOP_MAX];
     uint32_t n = 0;
     /* One object-space ray per instance, kept across the loop (pov_depth). */
@@ -279,13 +272,16 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
         }
         if (k == n) {
             inst[n] = ii;
+            tri[n] = t;
             near[n++] = (double)h.t;
         } else if ((double)h.t < near[k]) {
+            tri[k] = t;
             near[k] = (double)h.t;
         }
     }
     for (uint32_t k = 0; k < n; ++k) {
         if (near[k] > from) {
+            *b = (blocker){.inst = inst[k], .tri = tri[k], .depth = near[k]};
             return true;
         }
     }
@@ -295,24 +291,38 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
 /* The cached object blocks: one of its meshes has its nearest hit at depth in
  * (MIN_ISECT_DEPTH, dist). */
 static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, const double *dir,
-                          render_stats *st) {
+                          blocker *b, render_stats *st) {
     const render__object *o = &rs->objects[obj];
-    uint32_t ii = 0;
     if (o->all_casters) {
-        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, MIN_DEPTH, &ii,
+        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, MIN_DEPTH, b,
                                &st->shadow);
     }
     if (o->bvh != NULL) {
-        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, MIN_DEPTH, &ii,
+        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, MIN_DEPTH, b,
                                &st->shadow);
     }
-    return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, st);
+    return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, b, st);
+}
+
+/* The inspector's record of a blocked light. */
+static void note_blocker(render_light_probe *lp, const render_scene *rs, const blocker *b,
+                         bool by_cache) {
+    if (lp == NULL) {
+        return;
+    }
+    lp->blocked = true;
+    lp->by_cache = by_cache;
+    lp->blocker_instance = b->inst;
+    lp->blocker_object = rs->s->instances[b->inst].object_idx;
+    lp->blocker_triangle = b->tri;
+    lp->blocker_depth = b->depth;
 }
 
 /* Section 7: whether light l is blocked between p and the light at distance dist. The
- * shadow ray starts at p itself, in double (povray-rules.md). */
-static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const double p[3],
-                     const double dir[3], double dist) {
+ * shadow ray starts at p itself, in double (povray-rules.md). lp (NULL allowed) gets the
+ * blocker. */
+static bool shadowed(const render_scene *rs, render__tracer *wk, uint32_t l, const double p[3],
+                     const double dir[3], double dist, render_light_probe *lp) {
     if (rs->shadow_bvh == NULL) {
         return false; /* nothing casts */
     }
@@ -326,7 +336,9 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
     if (cached != NO_OBJECT) {
         r.tmax = nextafterf((float)dist, 0.0f);
         wk->st.cache_tests++;
-        if (object_blocks(rs, cached, r, dir, &wk->st)) {
+        blocker b;
+        if (object_blocks(rs, cached, r, dir, &b, &wk->st)) {
+            note_blocker(lp, rs, &b, true);
             wk->st.cache_hits++;
             wk->st.shadow_blocked++;
             return true;
@@ -337,12 +349,13 @@ static bool shadowed(const render_scene *rs, worker *wk, uint32_t l, const doubl
     if (!(r.tmax >= r.tmin)) {
         return false;
     }
-    uint32_t ii = 0;
-    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, SHADOW_TOL, &ii,
+    blocker b;
+    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, SHADOW_TOL, &b,
                          &wk->st.shadow)) {
         return false;
     }
-    wk->cache[l] = rs->s->instances[ii].object_idx;
+    note_blocker(lp, rs, &b, false);
+    wk->cache[l] = rs->s->instances[b.inst].object_idx;
     wk->st.shadow_blocked++;
     return true;
 }
@@ -486,10 +499,88 @@ static const scene_material *material_of(const render_scene *rs, uint32_t t) {
     return &s->materials[mi];
 }
 
-/* Section 6 for the camera ray from o along unit d. */
-static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], const double d[3],
-                        float out[3]) {
-    const scene *s = rs->s;
+/* Counting the triangles hit near one depth, for the inspector's ties: the traversal
+ * calls this for every triangle in the boxes the window [lo, hi] meets, and it never
+ * reports a hit, so the traversal visits them all. */
+typedef struct same_depth {
+    const render_scene *rs;
+    const ray_precise *r;
+    pov_ctx pov;
+    uint32_t n;
+} same_depth;
+
+static bool count_near(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
+    same_depth *c = ctx;
+    const render_scene *rs = c->rs;
+    uint32_t ii = render__instance_of(rs, prim);
+    float ht;
+    if (rs->pov != NULL) {
+        if (!pov_test(&c->pov, prim, tmin, tmax, &ht)) {
+            return false;
+        }
+    } else {
+        const float *v = render__corners(rs, prim);
+        ray_hit h;
+        if (v == NULL || !ray_triangle_intersect_precise(c->r, v, v + 3, v + 6, &h)) {
+            return false;
+        }
+        double depth = (double)h.t * object_len(rs, ii, c->r->dir);
+        if (depth <= RENDER__DEPTH_TOLERANCE || depth >= RENDER__MAX_DISTANCE) {
+            return false;
+        }
+        ht = h.t;
+    }
+    if (ht >= tmin && ht <= tmax) {
+        c->n++;
+    }
+    (void)t;
+    return false;
+}
+
+/* Triangles the camera ray (o, unit d) meets within 1e-5 x depth of depth. */
+static uint32_t count_same_depth(const render_scene *rs, const double o[3], const double d[3],
+                                 double depth) {
+    ray_precise r;
+    for (int k = 0; k < 3; ++k) {
+        r.org[k] = o[k];
+        r.dir[k] = (float)d[k];
+    }
+    r.tmin = nextafterf((float)(depth * (1.0 - 1e-5)), 0.0f);
+    r.tmax = nextafterf((float)(depth * (1.0 + 1e-5)), INFINITY);
+    same_depth c = {.rs = rs, .r = &r, .pov = {.rs = rs, .org = r.org, .dir = d,
+                                                 .inst = UINT32_MAX}};
+    ray_hit h;
+    ray_counters cnt = {0};
+    float slack = rs->pov != NULL ? pov_query_slack(rs, &r, d) : 0.0f;
+    (void)ray_bvh_intersect_with(rs->camera_bvh, &r, count_near, &c, slack, &h, &cnt);
+    return c.n;
+}
+
+/* The inspector's record of the hit. */
+static void note_hit(render_pixel_probe *pr, const render_scene *rs, uint32_t t, uint32_t ii,
+                     const double o[3], const double d[3], const double p[3],
+                     const double n[3]) {
+    const scene_instance *in = &rs->s->instances[ii];
+    const scene_mesh *m = &rs->s->meshes[in->mesh_idx];
+    pr->hit = true;
+    pr->triangle = t;
+    pr->instance = ii;
+    pr->object = in->object_idx;
+    pr->mesh = in->mesh_idx;
+    pr->mesh_triangle = t - rs->inst_first[ii];
+    pr->smooth = (m->tri_flags[pr->mesh_triangle] & SCENE_TRI_FLAT) == 0 && m->n_normals > 0;
+    double rel[3] = {p[0] - o[0], p[1] - o[1], p[2] - o[2]};
+    pr->depth = dot3(rel, d);
+    memcpy(pr->point, p, sizeof pr->point);
+    memcpy(pr->normal, n, sizeof pr->normal);
+    pr->n_same_depth = count_same_depth(rs, o, d, pr->depth);
+}
+
+/* The camera ray's hit (section 2.2): the nearest mesh whose own nearest hit is at
+ * MIN_ISECT_DEPTH or farther. Returns its world triangle (*h, *ii its hit and instance)
+ * or RAY_NO_HIT. */
+static uint32_t camera_hit(const render_scene *rs, const double o[3], const double d[3],
+                           ray_hit *h, uint32_t *ii, ray_counters *cnt) {
     ray_precise r;
     for (int k = 0; k < 3; ++k) {
         r.org[k] = o[k];
@@ -497,20 +588,30 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
     }
     r.tmin = rs->depth_lo;
     r.tmax = rs->depth_hi;
-    wk->st.primary_rays++;
-    /* The nearest mesh whose own nearest hit is at MIN_ISECT_DEPTH or farther. */
     inst_mask mask = {0};
-    ray_hit h;
-    uint32_t ii = 0;
     uint32_t t = RAY_NO_HIT;
-    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, &mask, &h, &ii, &wk->st.primary)) !=
-               RAY_NO_HIT &&
-           (double)h.t < MIN_DEPTH) {
-        if (!mask_add(&mask, ii)) {
-            t = RAY_NO_HIT;
-            break;
+    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, &mask, h, ii, cnt)) != RAY_NO_HIT &&
+           (double)h->t < MIN_DEPTH) {
+        if (!mask_add(&mask, *ii)) {
+            return RAY_NO_HIT;
         }
     }
+    return t;
+}
+
+/* Section 6 for the camera ray from o along unit d. pr (NULL allowed) records what the ray
+ * met; its lights array has one entry per scene light. */
+static void trace_pixel(const render_scene *rs, render__tracer *wk, const double o[3],
+                        const double d[3], float out[3], render_pixel_probe *pr) {
+    const scene *s = rs->s;
+    wk->st.primary_rays++;
+    if (pr != NULL) {
+        memcpy(pr->origin, o, sizeof pr->origin);
+        memcpy(pr->dir, d, sizeof pr->dir);
+    }
+    ray_hit h;
+    uint32_t ii = 0;
+    uint32_t t = camera_hit(rs, o, d, &h, &ii, &wk->st.primary);
     if (t == RAY_NO_HIT) {
         for (int k = 0; k < 3; ++k) {
             out[k] = s->has_background ? (float)s->background[k] : 0.0f;
@@ -529,10 +630,16 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
             n[k] = -n[k];
         }
     }
+    if (pr != NULL) {
+        note_hit(pr, rs, t, ii, o, d, p, n);
+    }
     const scene_material *f = material_of(rs, t);
     double col[3];
     for (int k = 0; k < 3; ++k) {
         col[k] = f->pigment[k] * f->ambient[k] * s->ambient_light[k];
+    }
+    if (pr != NULL) {
+        memcpy(pr->ambient, col, sizeof col);
     }
     for (uint32_t l = 0; l < s->n_lights; ++l) {
         const scene_light *li = &s->lights[l];
@@ -557,15 +664,25 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
         }
         double lc[3] = {li->colour[0] * att, li->colour[1] * att, li->colour[2] * att};
         double cosl = dot3(n, lv);
+        render_light_probe *lp = pr != NULL ? &pr->lights[l] : NULL;
+        if (lp != NULL) {
+            lp->dist = dist;
+            lp->cos_angle = cosl;
+            lp->lit_side = cosl >= EPS;
+            lp->shadowless = li->shadowless;
+        }
         if (cosl < EPS) {
             continue;
         }
-        if (!li->shadowless && shadowed(rs, wk, l, p, lv, dist)) {
+        if (!li->shadowless && shadowed(rs, wk, l, p, lv, dist, lp)) {
             continue;
         }
         double dif = f->diffuse * (f->brilliance == 1.0 ? cosl : pow(cosl, f->brilliance));
         for (int k = 0; k < 3; ++k) {
             col[k] += dif * f->pigment[k] * lc[k];
+            if (lp != NULL) {
+                lp->diffuse[k] = dif * f->pigment[k] * lc[k];
+            }
         }
         if (li->shadowless) {
             continue;
@@ -580,6 +697,9 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
                 double ph = f->phong * pow(kk, f->phong_size);
                 for (int k = 0; k < 3; ++k) {
                     col[k] += ph * lc[k];
+                    if (lp != NULL) {
+                        lp->phong[k] = ph * lc[k];
+                    }
                 }
             }
         }
@@ -595,6 +715,9 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
                     double sp = f->specular * pow(kk, f->roughness_inv);
                     for (int k = 0; k < 3; ++k) {
                         col[k] += sp * lc[k];
+                        if (lp != NULL) {
+                            lp->specular[k] = sp * lc[k];
+                        }
                     }
                 }
             }
@@ -605,164 +728,59 @@ static void trace_pixel(const render_scene *rs, worker *wk, const double o[3], c
     }
 }
 
-static void render_block(job *jb, worker *wk, uint32_t b) {
-    const scene_camera_view *cv = &jb->view;
-    uint32_t bx = b % jb->blocks_x, by = b / jb->blocks_x;
-    uint32_t x0 = bx * BLOCK, y0 = by * BLOCK;
-    uint32_t x1 = x0 + BLOCK < jb->w ? x0 + BLOCK : jb->w;
-    uint32_t y1 = y0 + BLOCK < jb->h ? y0 + BLOCK : jb->h;
-    for (uint32_t l = 0; l < jb->rs->s->n_lights; ++l) {
-        wk->cache[l] = NO_OBJECT; /* per block: the image must not depend on the threads */
+/* The unit direction of the camera ray through pixel (i, j). */
+static void camera_dir(const render__tracer *tr, uint32_t i, uint32_t j, double d[3]) {
+    const scene_camera_view *cv = &tr->view;
+    /* POV-Ray's own operand order in POV-Ray mode (povray-rules.md section 8.7). */
+    double sy = tr->rs->pov != NULL
+                    ? (((double)tr->h - 1.0) - ((double)j - 0.5)) / (double)tr->h - 0.5
+                    : 0.5 - ((double)j + 0.5) / (double)tr->h;
+    double sx = ((double)i + 0.5) / (double)tr->w - 0.5;
+    for (int k = 0; k < 3; ++k) {
+        d[k] = cv->direction[k] + sx * cv->right[k] + sy * cv->up[k];
+    }
+    if (tr->rs->pov != NULL) {
+        double inv = 1.0 / sqrt(dot3(d, d));
+        for (int k = 0; k < 3; ++k) {
+            d[k] *= inv;
+        }
+    } else {
+        normalize3(d);
+    }
+}
+
+uint32_t render__camera_ties(const render__tracer *tr, uint32_t x, uint32_t y) {
+    double d[3];
+    camera_dir(tr, x, y, d);
+    ray_hit h;
+    uint32_t ii = 0;
+    ray_counters cnt = {0};
+    if (camera_hit(tr->rs, tr->view.location, d, &h, &ii, &cnt) == RAY_NO_HIT) {
+        return 0;
+    }
+    return count_same_depth(tr->rs, tr->view.location, d, (double)h.t);
+}
+
+void render__trace_block(render__tracer *tr, uint32_t b, uint32_t last) {
+    const render_scene *rs = tr->rs;
+    const scene_camera_view *cv = &tr->view;
+    uint32_t bx = b % tr->blocks_x, by = b / tr->blocks_x;
+    uint32_t x0 = bx * RENDER__BLOCK, y0 = by * RENDER__BLOCK;
+    uint32_t x1 = x0 + RENDER__BLOCK < tr->w ? x0 + RENDER__BLOCK : tr->w;
+    uint32_t y1 = y0 + RENDER__BLOCK < tr->h ? y0 + RENDER__BLOCK : tr->h;
+    for (uint32_t l = 0; l < rs->s->n_lights && !tr->keep_cache; ++l) {
+        tr->cache[l] = NO_OBJECT; /* per block: the image must not depend on the threads */
     }
     for (uint32_t j = y0; j < y1; ++j) {
-        /* POV-Ray's own operand order in POV-Ray mode (povray-rules.md section 8.7). */
-        double sy = jb->rs->pov != NULL
-                        ? (((double)jb->h - 1.0) - ((double)j - 0.5)) / (double)jb->h - 0.5
-                        : 0.5 - ((double)j + 0.5) / (double)jb->h;
         for (uint32_t i = x0; i < x1; ++i) {
-            double sx = ((double)i + 0.5) / (double)jb->w - 0.5;
             double d[3];
-            for (int k = 0; k < 3; ++k) {
-                d[k] = cv->direction[k] + sx * cv->right[k] + sy * cv->up[k];
+            camera_dir(tr, i, j, d);
+            uint32_t px = j * tr->w + i;
+            trace_pixel(rs, tr, cv->location, d, tr->rgb + 3 * (size_t)px,
+                        px == last ? tr->probe : NULL);
+            if (px == last) {
+                return;
             }
-            if (jb->rs->pov != NULL) {
-                double inv = 1.0 / sqrt(dot3(d, d));
-                for (int k = 0; k < 3; ++k) {
-                    d[k] *= inv;
-                }
-            } else {
-                normalize3(d);
-            }
-            trace_pixel(jb->rs, wk, cv->location, d, jb->rgb + 3 * ((size_t)j * jb->w + i));
         }
     }
-}
-
-static void *worker_main(void *arg) {
-    worker *wk = arg;
-    job *jb = wk->jb;
-    if (!wk->polls_cancel) {
-        pthread_mutex_lock(&jb->gate_mu);
-        jb->n_waiting++;
-        pthread_cond_broadcast(&jb->gate_cv);
-        while (!jb->open) {
-            pthread_cond_wait(&jb->gate_cv, &jb->gate_mu);
-        }
-        pthread_mutex_unlock(&jb->gate_mu);
-    }
-    while (!atomic_load_explicit(&jb->stop, memory_order_relaxed)) {
-        uint32_t b = atomic_fetch_add_explicit(&jb->next, 1u, memory_order_relaxed);
-        if (b >= jb->n_blocks) {
-            break;
-        }
-        render_block(jb, wk, b);
-        if (wk->polls_cancel && jb->cancel != NULL && jb->cancel(jb->cancel_user)) {
-            atomic_store_explicit(&jb->stop, true, memory_order_relaxed);
-        }
-    }
-    wk->t_end = now_seconds();
-    return NULL;
-}
-
-static void stats_add(render_stats *a, const render_stats *b) {
-    a->primary_rays += b->primary_rays;
-    a->primary_hits += b->primary_hits;
-    a->shadow_rays += b->shadow_rays;
-    a->shadow_blocked += b->shadow_blocked;
-    a->cache_tests += b->cache_tests;
-    a->cache_hits += b->cache_hits;
-    a->primary.node_visits += b->primary.node_visits;
-    a->primary.tri_tests += b->primary.tri_tests;
-    a->shadow.node_visits += b->shadow.node_visits;
-    a->shadow.tri_tests += b->shadow.tri_tests;
-}
-
-bo_status render_image(const render_scene *rs, const render_config *cfg, float *rgb,
-                       render_stats *stats, bo_error *err) {
-    render_config def;
-    if (cfg == NULL) {
-        render_config_defaults(&def);
-        cfg = &def;
-    }
-    if (rs == NULL || rgb == NULL || cfg->width == 0 || cfg->height == 0 || cfg->n_threads == 0) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "render: need a scene, a buffer, width, height and threads >= 1");
-    }
-    if (cfg->n_threads > MAX_THREADS || (uint64_t)cfg->width * cfg->height > UINT32_MAX) {
-        return bo_error_set(err, BO_ERR_LIMIT, "render: %u threads, %u x %u pixels: too many",
-                            cfg->n_threads, cfg->width, cfg->height);
-    }
-    job jb;
-    memset(&jb, 0, sizeof jb);
-    bo_status st = scene_camera_resolve(&rs->s->camera, &jb.view, err);
-    if (st != BO_OK) {
-        return st;
-    }
-    jb.rs = rs;
-    jb.w = cfg->width;
-    jb.h = cfg->height;
-    jb.blocks_x = (jb.w + BLOCK - 1) / BLOCK;
-    jb.n_blocks = jb.blocks_x * ((jb.h + BLOCK - 1) / BLOCK);
-    jb.rgb = rgb;
-    atomic_init(&jb.next, 0u);
-    atomic_init(&jb.stop, false);
-    jb.cancel = cfg->cancel;
-    jb.cancel_user = cfg->cancel_user;
-    uint32_t nw = cfg->n_threads;
-    size_t nl = rs->s->n_lights > 0 ? rs->s->n_lights : 1;
-    worker *w = calloc(nw, sizeof *w);
-    uint32_t *caches = malloc((size_t)nw * nl * sizeof *caches);
-    if (w == NULL || caches == NULL) {
-        free(w);
-        free(caches);
-        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for %u threads", nw);
-    }
-    for (uint32_t i = 0; i < nw; ++i) {
-        w[i].jb = &jb;
-        w[i].cache = caches + (size_t)i * nl;
-    }
-    w[0].polls_cancel = true;
-    pthread_mutex_init(&jb.gate_mu, NULL);
-    pthread_cond_init(&jb.gate_cv, NULL);
-    uint32_t n_started = 0;
-    for (uint32_t i = 1; i < nw; ++i) {
-        w[i].started = pthread_create(&w[i].thread, NULL, worker_main, &w[i]) == 0;
-        n_started += w[i].started ? 1u : 0u;
-    }
-    /* Every page of the image is touched once before the clock starts: first-touch page
-     * faults are not rendering either (every pixel is written below). */
-    memset(rgb, 0, (size_t)jb.w * jb.h * 3 * sizeof *rgb);
-    pthread_mutex_lock(&jb.gate_mu);
-    while (jb.n_waiting < n_started) {
-        pthread_cond_wait(&jb.gate_cv, &jb.gate_mu);
-    }
-    double t0 = now_seconds();
-    jb.open = true;
-    pthread_cond_broadcast(&jb.gate_cv);
-    pthread_mutex_unlock(&jb.gate_mu);
-    worker_main(&w[0]);
-    render_stats sum;
-    memset(&sum, 0, sizeof sum);
-    stats_add(&sum, &w[0].st);
-    double t_end = w[0].t_end;
-    for (uint32_t i = 1; i < nw; ++i) {
-        if (w[i].started) {
-            pthread_join(w[i].thread, NULL);
-            t_end = w[i].t_end > t_end ? w[i].t_end : t_end;
-        }
-        stats_add(&sum, &w[i].st);
-    }
-    pthread_cond_destroy(&jb.gate_cv);
-    pthread_mutex_destroy(&jb.gate_mu);
-    free(caches);
-    free(w);
-    if (stats != NULL) {
-        stats_add(stats, &sum);
-        /* From the gate to the last thread's end: not the joins, not the set-up. */
-        stats->trace_seconds = t_end - t0;
-    }
-    if (atomic_load(&jb.stop)) {
-        return bo_error_set(err, BO_ERR_CANCELLED, "render: canceled");
-    }
-    return BO_OK;
 }

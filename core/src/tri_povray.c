@@ -513,3 +513,83 @@ void core__pov_tri_smooth_normal(const pov_tri *t, const double n1[3], const dou
         out[i] = n1[i] + u * (n2[i] - n1[i] + v * (n3[i] - n2[i]));
     }
 }
+
+void core__pov_rayinfo(const double org[3], const double dir[3], pov_rayinfo *out) {
+    for (int k = 0; k < 3; ++k) {
+        out->num[k] = (float)org[k];
+        out->nonzero[k] = dir[k] != 0.0;
+        out->den[k] = out->nonzero[k] ? (float)(1.0 / dir[k]) : 0.0f;
+        out->positive[k] = dir[k] > 0.0;
+    }
+}
+
+bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float len[3]) {
+    double dmin = -POV_TRI_BOUND_HUGE, dmax = POV_TRI_BOUND_HUGE;
+    if (ri->nonzero[0]) {
+        double q = (double)((ll[0] - ri->num[0]) * ri->den[0]);
+        double w = (double)(len[0] * ri->den[0]);
+        if (ri->positive[0]) {
+            dmin = q;
+            dmax = q + w;
+            if (dmax < POV_TRI_EPSILON) {
+                return false;
+            }
+        } else {
+            dmax = q;
+            if (dmax < POV_TRI_EPSILON) {
+                return false;
+            }
+            dmin = q + w;
+        }
+        if (dmin > dmax) {
+            return false;
+        }
+    } else if (ri->num[0] < ll[0] || ri->num[0] > len[0] + ll[0]) {
+        return false;
+    }
+    for (int a = 1; a < 3; ++a) {
+        if (!ri->nonzero[a]) {
+            if (ri->num[a] < ll[a] || ri->num[a] > len[a] + ll[a]) {
+                return false;
+            }
+            continue;
+        }
+        double q = (double)((ll[a] - ri->num[a]) * ri->den[a]);
+        double w = (double)(len[a] * ri->den[a]);
+        double tmin = ri->positive[a] ? q : q + w;
+        double tmax = ri->positive[a] ? q + w : q;
+        if (tmax < dmax) {
+            if (tmax < POV_TRI_EPSILON) {
+                return false;
+            }
+            if (tmin > dmin) {
+                if (tmin > tmax) {
+                    return false;
+                }
+                dmin = tmin;
+            } else if (dmin > tmax) {
+                return false;
+            }
+            dmax = tmax;
+        } else if (tmin > dmin) {
+            if (tmin > dmax) {
+                return false;
+            }
+            dmin = tmin;
+        }
+    }
+    return true;
+}
+
+void core__pov_tri_leaf_box(const pov_tri *t, float ll[3], float len[3]) {
+    const float(*p)[3] = (const float(*)[3])t->f32.p;
+    for (int k = 0; k < 3; ++k) {
+        float lo = p[0][k], hi = p[0][k];
+        for (int c = 1; c < 3; ++c) {
+            lo = p[c][k] < lo ? p[c][k] : lo;
+            hi = p[c][k] > hi ? p[c][k] : hi;
+        }
+        ll[k] = lo;
+        len[k] = (float)((double)hi - (double)lo);
+    }
+}

@@ -20,6 +20,7 @@
 
 /* POV-Ray's constants (rules section 1). */
 #define POV_TRI_EPSILON         1e-10 /* parallel test, smooth-normal u test, hash merge */
+#define POV_TRI_BOUND_HUGE      2e10  /* the box test's unbounded interval */
 #define POV_TRI_DEPTH_TOLERANCE 1e-6  /* smallest triangle t */
 #define POV_TRI_MAX_DISTANCE    1e7   /* largest triangle t */
 
@@ -95,6 +96,54 @@ bo_status core__pov_tri_setup_mesh(const scene_mesh *m, pov_tri *out /* out */, 
  * sets *depth on a hit; *depth is left alone on a miss. */
 bool core__pov_tri_intersect(const pov_tri *t, const double org[3], const double dir[3],
                              double *depth /* out */);
+
+/* The box-test view of a ray (Rayinfo, backend/bounding/bbox.h, in the POV-Ray 3.7.0.x
+ * that Debian ships): the origin and 1/direction of each axis rounded to float, so
+ * boxes are tested against a ray moved by up to half a float ulp of its origin (rule
+ * 3.6.2). */
+typedef struct pov_rayinfo {
+    float num[3], den[3];
+    bool nonzero[3], positive[3];
+} pov_rayinfo;
+
+void core__pov_rayinfo(const double org[3], const double dir[3], pov_rayinfo *out /* out */);
+
+/* Check_And_Enqueue's slab test (rule 3.6.2) of the box ll + [0, len] (floats): whether
+ * the mesh's box walk enters it. Products in float, sums of the entry and the size term
+ * in double, as POV-Ray's. */
+bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float len[3]);
+
+/* A mesh face's leaf box (rule 3.6.1): the float minimum of its corners, and the size
+ * max - min taken in double and rounded to float. Only for POV_TRI_F32 records. */
+void core__pov_tri_leaf_box(const pov_tri *t, float ll[3] /* out */, float len[3] /* out */);
+
+/* POV-Ray's own box tree over a mesh's faces (rule 3.6.3): its inner nodes, each with
+ * its float box and its parent. The faces' leaf boxes are not stored (their records
+ * give them). */
+typedef struct pov_box {
+    float ll[3], len[3];
+} pov_box;
+
+#define POV_TREE_NONE UINT32_MAX
+
+typedef struct pov_tree {
+    pov_box *box;
+    uint32_t *parent; /* POV_TREE_NONE for a root */
+    uint32_t n, cap;
+} pov_tree;
+
+/* Adds to tree the inner nodes that POV-Ray's Build_BBox_Tree makes over the faces
+ * recs[0..n) (POV_TRI_F32 records; their leaf boxes by core__pov_tri_leaf_box), and sets
+ * up[i] to the node holding face i. BO_ERR_NOMEM. */
+bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t n,
+                                  uint32_t *up /* out */, bo_error *err);
+
+/* Whether node and each of its ancestors pass core__pov_box_entered: POV-Ray's walk of
+ * the mesh reaches the faces below node. */
+bool core__pov_tree_reaches(const pov_tree *tree, uint32_t node, const pov_rayinfo *ri);
+
+/* Frees the nodes; the tree is then empty. */
+void core__pov_tree_release(pov_tree *tree);
 
 /* A world ray taken into a mesh's object space as Mesh::Intersect does (rule 3.4.1):
  * MInvTransPoint and MInvTransDirection with `inverse` (POV-Ray's TRANSFORM inverse, row

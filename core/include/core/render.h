@@ -33,9 +33,9 @@
  * a cache of the last blocking object is tried first (window [1e-4, dist)); otherwise
  * the first mesh whose nearest hit lies in the window blocks, and its object goes into
  * the cache. The triangles keep their world float corners however far from the origin.
- * POV-Ray's own float plane constants give it shadow acne far away, which the
- * watertight test does not reproduce (`bvhopt generate far`: ~500 speckled pixels at
- * 320x240) and RENDER_INTERSECT_POVRAY mostly does (30-42 pixels left).
+ * POV-Ray's own float plane constants and float box tests give it shadow acne and holes
+ * far away, which the watertight test does not reproduce (`bvhopt generate far`: ~500
+ * differing pixels at 320x240) and RENDER_INTERSECT_POVRAY does (0-3 left, seeds 1-5).
  *
  * Pixel order and threads: the image is cut into POV-Ray's 32x32 blocks (block rows top
  * to bottom, blocks left to right, pixels row by row inside a block). Threads take whole
@@ -72,9 +72,11 @@ typedef struct render_scene render_scene;
 /* The triangle test. WATERTIGHT (default): exact in double from the float corners, no
  * ray slips through a shared edge or vertex. POVRAY: POV-Ray 3.7's own test with its
  * stored precision (float plane normals and constants of mesh faces; the ray taken
- * into each mesh's space; docs/povray-rules.md section 3), so the image has POV-Ray's
- * own precision artefacts (specks far from the origin, rays lost between faces). Both
- * follow the same hit rules and give the same image for any tree and thread count. */
+ * into each mesh's space; each face's leaf box tested as POV-Ray's box walk does, with
+ * the ray's origin in float; docs/povray-rules.md sections 3 and 3.6), so the image has
+ * POV-Ray's own precision artefacts (specks far from the origin, rays lost between
+ * faces). Both follow the same hit rules and give the same image for any tree and
+ * thread count. */
 typedef enum render_intersect {
     RENDER_INTERSECT_WATERTIGHT,
     RENDER_INTERSECT_POVRAY,
@@ -87,6 +89,11 @@ typedef struct render_config {
     uint32_t n_threads;     /* >= 1, at most 1024; threads are started per call (the caller
                                is one of them); default 1 */
     uint32_t bvh_width;     /* ray_bvh_config.width: 2 or 4; default 4 */
+    /* render_image only: one thread takes the blocks in order and keeps the shadow cache
+     * from block to block, as POV-Ray's single render thread does, instead of emptying
+     * it per block (n_threads is then ignored). Default false. For reproducing POV-Ray's
+     * pixels where its cache decides them (the explaining verdict). */
+    bool povray_cache_order;
     /* Asked by the calling thread only, after each of its blocks; true stops every
      * thread after its current block and render_image returns BO_ERR_CANCELLED (the
      * image is then partial). NULL (default) = never. */
@@ -129,6 +136,68 @@ void render_scene_destroy(render_scene *rs);
  * system refuses to start a thread, the threads that did start do all the work. */
 bo_status render_image(const render_scene *rs, const render_config *cfg, float *rgb /* out */,
                        render_stats *stats, bo_error *err);
+
+/* Renders only the 32x32 blocks that hold the listed pixels (indices y * width + x,
+ * each < width x height, any order, repeats allowed) into rgb, a full width x height x 3
+ * image: those blocks get exactly the values render_image gives them (each block is
+ * traced whole, from its own empty shadow cache), the other pixels are left as they
+ * were. For re-tracing a few pixels, e.g. with another triangle test. Same failures and
+ * stats as render_image (trace_seconds: these blocks only). */
+bo_status render_image_pixels(const render_scene *rs, const render_config *cfg,
+                              const uint32_t *pixels, uint32_t n_pixels, float *rgb /* out */,
+                              render_stats *stats, bo_error *err);
+
+#define RENDER_NONE UINT32_MAX
+
+/* What one light did at a pixel's hit (render_inspect_pixel). */
+typedef struct render_light_probe {
+    double dist;             /* from the hit point to the light */
+    double cos_angle;        /* shading normal . unit direction to the light */
+    bool lit_side;           /* cos_angle >= 1e-10: else the light adds nothing */
+    bool shadowless;         /* the light casts no shadows (its shadow ray is not traced) */
+    bool blocked;            /* the shadow ray found a blocker: the light adds nothing */
+    bool by_cache;           /* found by the per-light cache of the last blocker */
+    /* The blocker, when blocked: its scene object and instance, the world triangle of
+     * its nearest hit and that hit's depth along the shadow ray (world units). */
+    uint32_t blocker_object, blocker_instance, blocker_triangle;
+    double blocker_depth;
+    double diffuse[3], phong[3], specular[3]; /* the terms this light added */
+} render_light_probe;
+
+/* One pixel's camera ray and everything that made its colour. */
+typedef struct render_pixel_probe {
+    uint32_t x, y;
+    double origin[3], dir[3]; /* the camera ray, dir unit */
+    bool hit;                 /* else the pixel is the background */
+    uint32_t triangle;        /* the world triangle hit (scene_flatten's numbering) */
+    uint32_t instance, object, mesh, mesh_triangle; /* scene indices; the mesh's own index */
+    double depth;             /* world distance along dir */
+    double point[3];          /* the hit point, where shadow rays start */
+    double normal[3];         /* the unit shading normal, turned to face the ray */
+    bool smooth;              /* interpolated vertex normals, else the face normal */
+    /* Triangles of counting meshes the ray meets within 1e-5 x depth of the hit: 2 or more
+     * is a tie (coplanar faces; which one POV-Ray's own tree finds first decides). */
+    uint32_t n_same_depth;
+    double ambient[3];        /* pigment x ambient x ambient_light */
+    float rgb[3];             /* the pixel, as render_image writes it */
+    uint32_t n_lights;
+    render_light_probe *lights; /* n_lights entries; render_pixel_probe_release */
+} render_pixel_probe;
+
+/* Traces pixel (x, y) of a cfg->width x cfg->height render again, as render_image does
+ * (the pixels of its block before it are traced first, for the shadow cache), and
+ * records into *out what its ray met. Same failures as render_image, and
+ * BO_ERR_INVALID_ARG for a pixel outside the image. On success release *out. */
+bo_status render_inspect_pixel(const render_scene *rs, const render_config *cfg, uint32_t x,
+                               uint32_t y, render_pixel_probe *out /* out */, bo_error *err);
+/* *n = render_inspect_pixel's n_same_depth for pixel (x, y), from its camera ray alone
+ * (no shading, no shadow rays): 0 when the ray hits nothing, 2 or more for a tie. Same
+ * failures as render_inspect_pixel. */
+bo_status render_pixel_ties(const render_scene *rs, const render_config *cfg, uint32_t x,
+                            uint32_t y, uint32_t *n /* out */, bo_error *err);
+
+/* Frees out->lights; NULL-safe. */
+void render_pixel_probe_release(render_pixel_probe *p);
 
 #ifdef __cplusplus
 }

@@ -29,6 +29,9 @@ target_compile_definitions(test_scenes_parse_bundled PRIVATE _POSIX_C_SOURCE=200
 # never change the image.
 bo_add_test(test_scenes_render SOURCES test_render.c LIBS bvhopt_scenes LABELS unit threads
     TIMEOUT 120)
+# Re-traced pixels and the pixel inspector: the full render's values, records that add up.
+bo_add_test(test_scenes_render_inspect SOURCES test_render_inspect.c LIBS bvhopt_scenes
+    LABELS unit threads TIMEOUT 120)
 # Geometry far from the origin: no acne, and unseen geometry changes no pixel.
 bo_add_test(test_scenes_render_far SOURCES test_render_far.c LIBS bvhopt_scenes
     LABELS unit threads TIMEOUT 120)
