@@ -37,7 +37,13 @@ static bo_status check_mesh(const scene *s, uint32_t mi, bo_error *err) {
     }
     for (uint32_t n = 0; n < m->n_normals; ++n) {
         const float *f = m->normals + 3 * (size_t)n;
-        if (!unit_f((double)f[0], (double)f[1], (double)f[2])) {
+        double x = (double)f[0], y = (double)f[1], z = (double)f[2];
+        /* A plain smooth_triangle's normals keep the length a rotate or matrix gave
+         * them (POV-Ray does not renormalize); they are only finite and not zero. */
+        bool ok = plain ? isfinite(x) && isfinite(y) && isfinite(z) && (x != 0.0 || y != 0.0 ||
+                                                                        z != 0.0)
+                        : unit_f(x, y, z);
+        if (!ok) {
             return bo_error_set(err, BO_ERR_INVALID_ARG, "mesh %u: normal %u not unit", mi, n);
         }
     }

@@ -252,9 +252,11 @@ bo_status scene__place_object(parser *p, pobject *o);
 /* parse_mesh.c, parse_mesh2.c: parse the statement into a new scene mesh and a leaf. */
 bo_status scene__parse_mesh(parser *p, pobject *out);
 bo_status scene__parse_mesh2(parser *p, pobject *out);
-/* Shared by both: POV-Ray's rules for a normal written in a mesh: normalized, and a zero
- * one (every component < 1e-10) becomes <1,0,0> with a warning at t. */
-void scene__mesh_normal(parser *p, const token *t, double n[3]);
+/* Shared by both: POV-Ray's rules for a normal written in a mesh: a zero one (every
+ * component < 1e-10) gets x = 1 (the others kept), with a warning at t naming kind
+ * ("mesh", "mesh2") unless *warned (then set: once per mesh); then normalized. */
+void scene__mesh_normal(parser *p, const token *t, double n[3], const char *kind,
+                        bool *warned);
 /* POV-Ray's Degenerate(): |(P1-P2) x (P3-P2)| == 0, in double. */
 bool scene__degenerate(const double p1[3], const double p2[3], const double p3[3]);
 

@@ -53,13 +53,16 @@ bool scene__normals_equal(const double n1[3], const double n2[3], const double n
     return !(fabs(l1) > PARSE_EPS || fabs(l2) > PARSE_EPS);
 }
 
-void scene__mesh_normal(parser *p, const token *t, double n[3]) {
+void scene__mesh_normal(parser *p, const token *t, double n[3], const char *kind,
+                        bool *warned) {
     if (fabs(n[0]) < PARSE_EPS && fabs(n[1]) < PARSE_EPS && fabs(n[2]) < PARSE_EPS) {
-        scene__warn_at(p, t->file, t->line, t->col,
-                       "Normal vector in mesh cannot be zero - changing it to <1,0,0>.");
-        n[0] = 1.0;
-        n[1] = n[2] = 0.0;
-        return;
+        if (!*warned) {
+            scene__warn_at(p, t->file, t->line, t->col,
+                           "Normal vector in %s cannot be zero - changing it to <1,0,0>.",
+                           kind);
+            *warned = true;
+        }
+        n[0] = 1.0; /* only x: POV-Ray keeps the (tiny) other two, then normalizes */
     }
     double len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
     if (!isfinite(len2)) {
@@ -87,6 +90,7 @@ typedef struct mesh_build {
     size_t flags_cap;
     uint32_t n_tris;
     uint32_t n_dropped;
+    bool zero_normal_warned; /* POV-Ray says it once per mesh */
     bool any_smooth, any_material;
 } mesh_build;
 
@@ -161,7 +165,7 @@ static bo_status parse_mesh_triangle(parser *p, mesh_build *b) {
             } else {
                 TRY(scene__parse_vector3(p, nv));
             }
-            scene__mesh_normal(p, &nt, nv);
+            scene__mesh_normal(p, &nt, nv, "mesh", &b->zero_normal_warned);
         }
     }
     uint32_t mat = SCENE_MATERIAL_INHERIT;

@@ -101,6 +101,7 @@ static bo_status parse_vectors(parser *p, bool normals, float **arr, size_t *cap
     section s;
     TRY(section_begin(p, &s));
     size_t hint = s.count < RESERVE_HINT_MAX ? s.count : RESERVE_HINT_MAX;
+    bool zero_warned = false; /* POV-Ray says it once per mesh2 */
     if (!scene__reserve((void **)arr, cap, 3 * hint + 3, sizeof(float))) {
         return nomem(p);
     }
@@ -111,7 +112,7 @@ static bo_status parse_vectors(parser *p, bool normals, float **arr, size_t *cap
         bool sep;
         TRY(scene__parse_vector3_entry(p, v, &sep));
         if (normals) {
-            scene__mesh_normal(p, &at, v);
+            scene__mesh_normal(p, &at, v, "mesh2", &zero_warned);
         } else if (!(fabs(v[0]) <= (double)FLT_MAX && fabs(v[1]) <= (double)FLT_MAX && fabs(v[2]) <= (double)FLT_MAX)) {
             return scene__error_at(p, &at, BO_ERR_PARSE,
                                    "vertex %u is beyond float range (mesh2 stores floats)", i);

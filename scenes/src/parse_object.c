@@ -144,7 +144,11 @@ static void normalize3(double n[3]) {
     }
 }
 
-static bo_status apply_transform(parser *p, const token *at, pobject *o, const mat4 *t) {
+/* A smooth triangle's normals go through the inverse transpose; only a scale renormalizes
+ * them: POV-Ray's rotate and matrix use MTransNormal alone (povray-rules.md rule 3.2.6),
+ * so after a shearing matrix the interpolated normals are of non-unit ones. */
+static bo_status apply_transform(parser *p, const token *at, pobject *o, const mat4 *t,
+                                 bool renormalize) {
     mat4 inv;
     if (!mat4_invert(t, &inv)) {
         return scene__error_at(p, at, BO_ERR_PARSE, "transform has no inverse");
@@ -159,7 +163,9 @@ static bo_status apply_transform(parser *p, const token *at, pobject *o, const m
             mat4_apply_point(t, &l->p[3 * c], &l->p[3 * c]);
             if (l->kind == LEAF_SMOOTH_TRIANGLE) {
                 mat4_apply_normal(&inv, &l->n[3 * c], &l->n[3 * c]);
-                normalize3(&l->n[3 * c]);
+                if (renormalize) {
+                    normalize3(&l->n[3 * c]);
+                }
             }
         }
     }
@@ -223,11 +229,12 @@ bo_status scene__parse_object_mods(parser *p, pobject *o) {
         } else {
             mat4 t;
             bool found;
+            bool is_scale = p->tok.kind == TOK_KEYWORD && p->tok.id == KW_SCALE;
             TRY(scene__parse_transform(p, &t, &found));
             if (!found) {
                 return BO_OK;
             }
-            TRY(apply_transform(p, &at, o, &t));
+            TRY(apply_transform(p, &at, o, &t, is_scale));
         }
     }
 }

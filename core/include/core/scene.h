@@ -78,13 +78,17 @@ typedef struct scene_mesh {
     uint32_t n_normals;
     float *positions;          /* 3 * n_vertices */
     uint32_t *indices;         /* 3 * n_triangles, each < n_vertices */
-    float *normals;            /* 3 * n_normals, unit length; NULL when n_normals == 0 */
+    float *normals;            /* 3 * n_normals, unit length (a plain smooth_triangle's:
+                                  finite, not zero, see normals_f64); NULL when
+                                  n_normals == 0 */
     uint32_t *normal_indices;  /* 3 * n_triangles, each < n_normals; NULL when no normals */
     uint32_t *materials;       /* n_triangles: scene material index or SCENE_MATERIAL_INHERIT;
                                   NULL when no triangle has its own texture */
     uint8_t *tri_flags;        /* n_triangles: SCENE_TRI_* */
     double *positions_f64;     /* plain triangles only: 9 doubles (world space), else NULL */
-    double *normals_f64;       /* plain smooth_triangle only: 9 doubles, unit, else NULL */
+    double *normals_f64;       /* plain smooth_triangle only: 9 doubles, else NULL; unit
+                                  unless a rotate or matrix changed their length, which
+                                  POV-Ray keeps (povray-rules.md rule 3.2.6) */
 } scene_mesh;
 
 typedef struct scene_instance {
@@ -154,7 +158,7 @@ bo_status scene_add_instance(scene *s, const scene_instance *inst, bo_error *err
 void scene_mesh_free(scene_mesh *m);
 
 /* Checks every invariant stated above: indices in range, flags known, finite values,
- * unit normals (to 1e-6), plain-triangle meshes with one triangle and f64 data, instance
+ * unit normals (to 1e-6; a plain triangle's finite and not zero), plain-triangle meshes with one triangle and f64 data, instance
  * references valid, invertible transforms. BO_ERR_INVALID_ARG naming the first problem. */
 bo_status scene_check(const scene *s, bo_error *err);
 

@@ -41,6 +41,37 @@ static void test_normals_normalized_and_zero(void) {
     scene_warnings_destroy(w);
 }
 
+/* POV-Ray's zero-normal rule sets only x = 1, keeping the other two (tiny) components,
+ * and warns once per mesh, naming mesh or mesh2. */
+static void test_zero_normals_once_per_mesh(void) {
+    scene_warnings *w = NULL;
+    CHECK_OK(scene_warnings_create(&w, NULL), NULL);
+    scene *s = mesh2_with_normals("<0, 5e-11, 0>, <0, 0, 0>, <1, 1, 1>", w);
+    if (s) {
+        const float *n = s->meshes[0].normals;
+        CHECK_DBL_EQ(n[0], 1.0f);
+        CHECK_DBL_EQ(n[1], (float)5e-11);
+        CHECK_DBL_EQ(n[2], 0.0f);
+        CHECK_EQ(scene_warnings_count(w), 1);
+        CHECK_CONTAINS(scene_warnings_get(w, 0)->message,
+                       "Normal vector in mesh2 cannot be zero - changing it to <1,0,0>.");
+    }
+    scene_destroy(s);
+    scene_warnings_destroy(w);
+    CHECK_OK(scene_warnings_create(&w, NULL), NULL);
+    s = parse_ok("#version 3.7;\nglobal_settings { assumed_gamma 1 }\nmesh { smooth_triangle { <0,0,0>, <0,0,0>, <1,0,0>, <0,0,1>, "
+                 "<0,1,0>, <0,0,0> } smooth_triangle { <0,0,0>, <0,0,0>, <1,0,0>, <0,0,1>, "
+                 "<0,1,0>, <0,1,1> } }\n",
+                 NULL, w);
+    if (s) {
+        CHECK_EQ(scene_warnings_count(w), 1);
+        CHECK_CONTAINS(scene_warnings_get(w, 0)->message,
+                       "Normal vector in mesh cannot be zero - changing it to <1,0,0>.");
+    }
+    scene_destroy(s);
+    scene_warnings_destroy(w);
+}
+
 /* Components whose squares overflow a double still give a unit normal, not a parse that
  * fails with an internal "normal not unit" error. */
 static void test_normals_huge_components(void) {
@@ -293,7 +324,7 @@ static void test_list_nesting_cap(void) {
 
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
-        BO_TEST(test_normals_normalized_and_zero),  BO_TEST(test_flat_threshold),
+        BO_TEST(test_normals_normalized_and_zero), BO_TEST(test_zero_normals_once_per_mesh),  BO_TEST(test_flat_threshold),
         BO_TEST(test_float_storage_double_rounding), BO_TEST(test_degenerate_faces),
         BO_TEST(test_smooth_triangles_in_mesh),     BO_TEST(test_count_and_index_errors),
         BO_TEST(test_huge_count_no_big_alloc),      BO_TEST(test_list_fast_path_matches_general),

@@ -39,6 +39,38 @@ static void check_warning(const scene_warnings *w, size_t i, uint32_t line, uint
 
 /* The issue's reproducer: normals on both sides of the plane. Dropped, warned at its
  * keyword. No "No objects in scene.": POV-Ray still has the (never hit) object. */
+/* A standalone smooth_triangle's normals through transforms, as POV-Ray does them: a
+ * scale renormalizes, rotate and matrix do not (a shear leaves them non-unit). */
+static void test_smooth_triangle_normal_transforms(void) {
+    static const char *const mods[] = {"scale <1, 2, 3>", "rotate <10, 20, 30>",
+                                       "matrix <1,0,0, 2,1,0, 0,0,1, 0,0,0>"};
+    for (int k = 0; k < 3; ++k) {
+        char src[512];
+        snprintf(src, sizeof src,
+                 "#version 3.7;\nsmooth_triangle { <0,0,0>, <0.3,0.2,-1>, <1,0,0>, "
+                 "<0,0.4,-1>, <0,1,0>, <0.1,0,-1> %s }\n",
+                 mods[k]);
+        scene *s = parse_ok(src, NULL, NULL);
+        if (!s) {
+            continue;
+        }
+        const double *n = s->meshes[0].normals_f64;
+        CHECK(n != NULL);
+        int n_not_unit = 0;
+        for (int c = 0; n != NULL && c < 3; ++c) {
+            double len = sqrt(n[3 * c] * n[3 * c] + n[3 * c + 1] * n[3 * c + 1] +
+                              n[3 * c + 2] * n[3 * c + 2]);
+            if (k < 2) {
+                CHECK_NEAR(len, 1.0, 1e-12);
+            }
+            n_not_unit += fabs(len - 1.0) > 1e-3;
+        }
+        /* The shear (x' = x + 2y) changes the length of the two normals with an x part. */
+        CHECK_EQ(n_not_unit, k == 2 ? 2 : 0);
+        scene_destroy(s);
+    }
+}
+
 static void test_straddling_smooth_triangle_dropped(void) {
     const char *src = HEAD "camera { location <0, 0, -3> look_at <0, 0, 0> }\n"
                            "  smooth_triangle { <-1,0,2>,<0,0,-1>, <1,0,2>,<0,0,1>, "
@@ -483,7 +515,7 @@ static void test_eof_inside_block(void) {
 
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
-        BO_TEST(test_straddling_smooth_triangle_dropped),
+        BO_TEST(test_smooth_triangle_normal_transforms), BO_TEST(test_straddling_smooth_triangle_dropped),
         BO_TEST(test_degenerates_dropped_good_kept),
         BO_TEST(test_degenerate_in_union_and_declare),
         BO_TEST(test_transform_made_degenerate_kept),
