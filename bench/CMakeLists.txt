@@ -23,3 +23,16 @@ if(_bo_embree)
 else()
     message(STATUS "Embree 3 not found: bench/raycast (raycast_bench) is not built")
 endif()
+
+# The 200-scene fidelity run against POV-Ray (bvhopt generate random, seeds 1-200, both
+# intersection modes): label slow, so the default suite (ctest -LE slow) skips it. The
+# summary goes to the build folder; bench/results/fidelity.md is a recorded run.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+    add_test(NAME bench_fidelity_random
+        COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/fidelity_random.py
+            --build ${CMAKE_BINARY_DIR} --seeds 1-200
+            --out ${CMAKE_BINARY_DIR}/fidelity_random.md)
+    set_tests_properties(bench_fidelity_random PROPERTIES TIMEOUT 7200
+        LABELS "slow;needs_povray")
+endif()

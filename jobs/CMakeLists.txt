@@ -27,13 +27,25 @@ add_library(bvhopt_jobs STATIC
     src/cli_main.c
     src/cli_optimize.c
     src/cli_render.c
+    src/cli_inspect.c
     src/compare.c
+    src/compare_explain.c
+    src/compare_explain_json.c
     src/file_atomic.c
     src/img.c
     src/mesh_weld.c
     src/optimize_run.c
     src/pov_convert.c
+    src/pov_gen_contact.c
+    src/pov_gen_coplanarcolor.c
+    src/pov_gen_deepunion.c
+    src/pov_gen_distant.c
     src/pov_gen_mesh.c
+    src/pov_gen_nearlight.c
+    src/pov_gen_random.c
+    src/pov_gen_scaledclose.c
+    src/pov_gen_sharedvert.c
+    src/pov_gen_smoothnormals.c
     src/pov_generate.c
     src/pov_write.c
     src/render_run.c

@@ -191,7 +191,7 @@ paths:
            `<scenes dir>/a_flat_mesh2_shadows.pov`). The JSON body is capped at 64 KiB.
         2. One-shot: the body is a scene (`text/x-povray`, `application/x-tar`,
            `application/gzip`) and the settings are query parameters named like the JobSpec
-           leaves: `width, height, threads, builder, bins, ct, ci, optimize, select, batch,
+           leaves: `width, height, threads, intersect, builder, bins, ct, ci, optimize, select, batch,
            converge, seed, collapse, max_leaf, time_limit, max_batches, target_cost,
            wall_seconds, reference, priority` (booleans `true|false`). The scene is stored
            (as POST /v1/scenes would) and the job queued on it.
@@ -669,6 +669,15 @@ components:
             height: {type: integer, minimum: 1, maximum: 16384, default: 480}
             threads: {type: integer, minimum: 0, maximum: 1024, default: 0,
                       description: "0 = all cores"}
+            intersect:
+              type: string
+              enum: [watertight, povray]
+              default: watertight
+              description: >-
+                The triangle test: watertight (exact, no holes; the default) or POV-Ray's own
+                float numerics. A comparison with a reference re-traces the pixels that
+                differ with POV-Ray's test and reports them as artefacts, ties or unexplained
+                (report comparison.explained); the verdict counts the unexplained ones.
         bvh:
           type: object
           additionalProperties: false

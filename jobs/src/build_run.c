@@ -70,6 +70,14 @@ bo_status job__build_validate(job__build_result *res, const char *after, bo_erro
 }
 
 bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, bo_error *err) {
+    if (mesh_n_triangles(res->mesh) == 0) {
+        /* A scene of only dropped (degenerate) triangles, or of none: POV-Ray renders it
+         * as background, but there is no tree to build, optimize or trace. */
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "%s: no triangles to build a BVH over (a degenerate triangle is "
+                            "dropped, as POV-Ray drops it)",
+                            spec->path);
+    }
     uint32_t n = spec->repeat ? spec->repeat : 1;
     double *scratch = NULL;
     res->build_seconds_all = calloc(n, sizeof(double));

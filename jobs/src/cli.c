@@ -33,7 +33,8 @@ static const job__cli_command commands[] = {
     {"convert", "MESH -o SCENE.pov [--normals] [--width W] [--height H] [-L DIR]... [--confine]",
      "write a mesh as a POV-Ray scene (mesh2, camera framing it, one light)", job__cli_convert},
     {"generate", "KIND -o SCENE.pov [--seed N] [--size N]",
-     "write a stiff test scene: room, far, slivers, coplanar, hairball or axis", job__cli_generate},
+     "write a stiff test scene (room, far, far6, slivers, coplanar, ...; see below)",
+     job__cli_generate},
     {"render",
      "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] "
      "[--intersect watertight|povray] [build and optimize options] "
@@ -108,11 +109,16 @@ static const char *const help_details[] = {
     "  --normals        add area-weighted vertex normals (smooth shading)\n"
     "  --width W, --height H  the image the camera is framed for (default 640 x 480)\n"
     "\n"
-    "generate options (kinds: room, far, slivers, coplanar, hairball, axis):\n"
+    "generate options (kinds: room, far, far6, slivers, coplanar, hairball, axis, contact,\n"
+    "  nearlight, sharedvert, scaledclose, coplanarcolor, smoothnormals, distant,\n"
+    "  deepunion, random; far is at 1e5 from the origin, far6 at 1e6):\n"
     "  -o SCENE.pov     the scene to write\n"
     "  --seed N         seed of the random placement (default 1); same seed, same file\n"
-    "  --size N         detail: sphere segments (room), grid cells (far), triangles\n"
-    "                   (slivers, coplanar, hairball), corridor segments (axis)\n"
+    "  --size N         detail: sphere segments (room), grid cells per side (far, far6,\n"
+    "                   nearlight, sharedvert, scaledclose, smoothnormals, distant),\n"
+    "                   triangles (slivers, coplanar, hairball), corridor segments\n"
+    "                   (axis), objects (contact), quads (coplanarcolor), nesting depth\n"
+    "                   (deepunion), shape detail (random)\n"
     "\n"
     "render options (and the build and optimize options; builder binned unless optimizing,\n"
     "then sweep; when optimizing, the initial tree renders too, for an identical image):\n"

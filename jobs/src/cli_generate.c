@@ -67,8 +67,10 @@ static int resolve_kind(const job_cli_io *io, const generate_options *o, pov__ge
                         uint32_t *size) {
     if (!pov__gen_kind_parse(o->kind_name, kind)) {
         return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
-                             CMD ": unknown KIND '%s' (expected room, far, slivers, coplanar, "
-                                 "hairball or axis)",
+                             CMD ": unknown KIND '%s' (expected room, far, far6, slivers, "
+                                 "coplanar, hairball, axis, contact, nearlight, sharedvert, "
+                                 "scaledclose, coplanarcolor, smoothnormals, distant, "
+                                 "deepunion or random)",
                              o->kind_name);
     }
     uint32_t lo = 0, hi = 0, def = 0;
@@ -110,6 +112,6 @@ int job__cli_generate(int argc, char **argv, const job_cli_io *io) {
         return job__cli_fail_error(io, &err);
     }
     job__cli_print(io, "wrote %s: %s, seed %" PRIu64 ", size %u, %" PRIu64 " triangles\n", o.out,
-                   pov__gen_kind_name(kind), o.seed, size, pov__gen_triangles(kind, size));
+                   pov__gen_kind_name(kind), o.seed, size, pov__gen_triangles(kind, o.seed, size));
     return JOB_CLI_EXIT_OK;
 }

@@ -4,6 +4,7 @@
 #define JOBS_CLI_INTERNAL_H
 
 #include "build_run.h"
+#include "core/render.h"
 #include "core/status.h"
 #include "jobs/cli.h"
 #include "optimize_run.h"
@@ -77,6 +78,9 @@ void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
 /* The optimizer's lines of a text report: SAH cost before -> after in the spec's leaf
  * policy with the reduction and the cost constants, then the stop reason, batches,
  * optimizer time and moves. */
+/* `render --inspect`: the record of one pixel's ray, a few lines of text. */
+void job__cli_print_probe(const job_cli_io *io, const render_pixel_probe *p);
+
 void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec *spec,
                                      const job__optimize_run *run);
 

@@ -9,6 +9,7 @@
  * bit-identical ("identical" in the report). */
 #include "cli_internal.h"
 #include "compare.h"
+#include "compare_explain.h"
 #include "core/render.h"
 #include "file_atomic.h"
 #include "jobs/img.h"
@@ -36,6 +37,8 @@ typedef struct render_options {
     const char *out_path;
     const char *reference; /* NULL, "povray" or an image path */
     const char *report_path;
+    bool inspect;            /* --inspect X,Y */
+    uint32_t inspect_x, inspect_y;
     render_config rc;
 } render_options;
 
@@ -50,6 +53,8 @@ typedef struct render_outcome {
     double parse_seconds, write_seconds, reference_seconds, compare_seconds;
     bool compared;
     job__compare_result cmp;
+    job__explain ex;
+    render_pixel_probe probe; /* --inspect */
     char ref_path[4200];
     char diff_path[4200];
     char png_path[4200];
@@ -116,6 +121,17 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
                                      CMD ": --reference needs 'povray' or an image file");
             }
             o->reference = v;
+        } else if (job__cli_option(argc, argv, &i, "--inspect", &v)) {
+            char tail = 0;
+            unsigned x = 0, y = 0;
+            if (!v || sscanf(v, "%u,%u%c", &x, &y, &tail) != 2) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --inspect needs X,Y (pixel column and row), got '%s'",
+                                     v ? v : "");
+            }
+            o->inspect = true;
+            o->inspect_x = x;
+            o->inspect_y = y;
         } else if (job__cli_option(argc, argv, &i, "--report", &v)) {
             if (!v || !*v) {
                 return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": --report needs a file name");
@@ -146,6 +162,11 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
     if (o->out_path == NULL) {
         return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": -o OUT.exr is required");
     }
+    if (o->inspect && (o->inspect_x >= o->rc.width || o->inspect_y >= o->rc.height)) {
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             CMD ": --inspect %u,%u is outside the %u x %u image", o->inspect_x,
+                             o->inspect_y, o->rc.width, o->rc.height);
+    }
     return -1;
 }
 
@@ -158,11 +179,13 @@ static void with_extension(const char *path, const char *ext, char *dst, size_t 
     snprintf(dst, size, "%.*s%s", (int)stem, path, ext);
 }
 
-/* dst = the folder of path joined with name. */
+/* dst = the folder of path joined with name; the folder alone when name is NULL. */
 static void next_to(const char *path, const char *name, char *dst, size_t size) {
     const char *slash = strrchr(path, '/');
     if (slash == NULL) {
-        snprintf(dst, size, "%s", name);
+        snprintf(dst, size, "%s", name != NULL ? name : ".");
+    } else if (name == NULL) {
+        snprintf(dst, size, "%.*s", slash == path ? 1 : (int)(slash - path), path);
     } else {
         snprintf(dst, size, "%.*s/%s", (int)(slash - path), path, name);
     }
@@ -190,8 +213,11 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
     out->reference_seconds = job__build_now_seconds() - t0;
     t0 = job__build_now_seconds();
     next_to(o->out_path, "diff.exr", out->diff_path, sizeof out->diff_path);
-    bo_status st = job__compare_reference_file(out->img, o->rc.width, o->rc.height, ref,
-                                               out->diff_path, &out->cmp, err);
+    char dir[4200];
+    next_to(o->out_path, NULL, dir, sizeof dir);
+    job__render_input in = {out->s, out->res.mesh, out->res.tree, &o->rc};
+    bo_status st = job__compare_reference_file(&in, out->img, ref, out->diff_path, dir,
+                                               &out->cmp, &out->ex, err);
     out->compared = st == BO_OK;
     out->compare_seconds = job__build_now_seconds() - t0;
     return st;
@@ -203,6 +229,17 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
 static void finish_preload(img_preload **preload) {
     img_preload_join(*preload);
     *preload = NULL;
+}
+
+/* --inspect: the pixel traced again on the rendered tree, with the record of its ray. */
+static bo_status inspect_pixel(const render_options *o, render_outcome *out, bo_error *err) {
+    render_scene *rs = NULL;
+    bo_status st = render_scene_create(out->s, out->res.mesh, out->res.tree, &o->rc, &rs, NULL, err);
+    if (st == BO_OK) {
+        st = render_inspect_pixel(rs, &o->rc, o->inspect_x, o->inspect_y, &out->probe, err);
+    }
+    render_scene_destroy(rs);
+    return st;
 }
 
 static bo_status run_pipeline(const render_options *o, render_outcome *out, img_preload **preload,
@@ -263,6 +300,9 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
     out->write_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK && o->reference != NULL) {
         st = compare_reference(o, out, err);
+    }
+    if (st == BO_OK && o->inspect) {
+        st = inspect_pixel(o, out, err);
     }
     return st;
 }
@@ -334,7 +374,10 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     tree = NULL;
     ok = ok && put(j, "rays", job__render_stats_json(&out->stats));
     ok = ok && put(j, "optimize", optimize_json(o, out));
-    ok = ok && put(j, "comparison", out->compared ? job__compare_json(&out->cmp, out->ref_path, out->diff_path) : json_null());
+    ok = ok && put(j, "comparison", out->compared ? job__compare_json(&out->cmp, &out->ex,
+                                                                      out->ref_path, out->diff_path)
+                                                  : json_null());
+    ok = ok && put(j, "inspect", o->inspect ? job__pixel_probe_json(&out->probe) : json_null());
     json_decref(tm);
     json_decref(tree);
     if (!ok) {
@@ -392,7 +435,20 @@ static void print_summary(const job_cli_io *io, const render_options *o,
                        (unsigned long long)c->allowed_warn, c->mean_error, c->rms_error,
                        isinf(c->psnr) ? 999.0 : c->psnr, c->max_error, c->max_x, c->max_y, c->max_c,
                        c->pass ? "PASS" : "FAIL");
+        const job__explain *ex = &out->ex;
+        job__cli_print(io,
+                       "explained:  %llu pixels above 0.001: %llu POV-Ray precision artefacts%s, "
+                       "%llu ties, %llu unexplained (%llu > 0.004); mean %.3g: %s\n",
+                       (unsigned long long)ex->flagged,
+                       (unsigned long long)ex->count[JOB_PIXEL_ARTEFACT],
+                       ex->retraced ? "" : " (not re-traced: already POV-Ray's test)",
+                       (unsigned long long)ex->count[JOB_PIXEL_TIE],
+                       (unsigned long long)ex->count[JOB_PIXEL_UNEXPLAINED],
+                       (unsigned long long)ex->nfail, ex->mean_error, ex->pass ? "PASS" : "FAIL");
         job__cli_print(io, "diff:       %s\n", out->diff_path);
+    }
+    if (o->inspect) {
+        job__cli_print_probe(io, &out->probe);
     }
 }
 
@@ -432,16 +488,18 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
         if (o.optimize && !out->identical) {
             rc = job__cli_fail(io, JOB_CLI_EXIT_INTERNAL,
                                CMD ": the initial and the optimized tree gave different images");
-        } else if (out->compared && !out->cmp.pass) {
+        } else if (out->compared && !out->ex.pass) {
             rc = job__cli_fail(io, JOB_CLI_EXIT_INPUT,
-                               CMD ": FAIL against %s: %llu pixels > 0.004 (max %llu), %llu > "
-                                   "0.001 (max %llu), mean %.3g (max 1e-4)",
-                               out->ref_path, (unsigned long long)out->cmp.nfail,
+                               CMD ": FAIL against %s: %llu unexplained pixels > 0.004 (max %llu), "
+                                   "%llu > 0.001 (max %llu), mean %.3g (max 1e-4)",
+                               out->ref_path, (unsigned long long)out->ex.nfail,
                                (unsigned long long)out->cmp.allowed_fail,
-                               (unsigned long long)out->cmp.nwarn,
-                               (unsigned long long)out->cmp.allowed_warn, out->cmp.mean_error);
+                               (unsigned long long)out->ex.nwarn,
+                               (unsigned long long)out->cmp.allowed_warn, out->ex.mean_error);
         }
     }
+    job__explain_release(&out->ex);
+    render_pixel_probe_release(&out->probe);
     free(out->img);
     free(out->img_initial);
     bvh_destroy(out->initial);

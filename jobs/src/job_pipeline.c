@@ -481,17 +481,23 @@ static bo_status do_compare(pipe_state *ps, bo_error *err) {
     out_path(ps, "reference.exr", ref, sizeof ref);
     (void)snprintf(tmp, sizeof tmp, "%s/diff.tmp.exr", ps->in->out_dir);
     out_path(ps, "diff.exr", path, sizeof path);
-    bo_status st =
-        job__compare_reference_file(ps->img, ps->rc.width, ps->rc.height, ref, tmp, &ps->cmp, err);
+    job__render_input in = {ps->s, ps->build.mesh, ps->build.tree, &ps->rc};
+    bo_status st = job__compare_reference_file(&in, ps->img, ref, tmp, ps->in->out_dir, &ps->cmp,
+                                               &ps->ex, err);
     if (st == BO_OK) {
         st = job__file_atomic_publish(tmp, path, err);
     } else {
         (void)remove(tmp);
     }
     st = st == BO_OK ? add_artifact(ps, "diff.exr", err) : st;
+    for (int c = JOB_PIXEL_ARTEFACT; c < JOB_PIXEL_CLASSES && st == BO_OK; ++c) {
+        if (ps->ex.image_written[c]) {
+            st = add_artifact(ps, job__explain_image_name((job__pixel_class)c), err);
+        }
+    }
     if (st == BO_OK) {
         ps->res->compared = true;
-        ps->res->pass = ps->cmp.pass;
+        ps->res->pass = ps->ex.pass;
         ps->res->mean_error = ps->cmp.mean_error;
         phase_run(ps, PHASE_COMPARING, t0);
     }
@@ -576,9 +582,12 @@ static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pi
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     uint32_t all = ncpu > 0 ? (uint32_t)(ncpu < 1024 ? ncpu : 1024) : 1;
     ps->rc.n_threads = in->spec->threads > 0 ? in->spec->threads : all;
+    ps->rc.intersect =
+        in->spec->intersect_povray ? RENDER_INTERSECT_POVRAY : RENDER_INTERSECT_WATERTIGHT;
 }
 
 static void pipe_release(pipe_state *ps) {
+    job__explain_release(&ps->ex);
     free(ps->img);
     job__optimize_run_release(&ps->opt);
     job__build_result_release(&ps->build);

@@ -5,6 +5,7 @@
 
 #include "build_run.h"
 #include "compare.h"
+#include "compare_explain.h"
 #include "core/render.h"
 #include "jobs/job_pipeline.h"
 #include "optimize_run.h"
@@ -60,6 +61,7 @@ typedef struct pipe_state {
     render_stats rstats;
     float *img;
     job__compare_result cmp;
+    job__explain ex; /* the differing pixels explained (compare_explain.h) */
     pipe_phase phases[PHASE_COUNT];
 } pipe_state;
 

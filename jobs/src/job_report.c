@@ -144,6 +144,9 @@ static json_t *render_json(const pipe_state *ps) {
     ok = ok && put(j, "width", json_integer(ps->rc.width));
     ok = ok && put(j, "height", json_integer(ps->rc.height));
     ok = ok && put(j, "threads", json_integer(ps->rc.n_threads));
+    ok = ok && put(j, "intersect", json_string(ps->rc.intersect == RENDER_INTERSECT_POVRAY
+                                                   ? "povray"
+                                                   : "watertight"));
     ok = ok && put(j, "shadow_lights", json_integer(ps->n_shadow_lights));
     if (!ok) {
         json_decref(j);
@@ -216,10 +219,10 @@ json_t *job__pipe_report(const pipe_state *ps) {
     ok = ok && put(j, "optimizer", optimizer_json(ps));
     ok = ok && put(j, "render", render_json(ps));
     bool cmp = ps->phases[PHASE_COMPARING].state == PHASE_RUN;
-    ok = ok && put(j, "comparison", cmp ? job__compare_json(&ps->cmp, "reference.exr",
+    ok = ok && put(j, "comparison", cmp ? job__compare_json(&ps->cmp, &ps->ex, "reference.exr",
                                                             "diff.exr")
                                         : json_null());
-    ok = ok && put(j, "verdict", json_string(cmp ? (ps->cmp.pass ? "PASS" : "FAIL")
+    ok = ok && put(j, "verdict", json_string(cmp ? (ps->ex.pass ? "PASS" : "FAIL")
                                                  : "not_compared"));
     ok = ok && put(j, "versions", versions_json(ps));
     ok = ok && put(j, "total_seconds", json_real(ps->res->total_seconds));

@@ -19,6 +19,7 @@ typedef enum field_kind {
     F_BUILDER,   /* median, sweep, binned */
     F_SELECT,    /* combined, area, random */
     F_REFERENCE, /* povray, none */
+    F_INTERSECT, /* watertight, povray */
 } field_kind;
 
 typedef struct field {
@@ -39,6 +40,7 @@ static const field fields[] = {
     {"render", "width", F_U32, OFF(width), 1, 16384, false},
     {"render", "height", F_U32, OFF(height), 1, 16384, false},
     {"render", "threads", F_U32, OFF(threads), 0, 1024, false},
+    {"render", "intersect", F_INTERSECT, OFF(intersect_povray), 0, 0, false},
     {"bvh", "builder", F_BUILDER, OFF(builder), 0, 0, false},
     {"bvh", "bins", F_U32, OFF(bins), 2, 256, false},
     {"bvh", "ct", F_DOUBLE, OFF(cost.ct), 0, 1e6, true},
@@ -203,13 +205,19 @@ static bo_status set_text(job_spec *spec, const field *f, const char *s, bo_erro
             return bad(f, err, "povray or none", s);
         }
         return set_bool(spec, f, strcmp(s, "povray") == 0);
+    case F_INTERSECT:
+        if (strcmp(s, "povray") != 0 && strcmp(s, "watertight") != 0) {
+            return bad(f, err, "watertight or povray", s);
+        }
+        return set_bool(spec, f, strcmp(s, "povray") == 0);
     default:
         return BO_ERR_INTERNAL;
     }
 }
 
 static bool is_text_kind(field_kind k) {
-    return k == F_SCENE || k == F_BUILDER || k == F_SELECT || k == F_REFERENCE;
+    return k == F_SCENE || k == F_BUILDER || k == F_SELECT || k == F_REFERENCE ||
+           k == F_INTERSECT;
 }
 
 static const field *find_field(const char *group, const char *name) {
@@ -373,6 +381,8 @@ static json_t *field_json(const job_spec *spec, const field *f) {
         return json_string(bvh_select_measure_name(spec->select));
     case F_REFERENCE:
         return json_string(spec->reference_povray ? "povray" : "none");
+    case F_INTERSECT:
+        return json_string(spec->intersect_povray ? "povray" : "watertight");
     }
     return NULL;
 }

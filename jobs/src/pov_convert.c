@@ -80,7 +80,7 @@ bo_status pov__write_mesh_scene(FILE *f, const mesh *m, const pov__convert_optio
     const double white[3] = {1.0, 1.0, 1.0}, sky[3] = {0.1, 0.12, 0.15};
     pov__write_light(f, fr.light, white);
     pov__write_background(f, sky);
-    pov__texture tex = {{0.8, 0.8, 0.8}, 0.1, 0.7, 0.0};
+    pov__texture tex = {{0.8, 0.8, 0.8}, 0.1, 0.7, 0.0, 0.0, 0.0};
     pov__mesh2 m2 = {w.positions, w.n_vertices, w.indices, w.n_triangles, w.normals};
     pov__write_mesh2(f, &m2, &tex, NULL);
     if (stats) {

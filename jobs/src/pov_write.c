@@ -52,6 +52,27 @@ void pov__write_light(FILE *f, const double position[3], const double colour[3])
     (void)fputs(" }\n", f);
 }
 
+void pov__write_light_source(FILE *f, const pov__light *l) {
+    (void)fputs("light_source { ", f);
+    pov__write_vector(f, l->position);
+    (void)fputs(" color rgb ", f);
+    pov__write_vector(f, l->colour);
+    if (l->shadowless) {
+        (void)fputs(" shadowless", f);
+    }
+    if (l->fade_distance > 0.0) {
+        char a[32], b[32];
+        (void)fprintf(f, " fade_distance %s fade_power %s", num(a, l->fade_distance),
+                      num(b, l->fade_power));
+    }
+    (void)fputs(" }\n", f);
+}
+
+void pov__write_number(FILE *f, double v) {
+    char a[32];
+    (void)fputs(num(a, v), f);
+}
+
 void pov__write_background(FILE *f, const double colour[3]) {
     (void)fputs("background { color rgb ", f);
     pov__write_vector(f, colour);
@@ -65,6 +86,12 @@ void pov__write_texture(FILE *f, const pov__texture *t, int indent) {
     (void)fprintf(f, " } finish { ambient %s diffuse %s", num(a, t->ambient), num(d, t->diffuse));
     if (t->phong > 0.0) {
         (void)fprintf(f, " phong %s", num(a, t->phong));
+    }
+    if (t->specular > 0.0) {
+        (void)fprintf(f, " specular %s", num(a, t->specular));
+    }
+    if (t->brilliance > 0.0) {
+        (void)fprintf(f, " brilliance %s", num(a, t->brilliance));
     }
     (void)fputs(" } }\n", f);
 }

@@ -7,6 +7,7 @@
 #ifndef JOBS_POV_WRITE_H
 #define JOBS_POV_WRITE_H
 
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 
@@ -15,8 +16,19 @@ typedef struct pov__texture {
     double pigment[3];
     double ambient;
     double diffuse;
-    double phong; /* 0: not written */
+    double phong;      /* 0: not written */
+    double specular;   /* 0: not written */
+    double brilliance; /* 0: not written (POV-Ray's default is 1) */
 } pov__texture;
+
+/* A point light with the options the generators vary. */
+typedef struct pov__light {
+    double position[3];
+    double colour[3];
+    bool shadowless;
+    double fade_distance; /* 0: no fade (then fade_power is not written either) */
+    double fade_power;
+} pov__light;
 
 /* Triangle data for a mesh2 (borrowed). */
 typedef struct pov__mesh2 {
@@ -45,11 +57,17 @@ void pov__write_camera_look_at(FILE *f, const double location[3], const double l
 /* light_source { <position> color rgb <colour> } */
 void pov__write_light(FILE *f, const double position[3], const double colour[3]);
 
+/* light_source { <position> color rgb <colour> [shadowless] [fade_distance d fade_power p] } */
+void pov__write_light_source(FILE *f, const pov__light *l);
+
+/* One number, the shortest decimal (15 to 17 digits) that reads back exactly. */
+void pov__write_number(FILE *f, double v);
+
 /* background { color rgb <colour> } */
 void pov__write_background(FILE *f, const double colour[3]);
 
-/* texture { pigment { color rgb <...> } finish { ambient a diffuse d [phong p] } } on one
- * line, indented by `indent` spaces. */
+/* texture { pigment { color rgb <...> } finish { ambient a diffuse d [phong p]
+ * [specular s] [brilliance b] } } on one line, indented by `indent` spaces. */
 void pov__write_texture(FILE *f, const pov__texture *t, int indent);
 
 /* mesh2 { vertex_vectors, [normal_vectors,] face_indices, [texture], [modifiers] }, one

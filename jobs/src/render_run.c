@@ -5,6 +5,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 bo_status job__render_tree(const scene *s, const mesh *world, const bvh_tree *tree,
                            const render_config *rc, float **img, render_stats *stats,
@@ -24,9 +25,14 @@ bo_status job__render_tree(const scene *s, const mesh *world, const bvh_tree *tr
     return st;
 }
 
-bo_status job__compare_reference_file(const float *img, uint32_t width, uint32_t height,
+bo_status job__compare_reference_file(const job__render_input *in, const float *img,
                                       const char *ref_path, const char *diff_path,
-                                      job__compare_result *out, bo_error *err) {
+                                      const char *class_dir, job__compare_result *out,
+                                      job__explain *ex, bo_error *err) {
+    if (ex != NULL) {
+        memset(ex, 0, sizeof *ex);
+    }
+    uint32_t width = in->rc->width, height = in->rc->height;
     float *px = NULL;
     uint32_t w = 0, h = 0, ch = 0;
     bo_status st = img_read(ref_path, &px, &w, &h, &ch, err);
@@ -45,8 +51,12 @@ bo_status job__compare_reference_file(const float *img, uint32_t width, uint32_t
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory for the difference image");
     }
     job__compare_images(img, 3, px, ch, w, h, diff, out);
-    img_free(px);
     st = img_write_exr(diff_path, diff, w, h, err);
+    if (st == BO_OK && ex != NULL) {
+        st = job__explain_compare(in, img, px, ch, diff, out, ex, err);
+        st = st == BO_OK ? job__explain_write_images(ex, px, ch, class_dir, err) : st;
+    }
+    img_free(px);
     free(diff);
     return st;
 }
@@ -92,7 +102,8 @@ json_t *job__render_stats_json(const render_stats *s) {
     return j;
 }
 
-json_t *job__compare_json(const job__compare_result *c, const char *reference, const char *diff) {
+json_t *job__compare_json(const job__compare_result *c, const job__explain *ex,
+                          const char *reference, const char *diff) {
     json_t *j = json_object();
     bool ok = j != NULL;
     if (reference != NULL) {
@@ -112,7 +123,10 @@ json_t *job__compare_json(const job__compare_result *c, const char *reference, c
     ok = ok && put(j, "max_x", json_integer(c->max_x));
     ok = ok && put(j, "max_y", json_integer(c->max_y));
     ok = ok && put(j, "max_c", json_integer(c->max_c));
-    ok = ok && put(j, "verdict", json_string(c->pass ? "PASS" : "FAIL"));
+    ok = ok && put(j, "raw_verdict", json_string(c->pass ? "PASS" : "FAIL"));
+    bool pass = ex != NULL ? ex->pass : c->pass;
+    ok = ok && put(j, "verdict", json_string(pass ? "PASS" : "FAIL"));
+    ok = ok && put(j, "explained", ex != NULL ? job__explain_json(ex) : json_null());
     if (!ok) {
         json_decref(j);
         return NULL;

@@ -5,6 +5,7 @@
 #define JOBS_RENDER_RUN_H
 
 #include "compare.h"
+#include "compare_explain.h"
 #include "core/render.h"
 #include "core/scene.h"
 
@@ -16,20 +17,26 @@ bo_status job__render_tree(const scene *s, const mesh *world, const bvh_tree *tr
                            const render_config *rc, float **img /* out */,
                            render_stats *stats /* out */, bo_error *err);
 
-/* Reads ref_path, checks its size against width x height, compares img with it into
- * *out and writes the difference image to diff_path (EXR, written in place: callers
- * that need an atomic file pass a temp name and publish it). */
-bo_status job__compare_reference_file(const float *img, uint32_t width, uint32_t height,
+/* Reads ref_path, checks its size against in->rc's, compares img (rendered from in)
+ * with it into *out and writes the difference image to diff_path (EXR, written in place:
+ * callers that need an atomic file pass a temp name and publish it). With ex, the
+ * differing pixels are explained too (compare_explain.h: release *ex after, also on
+ * failure) and the class images go into class_dir. */
+bo_status job__compare_reference_file(const job__render_input *in, const float *img,
                                       const char *ref_path, const char *diff_path,
-                                      job__compare_result *out /* out */, bo_error *err);
+                                      const char *class_dir, job__compare_result *out /* out */,
+                                      job__explain *ex /* out */, bo_error *err);
 
 /* Ray counts, per-ray node visits and triangle tests, seconds and Mrays/s. NULL when
  * out of memory. */
 json_t *job__render_stats_json(const render_stats *s);
 
 /* nfail, nwarn, their allowances, mean, RMS, PSNR (null when infinite), max and where,
- * verdict; reference and diff name the files (either may be NULL: left out). */
-json_t *job__compare_json(const job__compare_result *c, const char *reference, const char *diff);
+ * raw_verdict (the section 9 metric) and verdict (the explained one when ex is given,
+ * else the raw one) and ex's "explained" object; reference and diff name the files
+ * (either may be NULL: left out). */
+json_t *job__compare_json(const job__compare_result *c, const job__explain *ex,
+                          const char *reference, const char *diff);
 
 /* All rays of a render: primary, shadow and cached-object tests. */
 uint64_t job__render_total_rays(const render_stats *s);

@@ -194,7 +194,8 @@ class JobCycle(unittest.TestCase):
         self.assertEqual(r.status, 202, r)
         jid = job_id_of(r)
         job = self.d.wait_state(jid, "succeeded", timeout=60)
-        self.assertEqual(job["spec"]["render"], {"width": 32, "height": 24, "threads": 0})
+        self.assertEqual(job["spec"]["render"], {"width": 32, "height": 24, "threads": 0,
+                                                  "intersect": "watertight"})
         self.assertEqual(job["spec"]["limits"]["time_limit"], 0.2)
         self.assertEqual(job["spec"]["bvh"]["seed"], 7)
         self.assertEqual(job["priority"], 60)

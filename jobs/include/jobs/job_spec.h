@@ -7,14 +7,14 @@
  *
  * JSON form (every member optional except scene):
  *   {"scene": "<64 hex scene id> | <bundled scene name>",
- *    "render": {"width": 640, "height": 480, "threads": 0},
+ *    "render": {"width": 640, "height": 480, "threads": 0, "intersect": "watertight"},
  *    "bvh": {"builder": "sweep", "bins": 32, "ct": 3, "ci": 2, "optimize": true,
  *            "select": "combined", "batch": 0.01, "converge": 20, "seed": 1,
  *            "collapse": true, "max_leaf": 8},
  *    "limits": {"time_limit": 10, "max_batches": 0, "target_cost": 0, "wall_seconds": 600},
  *    "reference": "povray" | "none",
  *    "priority": 50}
- * Query form: the same leaves by their own names (width, height, threads, builder, bins,
+ * Query form: the same leaves by their own names (width, height, threads, intersect, builder, bins,
  * ct, ci, optimize, select, batch, converge, seed, collapse, max_leaf, time_limit,
  * max_batches, target_cost, wall_seconds, reference, priority, scene). */
 #ifndef JOBS_JOB_SPEC_H
@@ -56,6 +56,8 @@ typedef struct job_spec {
     /* render */
     uint32_t width, height; /* 640 x 480, 1..16384 each */
     uint32_t threads;       /* 0 = all cores */
+    bool intersect_povray;  /* false: the watertight triangle test; true: POV-Ray's own
+                               (render_config.intersect) */
     bool reference_povray;  /* false */
     int priority;           /* 0..100; 50 */
 } job_spec;

@@ -45,10 +45,19 @@ set(bo_render_cases
     "gen_axis|generate|axis"
     "lucy_100k|convert|${BO_SHARED_DIR}/scenes/lucy_100k.obj.gz")
 # POV-Ray's rules that stiff scenes showed (tests/fidelity: MAX_DISTANCE, DEPTH_TOLERANCE
-# in a scaled mesh's space, mm contact shadows, dropped smooth triangles, deep unions).
-foreach(f max_distance scaled_mesh_depth contact_mm smooth_straddle deep_union)
+# in a scaled mesh's space, mm contact shadows, dropped smooth triangles, deep unions,
+# smooth-triangle normals through a shear, not renormalized).
+foreach(f max_distance scaled_mesh_depth contact_mm smooth_straddle deep_union smooth_shear)
     list(APPEND bo_render_cases "fid_${f}|file|${CMAKE_SOURCE_DIR}/tests/fidelity/${f}.pov")
 endforeach()
+# The explaining verdict (far: artefacts explained; a real difference stays unexplained)
+# and --inspect.
+bo_add_test(test_jobs_cli_render_explain SOURCES test_cli_render_explain.c LIBS bvhopt_core
+    PkgConfig::BO_JANSSON LABELS integration needs_povray TIMEOUT 180)
+target_compile_definitions(test_jobs_cli_render_explain PRIVATE _POSIX_C_SOURCE=200809L
+    BO_BVHOPT_PATH="$<TARGET_FILE:bvhopt>")
+add_dependencies(test_jobs_cli_render_explain bvhopt)
+set_tests_properties(test_jobs_cli_render_explain PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME test_jobs_cli_render_usage COMMAND test_jobs_cli_render usage)
 set_tests_properties(test_jobs_cli_render_usage PROPERTIES TIMEOUT 60 LABELS integration)
 foreach(c ${bo_render_cases})
@@ -64,6 +73,37 @@ foreach(c ${bo_render_cases})
     endif()
     set_tests_properties(test_jobs_cli_render_${case_name} PROPERTIES TIMEOUT 180
         SKIP_RETURN_CODE 77 LABELS "${case_labels}")
+endforeach()
+
+# The generated corpus (the "gen" mode: watertight and --intersect povray against one
+# POV-Ray image, 320x240, 2 threads, one render each): every kind of bvhopt generate but
+# random (bench/fidelity_random.py runs that one) at two seeds and/or sizes; far is at
+# 1e5 from the origin, far6 at 1e6. KIND|SEED|SIZE.
+set(bo_render_gen_cases
+    room|1|24 room|2|48 far|1|16 far|2|32 far6|1|16 far6|2|32
+    slivers|1|2000 slivers|2|5000 coplanar|1|500 coplanar|2|2000
+    hairball|1|5000 hairball|2|20000 axis|1|8 axis|1|32
+    contact|1|12 contact|2|40 nearlight|1|16 nearlight|2|4
+    sharedvert|1|24 sharedvert|2|48 scaledclose|1|8 scaledclose|2|32
+    coplanarcolor|1|24 coplanarcolor|2|60 smoothnormals|1|12 smoothnormals|2|24
+    distant|1|2 distant|2|8 deepunion|1|120 deepunion|2|180)
+foreach(c ${bo_render_gen_cases})
+    string(REPLACE "|" ";" parts "${c}")
+    list(GET parts 0 gen_kind)
+    list(GET parts 1 gen_seed)
+    list(GET parts 2 gen_size)
+    set(gen_name test_jobs_cli_render_gen_${gen_kind}_s${gen_seed}_n${gen_size})
+    add_test(NAME ${gen_name}
+        COMMAND test_jobs_cli_render gen ${gen_kind} ${gen_seed} ${gen_size})
+    set(gen_labels integration needs_povray)
+    if(gen_kind STREQUAL "distant")
+        # A known gap, outside the default run (ctest -LE "slow|known_gap"): POV-Ray's
+        # scene-level box tree over the objects, tested with a float ray origin, cuts
+        # holes in an object whose node box spans 3e6 (docs/povray-rules.md section 10).
+        list(APPEND gen_labels known_gap)
+    endif()
+    set_tests_properties(${gen_name} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+        LABELS "${gen_labels}")
 endforeach()
 
 # POV-Ray as a child process: parse-error extraction, missing program, timeout, and (with
@@ -104,3 +144,4 @@ bo_add_test(test_job_spec SOURCES test_job_spec.c LIBS bvhopt_jobs LABELS unit T
 bo_add_test(test_job_pipeline SOURCES test_job_pipeline.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
     LABELS integration needs_povray threads TIMEOUT 180)
 target_compile_definitions(test_job_pipeline PRIVATE _POSIX_C_SOURCE=200809L)
+target_include_directories(test_job_pipeline PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)

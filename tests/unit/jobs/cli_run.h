@@ -129,6 +129,17 @@ static inline void expect_error_line(const char *const *args, int want, const ch
     run_free(&r);
 }
 
+/* A JSON report file (--report), checked to parse. */
+static inline json_t *load_report(const char *path) {
+    json_error_t jerr;
+    json_t *j = json_load_file(path, 0, &jerr);
+    if (!j) {
+        fprintf(stderr, "report %s: %s\n", path, jerr.text);
+    }
+    CHECK(j != NULL);
+    return j;
+}
+
 /* Runs args, expecting exit 0, empty stderr and one JSON object on stdout. */
 static inline json_t *run_json(const char *const *args) {
     run_result r = run_bvhopt(args);

@@ -23,6 +23,7 @@ typedef struct kind_case {
     uint64_t triangles; /* computed here from the documented formula */
     bool random;        /* the seed changes the scene */
     void (*property)(const scene *s, const mesh *m);
+    bool warns; /* POV-Ray (and so the parser) warns about the scene on purpose */
 } kind_case;
 
 /* room: a box 10^4 across and an object of radius about 1 at the origin. */
@@ -112,24 +113,151 @@ static void axis_property(const scene *s, const mesh *m) {
     CHECK_DBL_EQ(s->lights[0].position[1], 0.0);
 }
 
+/* far6: every vertex about 10^6 from the origin. */
+static void far6_property(const scene *s, const mesh *m) {
+    (void)s;
+    const float *p = mesh_positions(m);
+    for (uint32_t v = 0; v < mesh_n_vertices(m); ++v) {
+        CHECK_NEAR(norm_f(p + 3 * v), 1e6, 1e-5); /* within 10 of 1e6 */
+    }
+}
+
+/* contact: millimetre scale, nothing below the ground, one grazing light. */
+static void contact_property(const scene *s, const mesh *m) {
+    aabb box = mesh_bounds(m);
+    CHECK_DBL_GE(box.min[0], -0.035);
+    CHECK_DBL_LE(box.max[0], 0.035);
+    CHECK_DBL_GE(box.min[1], 0.0);
+    CHECK_DBL_LE(box.max[1], 0.01);
+    CHECK_EQ(s->n_lights, 1);
+    CHECK_DBL_LE(s->lights[0].position[1], sin(15.5 * 3.14159265358979 / 180.0));
+}
+
+/* nearlight: five lights, the second lying on the ground (y = 0), the others off it. */
+static void nearlight_property(const scene *s, const mesh *m) {
+    (void)m;
+    CHECK_EQ(s->n_lights, 5);
+    if (s->n_lights == 5) {
+        CHECK_DBL_EQ(s->lights[1].position[1], 0.0);
+        CHECK_DBL_GE(s->lights[2].position[1], 1e-4);
+        CHECK_DBL_LE(s->lights[2].position[1], 1e-2);
+    }
+}
+
+/* sharedvert: corners at z = 480 on odd integers, at z = 240 on half-integers. */
+static void sharedvert_property(const scene *s, const mesh *m) {
+    (void)s;
+    const float *p = mesh_positions(m);
+    uint32_t on_rays = 0;
+    for (uint32_t v = 0; v < mesh_n_vertices(m); ++v) {
+        double x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
+        if (z == 480.0) {
+            on_rays += fmod(fabs(x), 2.0) == 1.0 && fmod(fabs(y), 2.0) == 1.0;
+        } else if (z == 240.0) {
+            on_rays += fmod(fabs(x), 1.0) == 0.5 && fmod(fabs(y), 1.0) == 0.5;
+        } else {
+            on_rays += z == 120.0 || z == 960.0; /* the cone's apex, the back wall */
+        }
+    }
+    CHECK_EQ(on_rays, mesh_n_vertices(m));
+}
+
+/* scaledclose: a ground 10^4 or more across, the camera 0.01 to 0.1 above it. */
+static void scaledclose_property(const scene *s, const mesh *m) {
+    aabb box = mesh_bounds(m);
+    CHECK_DBL_GE(box.max[0] - box.min[0], 1e4);
+    CHECK_DBL_GE(s->camera.location[1], 0.01);
+    CHECK_DBL_LE(s->camera.location[1], 0.1);
+}
+
+/* coplanarcolor: every corner in the plane of the first triangle, one material each. */
+static void coplanarcolor_property(const scene *s, const mesh *m) {
+    float a[3], b[3], c[3];
+    mesh_triangle(m, 0, a, b, c);
+    double e1[3], e2[3];
+    for (int k = 0; k < 3; ++k) {
+        e1[k] = (double)b[k] - (double)a[k];
+        e2[k] = (double)c[k] - (double)a[k];
+    }
+    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                   e1[0] * e2[1] - e1[1] * e2[0]};
+    double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    const float *p = mesh_positions(m);
+    for (uint32_t v = 0; v < mesh_n_vertices(m); ++v) {
+        double d = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            d += ((double)p[3 * v + k] - (double)a[k]) * n[k] / len;
+        }
+        CHECK_DBL_LE(fabs(d), 1e-5);
+    }
+    CHECK_GE(s->n_materials, mesh_n_triangles(m) / 2);
+}
+
+/* smoothnormals and deepunion: within a few units of the origin. */
+static void near_origin_property(const scene *s, const mesh *m) {
+    (void)s;
+    aabb box = mesh_bounds(m);
+    for (int k = 0; k < 3; ++k) {
+        CHECK_DBL_GE(box.min[k], -5.0);
+        CHECK_DBL_LE(box.max[k], 5.0);
+    }
+}
+
+/* distant: geometry beyond 10^7 and near the camera. */
+static void distant_property(const scene *s, const mesh *m) {
+    (void)s;
+    aabb box = mesh_bounds(m);
+    CHECK_DBL_GE(box.max[2], 1e7);
+    CHECK_DBL_LE(box.min[2], 3.0);
+}
+
+/* random: within 10^3 of the origin times the odd scale (at most 10^4). */
+static void random_property(const scene *s, const mesh *m) {
+    aabb box = mesh_bounds(m);
+    for (int k = 0; k < 3; ++k) {
+        CHECK_DBL_GE(box.min[k], -1e8);
+        CHECK_DBL_LE(box.max[k], 1e8);
+    }
+    CHECK_GE(s->n_lights, 1);
+    CHECK_LE(s->n_lights, 3);
+}
+
 static const kind_case kinds[] = {
-    {"room", "12", 12 + 2 * 12 * 11, true, room_property},
-    {"far", "9", 2 * 9 * 9 + 32, true, far_property},
-    {"slivers", "500", 500, true, slivers_property},
-    {"coplanar", "403", 403, true, coplanar_property},
-    {"hairball", "700", 700, true, hairball_property},
-    {"axis", "7", 20 * 7, false, axis_property},
+    {"room", "12", 12 + 2 * 12 * 11, true, room_property, false},
+    {"far", "9", 2 * 9 * 9 + 32, true, far_property, false},
+    {"slivers", "500", 500, true, slivers_property, false},
+    {"coplanar", "403", 403, true, coplanar_property, false},
+    {"hairball", "700", 700, true, hairball_property, false},
+    {"axis", "7", 20 * 7, false, axis_property, false},
+    {"far6", "9", 2 * 9 * 9 + 32, true, far6_property, false},
+    {"contact", "9", 32 + 12 * 5 + 8 * 4, true, contact_property, false},
+    {"nearlight", "5", 2 * 5 * 5 + 12, true, nearlight_property, false},
+    {"sharedvert", "6", 2 * 6 * 6 + 4 * 6 + 2, true, sharedvert_property, false},
+    {"scaledclose", "4", 2 * 4 * 4 + 12, true, scaledclose_property, false},
+    {"coplanarcolor", "11", 2 * 11, true, coplanarcolor_property, false},
+    {"smoothnormals", "5", 4 * 5 * 5, true, near_origin_property, true},
+    {"distant", "3", 10 * 3 * 3 + 8, true, distant_property, false},
+    {"deepunion", "17", 8 * 17 + 8, true, near_origin_property, false},
+    /* 0: the count depends on the seed; generate's own count must match the parser's. */
+    {"random", "6", 0, true, random_property, false},
 };
 
-static void generate(const kind_case *k, const char *seed, const char *path) {
+/* Writes the scene and returns the triangle count generate printed (checked against the
+ * kind's formula when it has one). */
+static uint64_t generate(const kind_case *k, const char *seed, const char *path) {
     const char *args[] = {"generate", k->name, "-o", path, "--size", k->size, "--seed", seed, NULL};
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
     CHECK_STR_EQ(r.err, "");
-    char want[64];
-    snprintf(want, sizeof want, "%llu triangles", (unsigned long long)k->triangles);
-    CHECK_CONTAINS(r.out, want);
+    const char *count = r.out ? strrchr(r.out, ',') : NULL;
+    uint64_t printed = count ? strtoull(count + 1, NULL, 10) : 0;
+    if (k->triangles) {
+        char want[64];
+        snprintf(want, sizeof want, "%llu triangles", (unsigned long long)k->triangles);
+        CHECK_CONTAINS(r.out, want);
+    }
     run_free(&r);
+    return printed;
 }
 
 static void check_bvh_every_builder(const mesh *m) {
@@ -153,7 +281,8 @@ static void check_bvh_every_builder(const mesh *m) {
 static void check_kind(const kind_case *k) {
     char path[600];
     snprintf(path, sizeof path, "%s/%s.pov", tmp_dir, k->name);
-    generate(k, "7", path);
+    uint64_t triangles = generate(k, "7", path);
+    CHECK_GT(triangles, 0);
     char *text = slurp(path);
     CHECK(text && strncmp(text, header, strlen(header)) == 0);
     free(text);
@@ -166,22 +295,26 @@ static void check_kind(const kind_case *k) {
     bo_error_clear(&err);
     CHECK_OK(scene_parse_file(path, NULL, &s, w, &err), &err);
     if (s) {
-        CHECK_EQ(scene_warnings_total(w), 0);
+        if (k->warns) {
+            CHECK_GT(scene_warnings_total(w), 0);
+        } else {
+            CHECK_EQ(scene_warnings_total(w), 0);
+        }
         CHECK(s->has_version && s->version == 3.7);
         CHECK(s->has_assumed_gamma && s->assumed_gamma == 1.0);
         CHECK(s->has_camera);
         CHECK_GE(s->n_lights, 1);
-        CHECK_EQ(scene_count_triangles(s), k->triangles);
+        CHECK_EQ(scene_count_triangles(s), triangles);
         CHECK_OK(scene_flatten(s, &m, NULL, &err), &err);
     }
     if (m) {
-        CHECK_EQ(mesh_n_triangles(m), k->triangles);
+        CHECK_EQ(mesh_n_triangles(m), triangles);
         k->property(s, m);
         check_bvh_every_builder(m);
     }
     const char *build[] = {"build", path, "--json", NULL};
     json_t *j = run_json(build);
-    CHECK_EQ(j ? get_int(j, "triangles") : -1, (long long)k->triangles);
+    CHECK_EQ(j ? get_int(j, "triangles") : -1, (long long)triangles);
     json_decref(j);
     mesh_destroy(m);
     scene_destroy(s);

@@ -5,6 +5,11 @@
  *   2. --threads 2: the same pixels (compared with --reference, the 1-thread EXR);
  *   3. with the optimizer (--max-batches 20): exit 0, "identical": true (the initial and
  *      the optimized tree render the same floats), the same pixels again.
+ * The lighter mode "gen KIND SEED SIZE [GENERATE ARGS...]" generates a scene and renders
+ * it twice at 320x240 on 2 threads: watertight against POV-Ray (--reference povray),
+ * then --intersect povray against the same POV-Ray image; both must exit 0 with verdict
+ * PASS. The comparison numbers (and comparison.explained, when the report has it) are
+ * printed either way, so that the log shows how far a failing case is.
  * Exits 77 (skipped) when povray is not on PATH; fails then under CI=true (need_povray.h). */
 #include "check.h"
 #include "cli_run.h"
@@ -26,16 +31,6 @@ static void expect_identical(const char *report) {
     json_decref(j);
 }
 
-static json_t *load_report(const char *path) {
-    json_error_t jerr;
-    json_t *j = json_load_file(path, 0, &jerr);
-    if (!j) {
-        fprintf(stderr, "report %s: %s\n", path, jerr.text);
-    }
-    CHECK(j != NULL);
-    return j;
-}
-
 static void run_ok(const char *const *args) {
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
@@ -43,6 +38,21 @@ static void run_ok(const char *const *args) {
         fprintf(stderr, "stdout: %s\nstderr: %s\n", r.out ? r.out : "", r.err ? r.err : "");
     }
     run_free(&r);
+}
+
+static long long class_count(json_t *explained, const char *cls) {
+    json_t *c = json_object_get(explained, cls);
+    return c != NULL ? get_int(c, "count") : -1;
+}
+
+/* The explaining verdict's class images, written next to the output. */
+static void remove_class_images(void) {
+    const char *names[] = {"class_artefact.png", "class_tie.png", "class_unexplained.png"};
+    char tmp[600];
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
+        snprintf(tmp, sizeof tmp, "%s/%s", tmp_dir, names[i]);
+        remove(tmp);
+    }
 }
 
 static void test_render_scene(const char *scene) {
@@ -144,6 +154,61 @@ static void test_render_scene(const char *scene) {
     remove(tmp);
     remove(rep1);
     remove(rep3);
+    remove_class_images();
+}
+
+/* One render of the gen mode: exit 0 and verdict PASS, the numbers printed. */
+static void render_and_judge(const char *const *args, const char *report, const char *mode) {
+    run_result r = run_bvhopt(args);
+    json_t *j = load_report(report);
+    json_t *cmp = j ? json_object_get(j, "comparison") : NULL;
+    CHECK(cmp != NULL && json_is_object(cmp));
+    if (cmp) {
+        json_t *raw = json_object_get(cmp, "raw_verdict");
+        printf("%s: verdict %s raw_verdict %s nfail %lld nwarn %lld mean %.3g max %.4g\n", mode,
+               get_str(cmp, "verdict"), raw && json_is_string(raw) ? json_string_value(raw) : "-",
+               get_int(cmp, "nfail"), get_int(cmp, "nwarn"), get_num(cmp, "mean_error"),
+               get_num(cmp, "max_error"));
+        json_t *ex = json_object_get(cmp, "explained");
+        CHECK(ex != NULL && json_is_object(ex));
+        if (ex) {
+            printf("%s: explained: %lld flagged, %lld artefacts, %lld ties, %lld unexplained "
+                   "(nfail %lld nwarn %lld mean %.3g)\n",
+                   mode, get_int(ex, "flagged"), class_count(ex, "artefacts"),
+                   class_count(ex, "ties"), class_count(ex, "unexplained"), get_int(ex, "nfail"),
+                   get_int(ex, "nwarn"), get_num(ex, "mean_error"));
+        }
+        CHECK_STR_EQ(get_str(cmp, "verdict"), "PASS");
+    }
+    CHECK_EQ(r.status, 0);
+    if (r.status != 0) {
+        fprintf(stderr, "%s: stderr: %s\n", mode, r.err ? r.err : "");
+    }
+    run_free(&r);
+    json_decref(j);
+}
+
+static void test_render_generated(const char *scene) {
+    char out[600], ref[600], rep[600], tmp[600];
+    snprintf(out, sizeof out, "%s/g.exr", tmp_dir);
+    snprintf(ref, sizeof ref, "%s/g_povray.exr", tmp_dir);
+    snprintf(rep, sizeof rep, "%s/g.json", tmp_dir);
+    const char *wt[] = {"render",      scene,    "-o",       out, "--width", "320", "--height", "240",
+                        "--threads",   "2",      "--reference", "povray", "--report", rep, NULL};
+    render_and_judge(wt, rep, "watertight");
+    const char *pv[] = {"render",    scene,      "-o",     out,           "--width", "320",
+                        "--height",  "240",      "--threads", "2",        "--intersect", "povray",
+                        "--reference", ref,      "--report", rep,         NULL};
+    render_and_judge(pv, rep, "povray");
+    const char *files[] = {out, ref, rep};
+    for (int i = 0; i < 3; ++i) {
+        remove(files[i]);
+    }
+    snprintf(tmp, sizeof tmp, "%s/g.png", tmp_dir);
+    remove(tmp);
+    snprintf(tmp, sizeof tmp, "%s/diff.exr", tmp_dir);
+    remove(tmp);
+    remove_class_images();
 }
 
 /* Usage errors and a scene our parser rejects: one "bvhopt: " line, the right status. */
@@ -165,6 +230,17 @@ static void test_usage(void) {
     const char *bad_scene[] = {"render", bad, "-o", out, NULL};
     expect_failure(bad_scene, 1, "bad.pov:3:");
     remove(bad);
+    /* Its only triangle is degenerate, so dropped: nothing to build a tree over. */
+    write_tmp("flat.pov",
+              "#version 3.7;\ncamera { location <0,0,-5> look_at <0,0,0> }\n"
+              "light_source { <0,5,-5> color rgb 1 }\n"
+              "triangle { <0,0,0>, <1,1,1>, <2,2,2> pigment { color rgb 1 } }\n",
+              bad, sizeof bad);
+    const char *flat[] = {"render", bad, "-o", out, NULL};
+    expect_failure(flat, 1, "no triangles to build a BVH over");
+    remove(bad);
+    const char *bad_inspect[] = {"render", scene, "-o", out, "--inspect", "1,x", NULL};
+    expect_failure(bad_inspect, 2, "--inspect needs X,Y");
 }
 
 int main(int argc, char **argv) {
@@ -176,8 +252,12 @@ int main(int argc, char **argv) {
         cli_run_teardown();
         return bo_test_failures ? 1 : 0;
     }
-    if (argc != 3) {
-        fprintf(stderr, "usage: %s file PATH | generate KIND | convert MESH\n", argv[0]);
+    bool gen_mode = argc >= 5 && strcmp(argv[1], "gen") == 0;
+    if (argc != 3 && !gen_mode) {
+        fprintf(stderr,
+                "usage: %s file PATH | generate KIND | convert MESH | gen KIND SEED SIZE "
+                "[GENERATE ARGS...]\n",
+                argv[0]);
         return 2;
     }
     if (!bo_test_find_povray(NULL, 0)) {
@@ -193,6 +273,21 @@ int main(int argc, char **argv) {
     }
     char scene[600];
     snprintf(scene, sizeof scene, "%s", argv[2]);
+    if (gen_mode) {
+        snprintf(scene, sizeof scene, "%s/scene.pov", tmp_dir);
+        const char *args[32] = {"generate", argv[2], "-o",     scene, "--seed",
+                                argv[3],    "--size", argv[4]};
+        int n = 8;
+        for (int i = 5; i < argc && n < 31; ++i) {
+            args[n++] = argv[i];
+        }
+        args[n] = NULL;
+        run_ok(args);
+        test_render_generated(scene);
+        remove(scene);
+        cli_run_teardown();
+        return bo_test_failures ? 1 : 0;
+    }
     bool made = false;
     if (strcmp(argv[1], "generate") == 0 || strcmp(argv[1], "convert") == 0) {
         snprintf(scene, sizeof scene, "%s/scene.pov", tmp_dir);

@@ -8,6 +8,7 @@
 #include "jobs/job_pipeline.h"
 #include "jobs/sha256.h"
 #include "need_povray.h"
+#include "pov_generate.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -174,11 +175,76 @@ static void test_full_with_reference(void) {
         CHECK_STR_EQ(phase_status(rep, phases[i]), "run");
     }
     CHECK_STR_EQ(json_string_value(json_object_get(rep, "verdict")), "PASS");
+    json_t *cmp = json_object_get(rep, "comparison");
+    CHECK_STR_EQ(json_string_value(json_object_get(cmp, "raw_verdict")), "PASS");
+    CHECK(json_is_object(json_object_get(cmp, "explained")));
+    CHECK_STR_EQ(json_string_value(json_object_get(json_object_get(rep, "render"), "intersect")),
+                 "watertight");
     CHECK_CONTAINS(json_string_value(json_object_get(json_object_get(rep, "versions"), "povray")),
                    "POV-Ray");
     CHECK(json_is_string(json_object_get(json_object_get(rep, "scene"), "sha256")));
     json_decref(rep);
     job_pipeline_result_release(&res);
+    remove_dir(dir);
+}
+
+/* A scene far from the origin, where POV-Ray's float numerics speckle the image: the
+ * job's raw comparison fails, the explaining verdict re-traces the differing pixels
+ * with POV-Ray's test and passes, and the artefact class image is an artifact. With
+ * render.intersect povray the job renders with POV-Ray's test and passes as it is. */
+static void test_far_scene_explained(void) {
+    if (!bo_test_find_povray(NULL, 0)) {
+        povray_missing = true;
+        return;
+    }
+    char dir[300], scene[400];
+    fresh_dir(dir, sizeof dir);
+    snprintf(scene, sizeof scene, "%s/far.pov", dir);
+    FILE *f = fopen(scene, "w");
+    CHECK(f != NULL);
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(pov__generate(f, POV_GEN_FAR, 3, 64, &err), &err);
+    CHECK_EQ(fclose(f), 0);
+    for (int mode = 0; mode < 2; ++mode) {
+        char out[320];
+        snprintf(out, sizeof out, "%s/out%d", dir, mode);
+        CHECK_EQ(mkdir(out, 0755), 0);
+        job_spec s;
+        small_spec(&s, "far");
+        s.width = 320;
+        s.height = 240;
+        s.optimize = false;
+        s.reference_povray = true;
+        s.intersect_povray = mode == 1;
+        job_pipeline_result res;
+        job_pipeline_limits lim = {0, 0};
+        CHECK_OK(run(&s, scene, out, NULL, lim, &res, &err), &err);
+        CHECK(res.compared && res.pass);
+        json_t *rep = json_loads(res.report_json, 0, NULL);
+        json_t *cmp = json_object_get(rep, "comparison");
+        json_t *ex = json_object_get(cmp, "explained");
+        long long art = json_integer_value(json_object_get(json_object_get(ex, "artefacts"),
+                                                           "count"));
+        printf("far, %s: raw %s, %lld artefacts\n", mode ? "povray" : "watertight",
+               json_string_value(json_object_get(cmp, "raw_verdict")), art);
+        CHECK_STR_EQ(json_string_value(json_object_get(rep, "verdict")), "PASS");
+        CHECK_STR_EQ(json_string_value(json_object_get(json_object_get(rep, "render"),
+                                                       "intersect")),
+                     mode ? "povray" : "watertight");
+        if (mode == 0) {
+            CHECK_STR_EQ(json_string_value(json_object_get(cmp, "raw_verdict")), "FAIL");
+            CHECK_GT(art, 100);
+            CHECK(listed(&res, "class_artefact.png"));
+        } else {
+            CHECK_STR_EQ(json_string_value(json_object_get(cmp, "raw_verdict")), "PASS");
+            CHECK(json_is_null(json_object_get(ex, "retraced_with")));
+        }
+        check_artifacts(&res, out);
+        json_decref(rep);
+        job_pipeline_result_release(&res);
+        remove_dir(out);
+    }
     remove_dir(dir);
 }
 
@@ -509,7 +575,8 @@ int main(int argc, char **argv) {
         return 1;
     }
     const bo_test_case cases[] = {
-        BO_TEST(test_full_with_reference), BO_TEST(test_phases_skipped_with_reasons),
+        BO_TEST(test_full_with_reference), BO_TEST(test_far_scene_explained),
+        BO_TEST(test_phases_skipped_with_reasons),
         BO_TEST(test_no_shadow_casting_light), BO_TEST(test_failures),
         BO_TEST(test_hooks_cancel_and_timeout), BO_TEST(test_mesh_file_framed),
         BO_TEST(test_two_threads), BO_TEST(test_same_bytes_a_second_later),

@@ -89,6 +89,8 @@ static void test_json_rejects(void) {
                "limits.time_limit");
     expect_bad("{\"scene\":\"a\",\"priority\":101}", BO_ERR_INVALID_ARG, "priority");
     expect_bad("{\"scene\":\"a\",\"reference\":\"idiff\"}", BO_ERR_INVALID_ARG, "povray or none");
+    expect_bad("{\"scene\":\"a\",\"render\":{\"intersect\":\"exact\"}}", BO_ERR_INVALID_ARG,
+               "render.intersect: expected watertight or povray");
     expect_bad("{\"scene\":\"a\",\"scene\":\"b\"}", BO_ERR_PARSE, "duplicate");
 }
 
@@ -103,6 +105,9 @@ static void test_query_set(void) {
     CHECK_OK(job_spec_set(&s, "optimize", "false", &err), &err);
     CHECK_OK(job_spec_set(&s, "reference", "povray", &err), &err);
     CHECK_OK(job_spec_set(&s, "scene", "room", &err), &err);
+    CHECK(!s.intersect_povray);
+    CHECK_OK(job_spec_set(&s, "intersect", "povray", &err), &err);
+    CHECK(s.intersect_povray);
     CHECK_EQ(s.width, 64);
     CHECK_DBL_EQ(s.time_limit, 0.5);
     CHECK_EQ((int)s.builder, (int)BVH_BUILDER_MEDIAN);
