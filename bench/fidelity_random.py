@@ -12,12 +12,13 @@ per FAIL with its numbers. Standard library only; registered in CTest with label
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from datetime import datetime, timezone
+
+from common import machine
 
 MODES = ("watertight", "povray")
 
@@ -80,8 +81,7 @@ def summary(results, args, seconds):
     n = len(results)
     lines = ["# Fidelity: `bvhopt generate random` against POV-Ray", "",
              "- date: %s" % datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-             "- machine: %s, %d cores, %s" % (platform.machine(), os.cpu_count() or 0,
-                                               platform.platform()),
+             "- machine: %s" % machine(),
              "- command: `%s`" % " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:]),
              "- scenes: %d (seeds %s, size %d), 160x120, %d render threads" % (
                  n, args.seeds, args.size, args.threads),
