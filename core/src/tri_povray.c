@@ -319,12 +319,15 @@ static bo_status hash_lookup(pov_hash *h, const float p[3], const float **stored
 static bo_status setup_mesh_triangle(const scene_mesh *m, uint32_t i, pov_hash *verts,
                                      pov_hash *norms, pov_tri *t, bo_error *err) {
     init_record(t, POV_TRI_F32);
-    const float *merged[3], *stored;
+    /* Copied at once: the next lookup may grow the table and move its entries. */
+    float merged[3][3];
+    const float *stored;
     for (int c = 0; c < 3; ++c) {
-        bo_status st = hash_lookup(verts, corner_f32(m, i, c), &merged[c], err);
+        bo_status st = hash_lookup(verts, corner_f32(m, i, c), &stored, err);
         if (st != BO_OK) {
             return st;
         }
+        store_f32(merged[c], stored);
     }
     if (m->normals && !(m->tri_flags[i] & SCENE_TRI_FLAT)) {
         for (size_t c = 0; c < 3; ++c) {

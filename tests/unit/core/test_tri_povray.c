@@ -497,6 +497,46 @@ static void test_smooth_normal(void) {
     CHECK_DBL_EQ(got[0], 1.0); /* the normal given with scene corner 1 */
 }
 
+/* mesh{} with more distinct corners than the vertex table's first size (256): each
+ * face's stored corners are its own, whatever the table's growth moved meanwhile. */
+static void test_mesh_hash_growth(void) {
+    enum { N = 200 };
+    float *pos = malloc(sizeof(float) * 9 * N);
+    uint32_t *idx = malloc(sizeof(uint32_t) * 3 * N);
+    uint8_t *flags = calloc(N, 1);
+    pov_tri *out = malloc(sizeof *out * N);
+    CHECK(pos && idx && flags && out);
+    for (uint32_t i = 0; pos && idx && i < 3 * N; ++i) {
+        idx[i] = i;
+        pos[3 * i] = (float)i;
+        pos[3 * i + 1] = (float)(i % 3 == 1);
+        pos[3 * i + 2] = (float)(i % 3 == 2) + 0.5f * (float)i;
+    }
+    scene_mesh m;
+    memset(&m, 0, sizeof m);
+    m.kind = SCENE_MESH_MESH;
+    m.n_triangles = N;
+    m.n_vertices = 3 * N;
+    m.positions = pos;
+    m.indices = idx;
+    m.tri_flags = flags;
+    bo_error err;
+    bo_error_clear(&err);
+    if (pos && idx && flags && out) {
+        CHECK_OK(core__pov_tri_setup_mesh(&m, out, &err), &err);
+        for (uint32_t t = 0; t < N; ++t) {
+            for (int c = 0; c < 3; ++c) {
+                const float *want = pos + 3 * (3 * (size_t)t + out[t].corner[c]);
+                CHECK_EQ(memcmp(out[t].f32.p[c], want, 3 * sizeof(float)), 0);
+            }
+        }
+    }
+    free(out);
+    free(flags);
+    free(idx);
+    free(pos);
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_hit_middle),
@@ -514,6 +554,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_mesh_hash_merging),
         BO_TEST(test_mesh_hash_buckets),
         BO_TEST(test_mesh_hash_vertex_normals),
+        BO_TEST(test_mesh_hash_growth),
         BO_TEST(test_degenerate),
         BO_TEST(test_smooth_normal),
     };

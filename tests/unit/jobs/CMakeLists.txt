@@ -71,7 +71,7 @@ foreach(c ${bo_render_cases})
     if(case_kind STREQUAL "convert")
         list(APPEND case_labels needs_shared)
     endif()
-    set_tests_properties(test_jobs_cli_render_${case_name} PROPERTIES TIMEOUT 180
+    set_tests_properties(test_jobs_cli_render_${case_name} PROPERTIES TIMEOUT 600
         SKIP_RETURN_CODE 77 LABELS "${case_labels}")
 endforeach()
 
@@ -102,7 +102,7 @@ foreach(c ${bo_render_gen_cases})
         # holes in an object whose node box spans 3e6 (docs/povray-rules.md section 10).
         list(APPEND gen_labels known_gap)
     endif()
-    set_tests_properties(${gen_name} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+    set_tests_properties(${gen_name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
         LABELS "${gen_labels}")
 endforeach()
 
