@@ -2,8 +2,7 @@
 # bvhopt set-up and entry point: installs the missing Debian packages from
 # .ci/packages.txt (when run as root), builds, then runs what was asked:
 #   sh .ci/setup.sh main        Release build, then the main job on the bundled scene
-#   sh .ci/setup.sh test        build with -Werror, then the whole CTest suite (but the
-#                               labels slow and known_gap: opt-in runs)
+#   sh .ci/setup.sh test        build with -Werror, then the whole CTest suite
 #   sh .ci/setup.sh test-asan   the same under AddressSanitizer + UndefinedBehaviorSanitizer
 #   sh .ci/setup.sh test-tsan   the multithreaded tests (label "threads") under ThreadSanitizer
 # Build folders: build/release, build/test, build/asan, build/tsan (BVHOPT_BUILD_ROOT
@@ -54,7 +53,7 @@ case "$what" in
     test)
         configure_and_build "$build_root/test" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBO_WERROR=ON
         cd "$build_root/test"
-        exec ctest --output-on-failure -j "$jobs" -LE "slow|known_gap"
+        exec ctest --output-on-failure -j "$jobs" -LE slow
         ;;
     test-asan)
         configure_and_build "$build_root/asan" -DCMAKE_BUILD_TYPE=Debug -DBO_WERROR=ON \
@@ -66,7 +65,7 @@ case "$what" in
         # can only add false leak reports, never hide one.
         ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:intercept_tls_get_addr=0 \
             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-            exec ctest --output-on-failure -j "$jobs" -LE "slow|known_gap"
+            exec ctest --output-on-failure -j "$jobs" -LE slow
         ;;
     test-tsan)
         configure_and_build "$build_root/tsan" -DCMAKE_BUILD_TYPE=Debug -DBO_WERROR=ON \

@@ -376,7 +376,14 @@ paths:
       summary: The final JSON report (the report.json artifact).
       responses:
         "200":
-          description: The report, as written by the pipeline.
+          description: |
+            The report, as written by the pipeline. Its `comparison` has the raw metric
+            (`nfail`, `nwarn`, `mean_error`, ..., `raw_verdict`) and `explained`: every pixel
+            off by more than 0.001 classed as a POV-Ray precision artefact (it matches when
+            traced as POV-Ray does), a tie (coplanar faces at the same depth) or
+            unexplained, with counts, positions, class images and the 20 worst pixels'
+            rays. `verdict` (and the report's top-level `verdict`) counts only the
+            unexplained pixels.
           content:
             application/json:
               schema: {type: object}
@@ -402,7 +409,9 @@ paths:
         required: true
         description: |
           An artifact name as listed in the job (`image.exr`, `preview.png`,
-          `reference.exr`, `diff.exr`, `report.json`, `convergence.json`, `error.json`):
+          `reference.exr`, `diff.exr`, `report.json`, `convergence.json`, `error.json`, and
+          when the comparison found such pixels `class_artefact.png`, `class_tie.png`,
+          `class_unexplained.png`):
           1-63 of [A-Za-z0-9._-], not starting with '.'. Anything else, or a name not
           recorded for the job, is 404.
         schema: {type: string}

@@ -167,6 +167,85 @@ static bo_status map_slots(render_scene *rs, bo_error *err) {
     return BO_OK;
 }
 
+/* An object's world box as POV-Ray keeps it (rule 3.6.4): a mesh's box over its faces'
+ * leaf boxes, taken through the transform by its 8 corners; a plain triangle's corners
+ * padded by 1e-10 (Triangle::Compute_BBox). Stored as float(min), float(max - min). */
+static pov_box object_box(const render_scene *rs, uint32_t ii) {
+    const scene_instance *in = &rs->s->instances[ii];
+    const scene_mesh *m = &rs->s->meshes[in->mesh_idx];
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    pov_box out;
+    if (m->positions_f64 != NULL) {
+        for (int c = 0; c < 3; ++c) {
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = fmin(lo[k], m->positions_f64[3 * c + k] - 1e-10);
+                hi[k] = fmax(hi[k], m->positions_f64[3 * c + k] + 1e-10);
+            }
+        }
+    } else {
+        const pov_tri *recs = rs->pov + rs->pov_first[in->mesh_idx];
+        for (uint32_t t = 0; t < m->n_triangles; ++t) {
+            pov_box b;
+            core__pov_tri_leaf_box(&recs[t], b.ll, b.len);
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = fmin(lo[k], (double)b.ll[k]);
+                hi[k] = fmax(hi[k], (double)b.ll[k] + (double)b.len[k]);
+            }
+        }
+        if (!rs->inv_identity[ii]) {
+            /* Recompute_BBox: the 8 corners of the float box, through the transform. */
+            double c0[3], c1[3], tlo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};
+            double thi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+            for (int k = 0; k < 3; ++k) {
+                c0[k] = (double)(float)lo[k];
+                c1[k] = c0[k] + (double)(float)(hi[k] - lo[k]);
+            }
+            for (int corner = 0; corner < 8; ++corner) {
+                double p[3] = {corner & 1 ? c1[0] : c0[0], corner & 2 ? c1[1] : c0[1],
+                               corner & 4 ? c1[2] : c0[2]};
+                double w[3];
+                mat4_apply_point(&in->transform, p, w);
+                for (int k = 0; k < 3; ++k) {
+                    tlo[k] = fmin(tlo[k], w[k]);
+                    thi[k] = fmax(thi[k], w[k]);
+                }
+            }
+            memcpy(lo, tlo, sizeof lo);
+            memcpy(hi, thi, sizeof hi);
+        }
+    }
+    for (int k = 0; k < 3; ++k) {
+        out.ll[k] = (float)lo[k];
+        out.len[k] = (float)(hi[k] - lo[k]);
+    }
+    return out;
+}
+
+/* POV-Ray's scene-level tree over the objects (one per instance: unions are split),
+ * built when the objects and lights number at least Bounding_Threshold (3). An object
+ * is infinite when its box's float volume exceeds 2e10. */
+static bo_status prepare_povray_scene_tree(render_scene *rs, bo_error *err) {
+    const scene *s = rs->s;
+    uint32_t n = s->n_instances;
+    if (n == 0 || (uint64_t)n + s->n_lights < 3) {
+        return BO_OK;
+    }
+    rs->pov_obj_box = malloc((size_t)n * sizeof *rs->pov_obj_box);
+    rs->pov_obj_infinite = malloc((size_t)n * sizeof *rs->pov_obj_infinite);
+    rs->pov_obj_up = malloc((size_t)n * sizeof *rs->pov_obj_up);
+    if (rs->pov_obj_box == NULL || rs->pov_obj_infinite == NULL || rs->pov_obj_up == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the scene tree");
+    }
+    for (uint32_t i = 0; i < n; ++i) {
+        pov_box b = object_box(rs, i);
+        rs->pov_obj_box[i] = b;
+        float vol = (b.len[0] * b.len[1]) * b.len[2];
+        rs->pov_obj_infinite[i] = vol > 2e10f;
+    }
+    return core__pov_tree_build_scene(&rs->pov_scene_tree, rs->pov_obj_box, rs->pov_obj_infinite,
+                                      n, rs->pov_obj_up, err);
+}
+
 /* POV-Ray's record of every scene triangle, mesh by mesh (shared by a mesh's
  * instances), and the box slack its hits need: a hit on POV-Ray's float plane (and, in a
  * transformed mesh, on the object-space triangle taken back to world space) can lie a
@@ -210,6 +289,10 @@ static bo_status prepare_povray(render_scene *rs, const mesh *world, bo_error *e
         if (st != BO_OK) {
             return st;
         }
+    }
+    bo_status st = prepare_povray_scene_tree(rs, err);
+    if (st != BO_OK) {
+        return st;
     }
     aabb b = mesh_bounds(world);
     rs->pov_bounds = b;
@@ -354,6 +437,10 @@ void render_scene_destroy(render_scene *rs) {
     free(rs->pov_first);
     free(rs->pov_up);
     core__pov_tree_release(&rs->pov_tree);
+    free(rs->pov_obj_box);
+    free(rs->pov_obj_infinite);
+    free(rs->pov_obj_up);
+    core__pov_tree_release(&rs->pov_scene_tree);
     free(rs->inst_first);
     free(rs->tri_slot);
     free(rs);

@@ -51,6 +51,12 @@ struct render_scene {
      * tree node holding its face (POV_TREE_NONE: none). */
     pov_tree pov_tree;
     uint32_t *pov_up;
+    /* POV-Ray's scene-level tree over the objects (one per instance), when it builds
+     * one: each object's world box, infinite flag and node; pov_obj_up NULL: no tree. */
+    pov_tree pov_scene_tree;
+    pov_box *pov_obj_box;
+    bool *pov_obj_infinite;
+    uint32_t *pov_obj_up;
     float pov_slack;
     aabb pov_bounds; /* the world mesh's: no ray travels farther than its far corner */
     ray_bvh *camera_bvh;     /* all triangles */

@@ -83,7 +83,30 @@ typedef struct pov_ctx {
     uint32_t inst;           /* the instance of o_org, o_dir, len; UINT32_MAX: none yet */
     double o_org[3], o_dir[3], len;
     pov_rayinfo box_ray;     /* the object-space ray as the mesh's box walk sees it */
+    /* The ray reaches objects through POV-Ray's scene-level tree (camera rays and the
+     * main shadow test; the shadow cache tests its object directly). */
+    bool scene_walk;
+    bool world_ray_set, inst_reached;
+    pov_rayinfo world_ray; /* the world ray as the scene tree's box tests see it */
 } pov_ctx;
+
+/* Whether POV-Ray's walk of its scene tree reaches instance ii along c's world ray:
+ * the object's own box and its ancestors' pass the float box test (rule 3.6.4). */
+static bool scene_reaches(pov_ctx *c, uint32_t ii) {
+    const render_scene *rs = c->rs;
+    if (!c->scene_walk || rs->pov_obj_up == NULL) {
+        return true;
+    }
+    if (!c->world_ray_set) {
+        core__pov_rayinfo(c->org, c->dir, &c->world_ray);
+        c->world_ray_set = true;
+    }
+    if (!rs->pov_obj_infinite[ii] &&
+        !core__pov_box_entered(&c->world_ray, rs->pov_obj_box[ii].ll, rs->pov_obj_box[ii].len)) {
+        return false;
+    }
+    return core__pov_tree_reaches(&rs->pov_scene_tree, rs->pov_obj_up[ii], &c->world_ray);
+}
 
 /* The index of POV-Ray's record of world triangle t (instance ii) in rs->pov. */
 static uint32_t pov_index(const render_scene *rs, uint32_t t, uint32_t ii) {
@@ -105,6 +128,10 @@ static bool pov_depth(pov_ctx *c, uint32_t t, uint32_t ii, double *depth) {
         core__pov_ray_to_object(inv, c->org, c->dir, c->o_org, c->o_dir, &c->len);
         core__pov_rayinfo(c->o_org, c->o_dir, &c->box_ray);
         c->inst = ii;
+        c->inst_reached = scene_reaches(c, ii);
+    }
+    if (!c->inst_reached) {
+        return false;
     }
     uint32_t ri = pov_index(rs, t, ii);
     const pov_tri *rec = rs->pov + ri;
@@ -162,13 +189,16 @@ static float pov_query_slack(const render_scene *rs, const ray_precise *r, const
 }
 
 /* One closest-hit query of r over bvh, by the scene's triangle test. dir: r's direction
- * in double (the POV-Ray test uses it; the watertight one uses r->dir). */
+ * in double (the POV-Ray test uses it; the watertight one uses r->dir). scene_walk: the
+ * POV-Ray test reaches objects through POV-Ray's scene tree (pov_ctx). */
 static bool query_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                      const ray_precise *r, const double *dir, ray_hit *h, ray_counters *cnt) {
+                      const ray_precise *r, const double *dir, bool scene_walk, ray_hit *h,
+                      ray_counters *cnt) {
     if (rs->pov == NULL) {
         return ray_bvh_intersect_precise(bvh, r, h, cnt);
     }
-    pov_ctx c = {.rs = rs, .map = map, .org = r->org, .dir = dir, .inst = UINT32_MAX};
+    pov_ctx c = {.rs = rs, .map = map, .org = r->org, .dir = dir, .inst = UINT32_MAX,
+                 .scene_walk = scene_walk};
     return ray_bvh_intersect_with(bvh, r, pov_test, &c, pov_query_slack(rs, r, dir), h, cnt);
 }
 
@@ -178,10 +208,10 @@ static bool query_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t
  * the hit and *inst its instance. r->tmin moves past hits that do not count; a mesh hit
  * beyond MAX_DISTANCE joins the mask (its farther hits are beyond too). */
 static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                         ray_precise *r, const double *dir, inst_mask *mask, ray_hit *h,
-                         uint32_t *inst, ray_counters *cnt) {
+                         ray_precise *r, const double *dir, bool scene_walk, inst_mask *mask,
+                         ray_hit *h, uint32_t *inst, ray_counters *cnt) {
     for (;;) {
-        if (!query_hit(rs, bvh, map, r, dir, h, cnt)) {
+        if (!query_hit(rs, bvh, map, r, dir, scene_walk, h, cnt)) {
             return RAY_NO_HIT;
         }
         uint32_t t = map != NULL ? map[h->prim_idx] : h->prim_idx;
@@ -217,13 +247,13 @@ typedef struct blocker {
 /* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
  * counts has that hit at depth >= from; *b is the nearest such mesh. */
 static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                            ray_precise r, const double *dir, double from, blocker *b,
-                            ray_counters *cnt) {
+                            ray_precise r, const double *dir, bool scene_walk, double from,
+                            blocker *b, ray_counters *cnt) {
     inst_mask mask = {0};
     for (;;) {
         ray_hit h;
         uint32_t ii = 0;
-        uint32_t t = next_hit(rs, bvh, map, &r, dir, &mask, &h, &ii, cnt);
+        uint32_t t = next_hit(rs, bvh, map, &r, dir, scene_walk, &mask, &h, &ii, cnt);
         if (t == RAY_NO_HIT) {
             return false;
         }
@@ -294,12 +324,12 @@ static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, c
                           blocker *b, render_stats *st) {
     const render__object *o = &rs->objects[obj];
     if (o->all_casters) {
-        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, MIN_DEPTH, b,
+        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, false, MIN_DEPTH, b,
                                &st->shadow);
     }
     if (o->bvh != NULL) {
-        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, MIN_DEPTH, b,
-                               &st->shadow);
+        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, false, MIN_DEPTH,
+                               b, &st->shadow);
     }
     return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, b, st);
 }
@@ -350,7 +380,7 @@ static bool shadowed(const render_scene *rs, render__tracer *wk, uint32_t l, con
         return false;
     }
     blocker b;
-    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, SHADOW_TOL, &b,
+    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, true, SHADOW_TOL, &b,
                          &wk->st.shadow)) {
         return false;
     }
@@ -547,7 +577,7 @@ static uint32_t count_same_depth(const render_scene *rs, const double o[3], cons
     }
     r.tmin = nextafterf((float)(depth * (1.0 - 1e-5)), 0.0f);
     r.tmax = nextafterf((float)(depth * (1.0 + 1e-5)), INFINITY);
-    same_depth c = {.rs = rs, .r = &r, .pov = {.rs = rs, .org = r.org, .dir = d,
+    same_depth c = {.rs = rs, .r = &r, .pov = {.rs = rs, .org = r.org, .dir = d, .scene_walk = true,
                                                  .inst = UINT32_MAX}};
     ray_hit h;
     ray_counters cnt = {0};
@@ -590,7 +620,8 @@ static uint32_t camera_hit(const render_scene *rs, const double o[3], const doub
     r.tmax = rs->depth_hi;
     inst_mask mask = {0};
     uint32_t t = RAY_NO_HIT;
-    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, &mask, h, ii, cnt)) != RAY_NO_HIT &&
+    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, true, &mask, h, ii, cnt)) !=
+               RAY_NO_HIT &&
            (double)h->t < MIN_DEPTH) {
         if (!mask_add(&mask, *ii)) {
             return RAY_NO_HIT;

@@ -129,6 +129,7 @@ typedef struct pov_box {
 typedef struct pov_tree {
     pov_box *box;
     uint32_t *parent; /* POV_TREE_NONE for a root */
+    bool *infinite;   /* the node is never box-tested (the scene tree's infinite nodes) */
     uint32_t n, cap;
 } pov_tree;
 
@@ -138,8 +139,16 @@ typedef struct pov_tree {
 bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t n,
                                   uint32_t *up /* out */, bo_error *err);
 
-/* Whether node and each of its ancestors pass core__pov_box_entered: POV-Ray's walk of
- * the mesh reaches the faces below node. */
+/* The scene-level tree over the objects (rule 3.6.4): box[i] the world box of object i,
+ * infinite[i] POV-Ray's infinite flag (box volume, in float, above 2e10). The finite ones
+ * go through Build_BBox_Tree in order; the infinite ones into one node under the root,
+ * which is then never tested either. Sets up[i] to the node holding object i. Adds to an
+ * empty tree. BO_ERR_NOMEM. */
+bo_status core__pov_tree_build_scene(pov_tree *tree, const pov_box *box, const bool *infinite,
+                                     uint32_t n, uint32_t *up /* out */, bo_error *err);
+
+/* Whether node and each of its ancestors pass core__pov_box_entered (infinite nodes
+ * pass untested): POV-Ray's walk reaches the faces or objects below node. */
 bool core__pov_tree_reaches(const pov_tree *tree, uint32_t node, const pov_rayinfo *ri);
 
 /* Frees the nodes; the tree is then empty. */

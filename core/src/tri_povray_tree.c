@@ -1,6 +1,7 @@
-/* POV-Ray's own box tree over a mesh's faces (docs/povray-rules.md rule 3.6.3), rebuilt
- * as its Build_BBox_Tree / sort_and_split builds it, so that a ray can be refused where
- * one of a face's ancestor boxes refuses it under POV-Ray's float box test. */
+/* POV-Ray's own box trees (docs/povray-rules.md rules 3.6.3, 3.6.4): over a mesh's faces,
+ * and over the scene's objects, rebuilt as its Build_BBox_Tree / sort_and_split builds
+ * them, so that a ray can be refused where one of a face's or an object's ancestor boxes
+ * refuses it under POV-Ray's float box test. */
 #include "tri_povray.h"
 
 #include <stdlib.h>
@@ -125,10 +126,16 @@ static bool tree_push(pov_tree *t, const pov_box *box) {
             return false;
         }
         t->parent = np;
+        bool *ni = realloc(t->infinite, (size_t)cap * sizeof *ni);
+        if (ni == NULL) {
+            return false;
+        }
+        t->infinite = ni;
         t->cap = cap;
     }
     t->box[t->n] = *box;
     t->parent[t->n] = POV_TREE_NONE;
+    t->infinite[t->n] = false;
     t->n++;
     return true;
 }
@@ -214,11 +221,9 @@ static bool sort_and_split(builder *b, uint32_t first, uint32_t last, uint32_t *
     return true;
 }
 
-bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t n, uint32_t *up,
-                                  bo_error *err) {
-    if (n == 0) {
-        return BO_OK;
-    }
+/* Build_BBox_Tree over the leaves leaf[0..n) (all finite). */
+static bo_status build(pov_tree *tree, const pov_box *leaf, const uint32_t *id, uint32_t n,
+                       uint32_t *up, bo_error *err) {
     builder b = {.tree = tree, .up = up, .cap_f = 2 * n + 2};
     b.f = malloc((size_t)b.cap_f * sizeof *b.f);
     b.scratch = malloc((size_t)b.cap_f * sizeof *b.scratch);
@@ -230,8 +235,7 @@ bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t 
     bool ok = b.f != NULL && b.scratch != NULL && b.left != NULL && b.right != NULL &&
               stack != NULL;
     for (uint32_t i = 0; ok && i < n; ++i) {
-        b.f[i] = (item){.id = i, .is_leaf = true};
-        core__pov_tri_leaf_box(&recs[i], b.f[i].box.ll, b.f[i].box.len);
+        b.f[i] = (item){.box = leaf[i], .id = id != NULL ? id[i] : i, .is_leaf = true};
     }
     b.n_f = n;
     /* Build_BBox_Tree: split the newest entries again until one node holds them all. */
@@ -247,12 +251,83 @@ bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t 
     free(b.left);
     free(b.scratch);
     free(b.f);
-    return ok ? BO_OK : bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for a mesh tree");
+    return ok ? BO_OK : bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for a box tree");
+}
+
+bo_status core__pov_tree_add_mesh(pov_tree *tree, const pov_tri *recs, uint32_t n, uint32_t *up,
+                                  bo_error *err) {
+    if (n == 0) {
+        return BO_OK;
+    }
+    pov_box *leaf = malloc((size_t)n * sizeof *leaf);
+    if (leaf == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for a mesh tree");
+    }
+    for (uint32_t i = 0; i < n; ++i) {
+        core__pov_tri_leaf_box(&recs[i], leaf[i].ll, leaf[i].len);
+    }
+    bo_status st = build(tree, leaf, NULL, n, up, err);
+    free(leaf);
+    return st;
+}
+
+/* A node over the infinite objects ids[0..n), never box-tested. */
+static bool infinite_node(pov_tree *tree, const uint32_t *ids, uint32_t n, uint32_t *up) {
+    pov_box none = {{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}};
+    if (!tree_push(tree, &none)) {
+        return false;
+    }
+    uint32_t node = tree->n - 1;
+    tree->infinite[node] = true;
+    for (uint32_t i = 0; i < n; ++i) {
+        up[ids[i]] = node;
+    }
+    return true;
+}
+
+bo_status core__pov_tree_build_scene(pov_tree *tree, const pov_box *box, const bool *infinite,
+                                     uint32_t n, uint32_t *up, bo_error *err) {
+    pov_box *fin = malloc(((size_t)n + 1) * sizeof *fin);
+    uint32_t *fin_id = malloc(((size_t)n + 1) * sizeof *fin_id);
+    uint32_t *inf_id = malloc(((size_t)n + 1) * sizeof *inf_id);
+    bo_status st = BO_OK;
+    if (fin == NULL || fin_id == NULL || inf_id == NULL) {
+        st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the scene tree");
+    }
+    uint32_t nf = 0, ni = 0;
+    for (uint32_t i = 0; st == BO_OK && i < n; ++i) {
+        up[i] = POV_TREE_NONE;
+        if (infinite[i]) {
+            inf_id[ni++] = i;
+        } else {
+            fin[nf] = box[i];
+            fin_id[nf++] = i;
+        }
+    }
+    if (st == BO_OK && nf > 0) {
+        st = build(tree, fin, fin_id, nf, up, err);
+    }
+    if (st == BO_OK && ni > 0) {
+        /* The infinite objects go into one node under the root, and the root, then
+         * infinite too, is never tested (Build_BBox_Tree). */
+        uint32_t root = tree->n - 1; /* the last node made is the root */
+        bool ok = infinite_node(tree, inf_id, ni, up);
+        if (ok && nf > 0) {
+            tree->parent[tree->n - 1] = root;
+            tree->infinite[root] = true;
+        }
+        st = ok ? BO_OK : bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the scene tree");
+    }
+    free(fin);
+    free(fin_id);
+    free(inf_id);
+    return st;
 }
 
 bool core__pov_tree_reaches(const pov_tree *tree, uint32_t node, const pov_rayinfo *ri) {
     for (; node != POV_TREE_NONE; node = tree->parent[node]) {
-        if (!core__pov_box_entered(ri, tree->box[node].ll, tree->box[node].len)) {
+        if (!tree->infinite[node] &&
+            !core__pov_box_entered(ri, tree->box[node].ll, tree->box[node].len)) {
             return false;
         }
     }
@@ -262,5 +337,6 @@ bool core__pov_tree_reaches(const pov_tree *tree, uint32_t node, const pov_rayin
 void core__pov_tree_release(pov_tree *tree) {
     free(tree->box);
     free(tree->parent);
+    free(tree->infinite);
     memset(tree, 0, sizeof *tree);
 }

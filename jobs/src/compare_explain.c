@@ -40,7 +40,6 @@ static bo_status scene_for(const job__render_input *in, render_intersect mode,
                            render_scene **rs, bo_error *err) {
     render_config rc = *in->rc;
     rc.intersect = mode;
-    rc.cancel = NULL;
     return render_scene_create(in->s, in->world, in->tree, &rc, rs, NULL, err);
 }
 
@@ -192,9 +191,10 @@ bo_status job__explain_compare(const job__render_input *in, const float *img, co
         st = pov != NULL ? BO_OK
                          : bo_error_set(err, BO_ERR_NOMEM, "out of memory to trace again");
     }
+    /* The render's own cancel stays: a job's cancel or wall limit stops the re-traces
+     * as it stops the render. */
     render_config rc = *in->rc;
     rc.intersect = RENDER_INTERSECT_POVRAY;
-    rc.cancel = NULL;
     /* First the flagged pixels' blocks with POV-Ray's triangle test (a render in that
      * mode already is one). */
     if (st == BO_OK && ex->flagged > 0 && !own_is_pov) {

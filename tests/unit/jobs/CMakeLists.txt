@@ -95,15 +95,8 @@ foreach(c ${bo_render_gen_cases})
     set(gen_name test_jobs_cli_render_gen_${gen_kind}_s${gen_seed}_n${gen_size})
     add_test(NAME ${gen_name}
         COMMAND test_jobs_cli_render gen ${gen_kind} ${gen_seed} ${gen_size})
-    set(gen_labels integration needs_povray)
-    if(gen_kind STREQUAL "distant")
-        # A known gap, outside the default run (ctest -LE "slow|known_gap"): POV-Ray's
-        # scene-level box tree over the objects, tested with a float ray origin, cuts
-        # holes in an object whose node box spans 3e6 (docs/povray-rules.md section 10).
-        list(APPEND gen_labels known_gap)
-    endif()
     set_tests_properties(${gen_name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
-        LABELS "${gen_labels}")
+        LABELS "integration;needs_povray")
 endforeach()
 
 # POV-Ray as a child process: parse-error extraction, missing program, timeout, and (with
