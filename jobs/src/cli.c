@@ -37,9 +37,10 @@ static const job__cli_command commands[] = {
      job__cli_generate},
     {"render",
      "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] "
-     "[--intersect watertight|povray] [build and optimize options] "
+     "[--intersect watertight|povray] [--inspect X,Y] [build and optimize options] "
      "[--reference povray|REF.exr] [--report FILE.json] [-L DIR]... [--confine]",
-     "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference",
+     "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference "
+     "(every differing pixel explained)",
      job__cli_render},
     {"batch",
      "DIR [--baseline FILE] [--write-baseline FILE] [--out DIR] [--json FILE] [--markdown FILE] "
