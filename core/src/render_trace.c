@@ -244,25 +244,133 @@ typedef struct blocker {
     double depth;
 } blocker;
 
+/* POV-Ray's walk of one mesh (rule 2.1.3), for a shadow ray whose nearest hit on that
+ * mesh falls before the window: the walk pops leaves in order of their box's entry key
+ * and stops at the first key beyond the last hit it pushed, so it can push farther hits
+ * besides the nearest, and the window then takes the nearest pushed hit inside it. Only
+ * the leaves with a hit matter (the others change nothing), so the walk is replayed over
+ * the mesh's hits along the whole ray. */
+typedef struct walk_hit {
+    double key, w; /* the leaf box's entry key (object space) and the hit's world depth */
+    uint32_t tri;
+} walk_hit;
+
+#define WALK_MAX 64u /* more hits of one mesh on one ray: the nearest-hit rule stands */
+
+typedef struct walk_ctx {
+    pov_ctx pov; /* the instance is reached already: no scene walk */
+    uint32_t inst;
+    uint32_t n;
+    bool full;
+    walk_hit hits[WALK_MAX];
+} walk_ctx;
+
+static void walk_add(walk_ctx *c, uint32_t wt) {
+    const render_scene *rs = c->pov.rs;
+    uint32_t ii = render__instance_of(rs, wt);
+    double w;
+    if (ii != c->inst || !pov_depth(&c->pov, wt, ii, &w)) {
+        return;
+    }
+    if (c->n == WALK_MAX) {
+        c->full = true;
+        return;
+    }
+    float ll[3], len[3];
+    double key = 0.0;
+    core__pov_tri_leaf_box(rs->pov + pov_index(rs, wt, ii), ll, len);
+    (void)core__pov_box_entry(&c->pov.box_ray, ll, len, &key); /* pov_depth passed it */
+    c->hits[c->n++] = (walk_hit){.key = key, .w = w, .tri = wt};
+}
+
+static bool walk_collect(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
+    walk_ctx *c = ctx;
+    walk_add(c, c->pov.map != NULL ? c->pov.map[prim] : prim);
+    (void)tmin;
+    (void)tmax;
+    (void)t;
+    return false; /* never a hit: the traversal visits every box along the ray */
+}
+
+/* The walk over the collected hits: the nearest pushed one at world depth in (from, hi). */
+static bool walk_pushed(walk_ctx *c, double from, double hi, blocker *b) {
+    if (c->full) {
+        return false;
+    }
+    for (uint32_t i = 1; i < c->n; ++i) { /* by key; equal keys keep their order */
+        walk_hit x = c->hits[i];
+        uint32_t j = i;
+        while (j > 0 && c->hits[j - 1].key > x.key) {
+            c->hits[j] = c->hits[j - 1];
+            --j;
+        }
+        c->hits[j] = x;
+    }
+    double best = POV_TRI_BOUND_HUGE; /* object space, as the keys */
+    bool found = false;
+    for (uint32_t i = 0; i < c->n && c->hits[i].key <= best; ++i) {
+        const walk_hit *x = &c->hits[i];
+        best = x->w * c->pov.len;
+        if (x->w > from && x->w < hi && (!found || x->w < b->depth)) {
+            *b = (blocker){.inst = c->inst, .tri = x->tri, .depth = x->w};
+            found = true;
+        }
+    }
+    return found;
+}
+
+/* walk_pushed for instance ii over bvh (prim i = world triangle map[i]) along r. */
+static bool walk_bvh(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
+                     const ray_precise *r0, const double *dir, uint32_t ii, double from,
+                     double hi, blocker *b) {
+    walk_ctx c = {.pov = {.rs = rs, .map = map, .org = r0->org, .dir = dir, .inst = UINT32_MAX},
+                  .inst = ii};
+    ray_precise r = *r0;
+    r.tmin = rs->depth_lo; /* the whole ray: hits beyond the window change the walk too */
+    r.tmax = rs->depth_hi;
+    ray_hit h;
+    ray_counters cnt = {0};
+    (void)ray_bvh_intersect_with(bvh, &r, walk_collect, &c, pov_query_slack(rs, &r, dir), &h,
+                                 &cnt);
+    return walk_pushed(&c, from, hi, b);
+}
+
 /* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
- * counts has that hit at depth >= from; *b is the nearest such mesh. */
+ * counts has that hit at depth >= from; *b is the nearest such mesh. With POV-Ray's
+ * test, a mesh whose nearest hit falls before from still counts with a farther hit its
+ * walk pushes (walk_bvh). */
 static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
                             ray_precise r, const double *dir, bool scene_walk, double from,
                             blocker *b, ray_counters *cnt) {
     inst_mask mask = {0};
+    const ray_precise r0 = r;
+    blocker alt;
+    bool have_alt = false; /* the nearest pushed hit of a mesh masked so far */
     for (;;) {
         ray_hit h;
         uint32_t ii = 0;
         uint32_t t = next_hit(rs, bvh, map, &r, dir, scene_walk, &mask, &h, &ii, cnt);
         if (t == RAY_NO_HIT) {
-            return false;
+            if (have_alt) {
+                *b = alt;
+            }
+            return have_alt;
         }
         if ((double)h.t > from) {
             *b = (blocker){.inst = ii, .tri = t, .depth = (double)h.t};
+            if (have_alt && alt.depth < b->depth) {
+                *b = alt;
+            }
             return true;
         }
+        blocker p;
+        if (rs->pov != NULL && walk_bvh(rs, bvh, map, &r0, dir, ii, from, (double)r0.tmax, &p) &&
+            (!have_alt || p.depth < alt.depth)) {
+            alt = p;
+            have_alt = true;
+        }
         if (!mask_add(&mask, ii)) {
-            return false;
+            return have_alt;
         }
     }
 }
@@ -313,6 +421,16 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
         if (near[k] > from) {
             *b = (blocker){.inst = inst[k], .tri = tri[k], .depth = near[k]};
             return true;
+        }
+        if (rs->pov != NULL) { /* as first_mesh_from: the walk's farther pushed hits */
+            walk_ctx wc = {.pov = {.rs = rs, .org = r->org, .dir = dir, .inst = UINT32_MAX},
+                           .inst = inst[k]};
+            for (uint32_t i = 0; i < o->count; ++i) {
+                walk_add(&wc, rs->obj_tris[o->first + i]);
+            }
+            if (walk_pushed(&wc, from, (double)r->tmax, b)) {
+                return true;
+            }
         }
     }
     return false;

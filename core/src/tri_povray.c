@@ -526,7 +526,8 @@ void core__pov_rayinfo(const double org[3], const double dir[3], pov_rayinfo *ou
     }
 }
 
-bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float len[3]) {
+bool core__pov_box_entry(const pov_rayinfo *ri, const float ll[3], const float len[3],
+                         double *entry) {
     double dmin = -POV_TRI_BOUND_HUGE, dmax = POV_TRI_BOUND_HUGE;
     if (ri->nonzero[0]) {
         double q = (double)((ll[0] - ri->num[0]) * ri->den[0]);
@@ -581,7 +582,13 @@ bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float
             dmin = tmin;
         }
     }
+    *entry = dmin;
     return true;
+}
+
+bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float len[3]) {
+    double entry;
+    return core__pov_box_entry(ri, ll, len, &entry);
 }
 
 void core__pov_tri_leaf_box(const pov_tri *t, float ll[3], float len[3]) {

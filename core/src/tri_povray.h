@@ -112,6 +112,10 @@ void core__pov_rayinfo(const double org[3], const double dir[3], pov_rayinfo *ou
  * the mesh's box walk enters it. Products in float, sums of the entry and the size term
  * in double, as POV-Ray's. */
 bool core__pov_box_entered(const pov_rayinfo *ri, const float ll[3], const float len[3]);
+/* The same, and *entry = the walk's key for the box: the entry distance along the ray
+ * (negative when the origin is inside). */
+bool core__pov_box_entry(const pov_rayinfo *ri, const float ll[3], const float len[3],
+                         double *entry /* out */);
 
 /* A mesh face's leaf box (rule 3.6.1): the float minimum of its corners, and the size
  * max - min taken in double and rounded to float. Only for POV_TRI_F32 records. */

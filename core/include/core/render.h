@@ -26,7 +26,8 @@
  * nearest hit falls before the window gives the ray nothing, so its farther hits do not
  * count either (a box hovering 0.5 mm above the ground casts no shadow just beside its
  * footprint). POV-Ray's walk of its own mesh tree can push a few more hits than the
- * nearest one (from boxes entered before that hit); those are not reproduced.
+ * nearest one (from boxes entered before that hit); RENDER_INTERSECT_POVRAY replays that
+ * walk for shadow rays, where a mesh's nearest hit falls before the window.
  *
  * Shadow rays (section 7) start at the hit point itself, in double, with no offset
  * (ray_precise), so the surface's own triangle is hit at depth ~0, below 1e-6. Per light,
