@@ -102,7 +102,7 @@ static bo_status tracer_init(const render_scene *rs, const render_config *cfg, f
     tr->h = cfg->height;
     tr->blocks_x = (tr->w + RENDER__BLOCK - 1) / RENDER__BLOCK;
     tr->rgb = rgb;
-    tr->keep_cache = cfg->povray_cache_order;
+    tr->n_blocks = tr->blocks_x * ((tr->h + RENDER__BLOCK - 1) / RENDER__BLOCK);
     return BO_OK;
 }
 
@@ -195,7 +195,8 @@ bo_status render_image(const render_scene *rs, const render_config *cfg, float *
     memset(rgb, 0, (size_t)tr.w * tr.h * 3 * sizeof *rgb);
     job jb;
     memset(&jb, 0, sizeof jb);
-    jb.n_blocks = tr.blocks_x * ((tr.h + RENDER__BLOCK - 1) / RENDER__BLOCK);
+    jb.n_blocks = tr.n_blocks;
+    tr.keep_cache = cfg->povray_cache_order;
     render_config one;
     if (cfg->povray_cache_order) {
         one = *cfg;
@@ -220,11 +221,10 @@ bo_status render_image_pixels(const render_scene *rs, const render_config *cfg,
     if (st != BO_OK) {
         return st;
     }
-    tr.keep_cache = false; /* each block from its own empty cache, as render_image's */
     if (n_pixels > 0 && pixels == NULL) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "render: %u pixels but no list", n_pixels);
     }
-    uint32_t n_all = tr.blocks_x * ((tr.h + RENDER__BLOCK - 1) / RENDER__BLOCK);
+    uint32_t n_all = tr.n_blocks;
     bool *wanted = calloc(n_all, sizeof *wanted);
     uint32_t *blocks = malloc((size_t)n_all * sizeof *blocks);
     if (wanted == NULL || blocks == NULL) {

@@ -78,10 +78,10 @@ struct render_scene {
 typedef struct render__tracer {
     const render_scene *rs;
     scene_camera_view view;
-    uint32_t w, h, blocks_x;
+    uint32_t w, h, blocks_x, n_blocks;
     float *rgb;       /* w x h x 3 */
     uint32_t *cache;  /* n_lights entries (at least 1) */
-    bool keep_cache;  /* render_config.povray_cache_order: not emptied per block */
+    bool keep_cache;  /* render_image with povray_cache_order: not emptied per block */
     render_stats st;  /* counts only */
     render_pixel_probe *probe; /* filled for the pixel `last` of render__trace_block */
 } render__tracer;

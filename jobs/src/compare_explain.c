@@ -126,8 +126,8 @@ static void fill_worst(job__explain *ex, const uint32_t *worst, const float *img
 
 /* Flagged pixels not yet explained that match the reference within the warn level as
  * re-traced in pov become artefacts. */
-static bo_status classify_retraced(job__explain *ex, const uint32_t *flagged, const float *pov,
-                                   const float *ref, uint32_t ref_ch) {
+static void classify_retraced(job__explain *ex, const uint32_t *flagged, const float *pov,
+                              const float *ref, uint32_t ref_ch) {
     for (uint64_t i = 0; i < ex->flagged; ++i) {
         size_t p = flagged[i];
         double mx, mean;
@@ -137,7 +137,6 @@ static bo_status classify_retraced(job__explain *ex, const uint32_t *flagged, co
             ex->count[JOB_PIXEL_ARTEFACT]++;
         }
     }
-    return BO_OK;
 }
 
 /* The POV-Ray-order render (render_config.povray_cache_order) into pov, for the flagged
@@ -200,14 +199,18 @@ bo_status job__explain_compare(const job__render_input *in, const float *img, co
     if (st == BO_OK && ex->flagged > 0 && !own_is_pov) {
         st = render_image_pixels(pov_rs, &rc, flagged, (uint32_t)ex->flagged, pov, NULL, err);
         ex->retraced = st == BO_OK;
-        st = st == BO_OK ? classify_retraced(ex, flagged, pov, ref, ref_channels) : st;
+        if (st == BO_OK) {
+            classify_retraced(ex, flagged, pov, ref, ref_channels);
+        }
     }
     /* Then, for what is left, the whole image as POV-Ray's one thread renders it: blocks
      * in order, the shadow cache kept across them (a pixel at a block's top row can take
      * its blocker from the row above). */
     if (st == BO_OK && ex->flagged > ex->count[JOB_PIXEL_ARTEFACT]) {
         st = retrace_in_order(ex, pov_rs, &rc, flagged, pov, err);
-        st = st == BO_OK ? classify_retraced(ex, flagged, pov, ref, ref_channels) : st;
+        if (st == BO_OK) {
+            classify_retraced(ex, flagged, pov, ref, ref_channels);
+        }
     }
     for (uint64_t i = 0; i < ex->flagged && st == BO_OK; ++i) {
         size_t p = flagged[i];
