@@ -9,7 +9,11 @@ add_library(bvhopt_core STATIC
     src/build_select.c
     src/build_median.c
     src/build_sweep.c
+    src/build_sweep_team.c
     src/build_binned.c
+    src/build_binned_team.c
+    src/build_team.c
+    src/build_tree.c
     src/cost_sah.c
     src/collapse.c
     src/optimize.c
@@ -24,8 +28,17 @@ add_library(bvhopt_core STATIC
     src/scene_flatten.c
     src/raycast.c
     src/raycast_traverse.c
+    src/raycast_traverse2.c
     src/raycast_traverse4.c
+    src/raycast_traverse8_sse2.c
+    src/raycast_traverse8_avx2.c
+    src/raycast_traverse8_avx512.c
     src/raycast_batch.c
+    src/raycast_keys.c
+    src/raycast_packet.c
+    src/raycast_packet_batch.c
+    src/raycast_packet_sse2.c
+    src/raycast_packet_avx2.c
     src/tri_watertight.c
     src/tri_povray.c
     src/tri_povray_tree.c
@@ -35,3 +48,15 @@ add_library(bvhopt_core STATIC
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)
+
+# The 8-wide kernels for each instruction set, chosen at run time by the CPU's features
+# (ray__isa_best). Contraction stays off: a fused multiply-add would round differently
+# from the baseline kernels, and every kernel must give the same hits.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+    set_source_files_properties(src/raycast_traverse8_avx2.c PROPERTIES
+        COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
+    set_source_files_properties(src/raycast_traverse8_avx512.c PROPERTIES
+        COMPILE_OPTIONS "-mavx512f;-mavx512vl;-ffp-contract=off")
+    set_source_files_properties(src/raycast_packet_avx2.c PROPERTIES
+        COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
+endif()

@@ -1,4 +1,5 @@
-/* bvh_build: input checks, dispatch to a builder, and the top-down driver they share. */
+/* bvh_build: input checks, the primitive boxes, the builders' threads and dispatch to a
+ * builder. */
 #include "build_internal.h"
 
 #include <stdlib.h>
@@ -7,6 +8,7 @@
 void bvh_build_config_defaults(bvh_build_config *cfg) {
     cfg->builder = BVH_BUILDER_SWEEP;
     cfg->n_bins = 32;
+    cfg->n_threads = 1;
 }
 
 static const char *const builder_names[] = {"median", "sweep", "binned"};
@@ -34,15 +36,6 @@ typedef struct box_source {
     const mesh *m;
 } box_source;
 
-/* Writes the boxes of src, by id, to dst (n of them). */
-static void fill_boxes(const box_source *src, aabb *dst, uint32_t n) {
-    if (src->boxes) {
-        memcpy(dst, src->boxes, sizeof(aabb) * n);
-    } else {
-        mesh_triangle_boxes(src->m, dst);
-    }
-}
-
 static bo_status check_config(uint32_t n_prims, const bvh_build_config *cfg, bo_error *err) {
     if (n_prims == 0) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "cannot build a BVH over zero primitives");
@@ -55,14 +48,59 @@ static bo_status check_config(uint32_t n_prims, const bvh_build_config *cfg, bo_
         return bo_error_set(err, BO_ERR_INVALID_ARG, "bin count %u is outside 2..256",
                             cfg->n_bins);
     }
+    if (cfg->n_threads > BVH__BUILD_MAX_THREADS) {
+        return bo_error_set(err, BO_ERR_LIMIT, "build: %u threads (at most %u)", cfg->n_threads,
+                            BVH__BUILD_MAX_THREADS);
+    }
     return BO_OK;
 }
 
-static bo_status check_boxes(const aabb *boxes, uint32_t n_prims, bo_error *err) {
-    for (uint32_t i = 0; i < n_prims; ++i) {
-        if (!aabb_is_finite(&boxes[i]) || aabb_is_empty(&boxes[i])) {
+/* Copying, computing and checking the primitive boxes, by slices on a team: for large
+ * meshes these passes (and the first touch of the tree's pages they do) would
+ * otherwise be a serial part of the build. */
+typedef struct box_job {
+    const box_source *src;
+    aabb *dst;         /* NULL: check src->boxes only */
+    const aabb *check; /* the boxes to check, NULL: none */
+    uint32_t n, n_parts;
+    uint32_t first_bad[BVH__BUILD_MAX_THREADS]; /* by thread; UINT32_MAX: none */
+} box_job;
+
+static void box_job_part(void *arg, uint32_t thread) {
+    box_job *job = arg;
+    uint32_t cb, ce;
+    bvh__chunk(0, job->n, thread, job->n_parts, &cb, &ce);
+    if (job->dst && job->src->boxes) {
+        memcpy(job->dst + cb, job->src->boxes + cb, sizeof(aabb) * (ce - cb));
+    } else if (job->dst) {
+        for (uint32_t t = cb; t < ce; ++t) {
+            job->dst[t] = mesh_triangle_bounds(job->src->m, t);
+        }
+    }
+    job->first_bad[thread] = UINT32_MAX;
+    for (uint32_t i = cb; job->check && i < ce; ++i) {
+        if (!aabb_is_finite(&job->check[i]) || aabb_is_empty(&job->check[i])) {
+            job->first_bad[thread] = i;
+            break;
+        }
+    }
+}
+
+/* Writes src's boxes by id to dst (when not NULL) and checks `check` (when not NULL):
+ * the first bad box is an error, as in a serial loop. */
+static bo_status run_box_job(bvh__team *team, const box_source *src, aabb *dst, const aabb *check,
+                             uint32_t n, bo_error *err) {
+    box_job job;
+    job.src = src;
+    job.dst = dst;
+    job.check = check;
+    job.n = n;
+    job.n_parts = bvh__team_size(team);
+    bvh__team_run(team, box_job_part, &job);
+    for (uint32_t t = 0; check && t < job.n_parts; ++t) {
+        if (job.first_bad[t] != UINT32_MAX) {
             return bo_error_set(err, BO_ERR_INVALID_ARG,
-                                "primitive %u has an empty or non-finite box", i);
+                                "primitive %u has an empty or non-finite box", job.first_bad[t]);
         }
     }
     return BO_OK;
@@ -71,69 +109,33 @@ static bo_status check_boxes(const aabb *boxes, uint32_t n_prims, bo_error *err)
 /* Runs the configured builder on a tree whose prim_boxes hold src's boxes and leaves
  * its boxes refitted. */
 static bo_status run_builder(bvh_tree *tree, const bvh_build_config *cfg, const box_source *src,
-                             bo_error *err) {
+                             const bvh__build_par *par, bo_error *err) {
     bo_status st;
     switch (cfg->builder) {
         case BVH_BUILDER_MEDIAN:
             st = bvh__build_median(tree, cfg, err);
-            break;
+            if (st == BO_OK) {
+                bvh__refit_topdown_order(tree);
+            }
+            return st;
         case BVH_BUILDER_SWEEP:
-            st = bvh__build_sweep(tree, cfg, err);
-            break;
+            return bvh__build_sweep(tree, cfg, par, err);
         case BVH_BUILDER_BINNED:
             /* It refits from its slot-ordered boxes; put them back by id. */
-            st = bvh__build_binned(tree, cfg, err);
+            st = bvh__build_binned(tree, cfg, par, err);
             if (st == BO_OK) {
-                fill_boxes(src, tree->prim_boxes, tree->n_prims);
+                st = run_box_job(par->team, src, tree->prim_boxes, NULL, tree->n_prims, err);
             }
             return st;
         default:
             return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown builder %d",
                                 (int)cfg->builder);
     }
-    if (st == BO_OK) {
-        bvh__refit_topdown_order(tree);
-    }
-    return st;
 }
 
-bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
-                    bvh_tree **out, bo_error *err) {
-    *out = NULL;
-    bvh_build_config defaults;
-    if (!cfg) {
-        bvh_build_config_defaults(&defaults);
-        cfg = &defaults;
-    }
-    bo_status st = check_config(n_prims, cfg, err);
-    if (st == BO_OK) {
-        st = check_boxes(prim_boxes, n_prims, err);
-    }
-    if (st != BO_OK) {
-        return st;
-    }
-    bvh_tree *tree = NULL;
-    st = bvh__alloc(prim_boxes, n_prims, 2 * n_prims - 1, &tree, err);
-    if (st != BO_OK) {
-        return st;
-    }
-    box_source src = {prim_boxes, NULL};
-    st = run_builder(tree, cfg, &src, err);
-    if (st != BO_OK) {
-        bvh_destroy(tree);
-        return st;
-    }
-    *out = tree;
-    return BO_OK;
-}
-
-bo_status bvh_build_mesh(const mesh *m, const bvh_build_config *cfg, bvh_tree **out,
-                         bo_error *err) {
-    *out = NULL;
-    uint32_t n = mesh_n_triangles(m);
-    if (n == 0) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "cannot build a BVH over an empty mesh");
-    }
+/* The build over src's n boxes, shared by bvh_build and bvh_build_mesh. */
+static bo_status build_from(const box_source *src, uint32_t n, const bvh_build_config *cfg,
+                            const bvh__build_tuning *tuning, bvh_tree **out, bo_error *err) {
     bvh_build_config defaults;
     if (!cfg) {
         bvh_build_config_defaults(&defaults);
@@ -143,24 +145,59 @@ bo_status bvh_build_mesh(const mesh *m, const bvh_build_config *cfg, bvh_tree **
     if (st != BO_OK) {
         return st;
     }
-    /* The boxes go straight into the tree: no temporary array to fill, copy and free. */
+    bvh__build_par par;
+    bvh__build_tuning_defaults(n, cfg->n_threads, &par.tuning);
+    if (tuning) {
+        par.tuning = *tuning;
+    }
+    par.team =
+        cfg->n_threads > 1 && n >= par.tuning.par_min ? bvh__team_create(cfg->n_threads) : NULL;
     bvh_tree *tree = NULL;
-    st = bvh__alloc_unfilled(n, 2 * n - 1, &tree, err);
-    if (st != BO_OK) {
-        return st;
+    if (src->boxes) {
+        st = run_box_job(par.team, src, NULL, src->boxes, n, err);
     }
-    box_source src = {NULL, m};
-    fill_boxes(&src, tree->prim_boxes, n);
-    st = check_boxes(tree->prim_boxes, n, err);
     if (st == BO_OK) {
-        st = run_builder(tree, cfg, &src, err);
+        /* The boxes go straight into the tree: no temporary array to fill, copy and
+         * free. */
+        st = bvh__alloc_unfilled(n, 2 * n - 1, &tree, err);
     }
+    if (st == BO_OK) {
+        st = run_box_job(par.team, src, tree->prim_boxes, src->boxes ? NULL : tree->prim_boxes, n,
+                         err);
+    }
+    if (st == BO_OK) {
+        st = run_builder(tree, cfg, src, &par, err);
+    }
+    bvh__team_destroy(par.team);
     if (st != BO_OK) {
         bvh_destroy(tree);
         return st;
     }
     *out = tree;
     return BO_OK;
+}
+
+bo_status bvh__build_tuned(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
+                           const bvh__build_tuning *tuning, bvh_tree **out, bo_error *err) {
+    *out = NULL;
+    box_source src = {prim_boxes, NULL};
+    return build_from(&src, n_prims, cfg, tuning, out, err);
+}
+
+bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
+                    bvh_tree **out, bo_error *err) {
+    return bvh__build_tuned(prim_boxes, n_prims, cfg, NULL, out, err);
+}
+
+bo_status bvh_build_mesh(const mesh *m, const bvh_build_config *cfg, bvh_tree **out,
+                         bo_error *err) {
+    *out = NULL;
+    uint32_t n = mesh_n_triangles(m);
+    if (n == 0) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "cannot build a BVH over an empty mesh");
+    }
+    box_source src = {NULL, m};
+    return build_from(&src, n, cfg, NULL, out, err);
 }
 
 float *bvh__centroids(const bvh_tree *tree) {
@@ -180,50 +217,4 @@ aabb bvh__centroid_bounds(const uint32_t *idx, uint32_t begin, uint32_t end,
         aabb_grow_point(&b, centroids + 3 * (size_t)idx[i]);
     }
     return b;
-}
-
-typedef struct build_task {
-    uint32_t node, begin, end, depth;
-} build_task;
-
-bo_status bvh__build_topdown(bvh_tree *tree, bvh__split_fn split, void *ctx, bo_error *err) {
-    uint32_t n = tree->n_prims;
-    /* Depth-first with the right child pushed last: at most one pending task per level
-     * plus one, and the depth is capped, but size for the worst case anyway. */
-    build_task *stack = malloc(sizeof(build_task) * ((size_t)n + 1));
-    if (!stack) {
-        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the build stack");
-    }
-    tree->root = 0;
-    tree->n_nodes = 1;
-    tree->nodes[0].parent = BVH_NONE;
-    size_t sp = 0;
-    stack[sp++] = (build_task){0, 0, n, 0};
-    while (sp) {
-        build_task t = stack[--sp];
-        bvh_node *node = &tree->nodes[t.node];
-        if (t.end - t.begin == 1) {
-            node->n_prims = 1;
-            node->child[0] = t.begin;
-            node->child[1] = 0;
-            continue;
-        }
-        uint32_t mid = split(ctx, t.begin, t.end, t.depth);
-        if (mid <= t.begin || mid >= t.end) {
-            free(stack);
-            return bo_error_set(err, BO_ERR_INTERNAL, "builder split [%u,%u) at %u", t.begin,
-                                t.end, mid);
-        }
-        uint32_t l = tree->n_nodes, r = tree->n_nodes + 1;
-        tree->n_nodes += 2;
-        node->n_prims = 0;
-        node->child[0] = l;
-        node->child[1] = r;
-        tree->nodes[l].parent = t.node;
-        tree->nodes[r].parent = t.node;
-        stack[sp++] = (build_task){r, mid, t.end, t.depth + 1};
-        stack[sp++] = (build_task){l, t.begin, mid, t.depth + 1};
-    }
-    free(stack);
-    return BO_OK;
 }

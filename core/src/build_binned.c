@@ -12,144 +12,44 @@
  * sweeping 3 x 32 bins for a 3-primitive node was most of the build time. The sweeps
  * skip empty bins: a boundary after an empty bin splits the primitives exactly as the
  * boundary before it, with the same cost and balance, so it can never be chosen over
- * it (a candidate must be strictly better to replace the best). */
-#include "build_internal.h"
-#include "simd_internal.h"
+ * it (a candidate must be strictly better to replace the best).
+ *
+ * A node's centroid bounds come from its parent's split, which grows them while it
+ * partitions, and wait in the node's box until the final refit overwrites it. On a team,
+ * the nodes near the root are split by all threads together (build_binned_team.c) and
+ * the rest as here, one thread per subtree (build_tree.c). */
+#include "build_binned_internal.h"
 
 #include <float.h>
 #include <stdlib.h>
-
-#define MAX_BINS 256
 
 /* Nodes with at least this many primitives bin into two sets of bins, even and odd
  * records apart, so that consecutive records in one bin do not wait on each other's
  * stores; smaller ones into one set, whose clearing and merging cost less. */
 #define TWO_SETS_MIN 64u
 
-typedef struct bin {
-    bo_v4 lo, hi;
-} bin;
+typedef bvh__bin bin;
+typedef bvh__binned_ctx binned_ctx;
+typedef bvh__binned_worker binned_worker;
 
-/* Centroid bounds of a pending child range, computed while partitioning its parent. */
-typedef struct child_bounds {
-    uint32_t begin, end;
-    float cmin[3], cmax[3];
-} child_bounds;
-
-/* Pending children are consumed in the driver's depth-first order (left first), so a
- * stack serves; an entry that is not on top when its range comes up is simply
- * recomputed. */
-#define CHILD_STACK_MAX (2u * (BVH__BUILD_MAX_DEPTH + 64u))
-
-typedef struct binned_ctx {
-    aabb *boxes;      /* by slot while building: tree->prim_boxes */
-    uint32_t *ids;    /* by slot: tree->prim_idx */
-    float *centroids; /* scratch for the object-median fallback, by slot */
-    uint32_t *slot_idx;
-    uint32_t n_refs;
-    uint32_t n_bins;
-    bin bins[2][3][MAX_BINS];
-    uint32_t counts[2][3][MAX_BINS];
-    double right_area[MAX_BINS];
-    uint32_t right_count[MAX_BINS];
-    child_bounds pending[CHILD_STACK_MAX];
-    uint32_t n_pending;
-} binned_ctx;
-
-/* ---- Four-lane helpers this file needs beyond simd_internal.h. ---- */
-
-#if defined(__SSE2__)
-/* Lanes 0-2: the box's min and max (lane 3 holds a neighbouring bound, never read). */
-static inline void box_load(const aabb *b, bo_v4 *lo, bo_v4 *hi) {
-    const float *f = (const float *)(const void *)b;
-    *lo = _mm_loadu_ps(f);                               /* min0 min1 min2 max0 */
-    __m128 t = _mm_loadu_ps(f + 2);                      /* min2 max0 max1 max2 */
-    *hi = _mm_shuffle_ps(t, t, _MM_SHUFFLE(0, 3, 2, 1)); /* max0 max1 max2 min2 */
-}
-
-/* 0.5 lo + 0.5 hi per lane: bvh__ref_centroid's arithmetic. */
-static inline bo_v4 v4_centroid(bo_v4 lo, bo_v4 hi) {
-    __m128 half = _mm_set1_ps(0.5f);
-    return _mm_add_ps(_mm_mul_ps(lo, half), _mm_mul_ps(hi, half));
-}
-
-/* Whether (c - cmin) * scale < split on `axis`, in float. */
-static inline int v4_below(bo_v4 c, bo_v4 cmin, bo_v4 scale, bo_v4 split, int axis) {
-    __m128 k = _mm_mul_ps(_mm_sub_ps(c, cmin), scale);
-    return (_mm_movemask_ps(_mm_cmplt_ps(k, split)) >> axis) & 1;
-}
-
-/* half_area() of lanes 0-2, the same double arithmetic in the same order. */
-static inline double v4_half_area(bo_v4 lo, bo_v4 hi) {
-    __m128d d01 = _mm_sub_pd(_mm_cvtps_pd(hi), _mm_cvtps_pd(lo)); /* dx dy */
-    __m128d d2 = _mm_sub_pd(_mm_cvtps_pd(_mm_movehl_ps(hi, hi)),
-                            _mm_cvtps_pd(_mm_movehl_ps(lo, lo))); /* dz */
-    __m128d p = _mm_mul_pd(d01, _mm_shuffle_pd(d01, d2, 1));      /* dx*dy dy*dz */
-    double s = _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)));
-    return s + _mm_cvtsd_f64(_mm_mul_sd(d2, d01));
-}
-
-static inline void v4_store3(float out[3], bo_v4 v) {
-    float t[4];
-    _mm_storeu_ps(t, v);
-    out[0] = t[0];
-    out[1] = t[1];
-    out[2] = t[2];
-}
-#else
-static inline void box_load(const aabb *b, bo_v4 *lo, bo_v4 *hi) {
-    *lo = bo_v4_load3(b->min);
-    *hi = bo_v4_load3(b->max);
-}
-
-static inline bo_v4 v4_centroid(bo_v4 lo, bo_v4 hi) {
-    bo_v4 c;
-    for (int k = 0; k < 4; ++k) {
-        c.v[k] = 0.5f * lo.v[k] + 0.5f * hi.v[k];
-    }
-    return c;
-}
-
-static inline int v4_below(bo_v4 c, bo_v4 cmin, bo_v4 scale, bo_v4 split, int axis) {
-    return (c.v[axis] - cmin.v[axis]) * scale.v[axis] < split.v[axis];
-}
-
-static inline double v4_half_area(bo_v4 lo, bo_v4 hi) {
-    double dx = (double)hi.v[0] - (double)lo.v[0], dy = (double)hi.v[1] - (double)lo.v[1];
-    double dz = (double)hi.v[2] - (double)lo.v[2];
-    return dx * dy + dy * dz + dz * dx;
-}
-
-static inline void v4_store3(float out[3], bo_v4 v) {
-    out[0] = v.v[0];
-    out[1] = v.v[1];
-    out[2] = v.v[2];
-}
-#endif
-
-static inline float box_centroid(const aabb *b, int axis) {
-    return 0.5f * b->min[axis] + 0.5f * b->max[axis];
-}
-
-static void push_child(binned_ctx *ctx, uint32_t begin, uint32_t end, const float cmin[3],
-                       const float cmax[3]) {
-    /* Ranges of 1 or 2 primitives never ask for their bounds. */
-    if (end - begin < 3 || ctx->n_pending == CHILD_STACK_MAX) {
-        return;
-    }
-    child_bounds *c = &ctx->pending[ctx->n_pending++];
-    c->begin = begin;
-    c->end = end;
+void bvh__binned_stash(binned_ctx *ctx, uint32_t node, const float cmin[3], const float cmax[3]) {
+    aabb *b = &ctx->tree->nodes[node].box;
     for (int k = 0; k < 3; ++k) {
-        c->cmin[k] = cmin[k];
-        c->cmax[k] = cmax[k];
+        b->min[k] = cmin[k];
+        b->max[k] = cmax[k];
     }
 }
 
-static uint32_t bin_of(float c, float cmin, double scale, uint32_t n_bins) {
-    double k = ((double)c - (double)cmin) * scale;
-    uint32_t b = k <= 0.0 ? 0u : (uint32_t)k;
-    return b >= n_bins ? n_bins - 1 : b;
+/* Stashes the bounds of the children of t split at mid; ranges of 1 or 2 primitives
+ * never ask for theirs. */
+static void stash_children(binned_ctx *ctx, const bvh__task *t, uint32_t mid, float lb[2][3],
+                           float rb[2][3]) {
+    if (mid - t->begin >= 3) {
+        bvh__binned_stash(ctx, t->first_child, lb[0], lb[1]);
+    }
+    if (t->end - mid >= 3) {
+        bvh__binned_stash(ctx, t->first_child + 1, rb[0], rb[1]);
+    }
 }
 
 static inline void bin_add(bin *b, uint32_t *count, bo_v4 lo, bo_v4 hi) {
@@ -168,36 +68,41 @@ static void swap_slots(binned_ctx *ctx, uint32_t i, uint32_t j) {
 }
 
 /* Object median over the slots: select by centroid on `axis`. */
-static uint32_t refs_object_median(binned_ctx *ctx, uint32_t begin, uint32_t end, int axis) {
+static uint32_t refs_object_median(binned_ctx *ctx, binned_worker *w, uint32_t begin, uint32_t end,
+                                   int axis) {
     uint32_t n = end - begin;
-    if (!ctx->centroids) {
+    if (!w->centroids) {
         /* Allocated on first use: most builds never get here, and untouched pages
          * cost nothing. A failed allocation degrades to a plain halving. */
-        ctx->centroids = malloc(sizeof(float) * 3 * ((size_t)ctx->n_refs + 1));
-        ctx->slot_idx = malloc(sizeof(uint32_t) * ((size_t)ctx->n_refs + 1));
-        if (!ctx->centroids || !ctx->slot_idx) {
+        w->centroids = malloc(sizeof(float) * 3 * ((size_t)ctx->n_refs + 1));
+        w->slot_idx = malloc(sizeof(uint32_t) * ((size_t)ctx->n_refs + 1));
+        if (!w->centroids || !w->slot_idx) {
+            free(w->centroids);
+            free(w->slot_idx);
+            w->centroids = NULL;
+            w->slot_idx = NULL;
             return begin + n / 2;
         }
     }
     for (uint32_t i = 0; i < n; ++i) {
         for (int k = 0; k < 3; ++k) {
-            ctx->centroids[3 * (size_t)i + (size_t)k] = box_centroid(&ctx->boxes[begin + i], k);
+            w->centroids[3 * (size_t)i + (size_t)k] = bvh__box_centroid(&ctx->boxes[begin + i], k);
         }
-        ctx->slot_idx[i] = i;
+        w->slot_idx[i] = i;
     }
-    bvh__select_nth(ctx->slot_idx, 0, n, n / 2, ctx->centroids, axis);
+    bvh__select_nth(w->slot_idx, 0, n, n / 2, w->centroids, axis);
     /* Apply the permutation in place, slot[begin + i] = old slot[begin + slot_idx[i]],
      * following cycles and marking done entries. */
     for (uint32_t i = 0; i < n; ++i) {
-        if (ctx->slot_idx[i] == UINT32_MAX) {
+        if (w->slot_idx[i] == UINT32_MAX) {
             continue;
         }
         uint32_t j = i;
         aabb first_box = ctx->boxes[begin + i];
         uint32_t first_id = ctx->ids[begin + i];
         for (;;) {
-            uint32_t src = ctx->slot_idx[j];
-            ctx->slot_idx[j] = UINT32_MAX;
+            uint32_t src = w->slot_idx[j];
+            w->slot_idx[j] = UINT32_MAX;
             if (src == i) {
                 ctx->boxes[begin + j] = first_box;
                 ctx->ids[begin + j] = first_id;
@@ -211,115 +116,121 @@ static uint32_t refs_object_median(binned_ctx *ctx, uint32_t begin, uint32_t end
     return begin + n / 2;
 }
 
-/* The centroid bounds of slots [begin, end): from the parent's partition when it left
- * them on the pending stack, else recomputed. */
-static void centroid_bounds(binned_ctx *ctx, uint32_t begin, uint32_t end, float cmin[3],
-                            float cmax[3]) {
-    if (ctx->n_pending && ctx->pending[ctx->n_pending - 1].begin == begin &&
-        ctx->pending[ctx->n_pending - 1].end == end) {
-        const child_bounds *c = &ctx->pending[--ctx->n_pending];
-        for (int k = 0; k < 3; ++k) {
-            cmin[k] = c->cmin[k];
-            cmax[k] = c->cmax[k];
-        }
-        return;
-    }
+/* The centroid bounds of slots [begin, end), computed. */
+static void range_bounds(const binned_ctx *ctx, uint32_t begin, uint32_t end, float b[2][3]) {
     bo_v4 vmin = bo_v4_splat(FLT_MAX), vmax = bo_v4_splat(-FLT_MAX);
     for (uint32_t i = begin; i < end; ++i) {
         bo_v4 lo, hi;
-        box_load(&ctx->boxes[i], &lo, &hi);
-        bo_v4 c = v4_centroid(lo, hi);
+        bvh__box_load(&ctx->boxes[i], &lo, &hi);
+        bo_v4 c = bvh__v4_centroid(lo, hi);
         vmin = bo_v4_min(c, vmin);
         vmax = bo_v4_max(c, vmax);
     }
-    v4_store3(cmin, vmin);
-    v4_store3(cmax, vmax);
+    bvh__v4_store3(b[0], vmin);
+    bvh__v4_store3(b[1], vmax);
 }
 
-static void clear_bins(binned_ctx *ctx, uint32_t n_sets, uint32_t nb) {
+uint32_t bvh__binned_median(binned_ctx *ctx, binned_worker *w, const bvh__task *t, int axis) {
+    uint32_t mid = refs_object_median(ctx, w, t->begin, t->end, axis);
+    float lb[2][3], rb[2][3];
+    range_bounds(ctx, t->begin, mid, lb);
+    range_bounds(ctx, mid, t->end, rb);
+    stash_children(ctx, t, mid, lb, rb);
+    return mid;
+}
+
+static void clear_bins(binned_worker *w, uint32_t n_sets, uint32_t nb) {
     bo_v4 empty_lo = bo_v4_splat(FLT_MAX), empty_hi = bo_v4_splat(-FLT_MAX);
     for (uint32_t s = 0; s < n_sets; ++s) {
         for (int a = 0; a < 3; ++a) {
             for (uint32_t b = 0; b < nb; ++b) {
-                ctx->bins[s][a][b].lo = empty_lo;
-                ctx->bins[s][a][b].hi = empty_hi;
-                ctx->counts[s][a][b] = 0;
+                w->bins[s][a][b].lo = empty_lo;
+                w->bins[s][a][b].hi = empty_hi;
+                w->counts[s][a][b] = 0;
             }
         }
     }
 }
 
-static inline void bin_box(binned_ctx *ctx, uint32_t s, const aabb *box, bo_v4 vcmin, bo_v4 vscale,
+static inline void bin_box(binned_worker *w, uint32_t s, const aabb *box, bo_v4 vcmin, bo_v4 vscale,
                            bo_v4 vlast) {
     bo_v4 lo, hi;
-    box_load(box, &lo, &hi);
+    bvh__box_load(box, &lo, &hi);
     int k[4];
     bo_v4_bin3(lo, hi, vcmin, vscale, vlast, k);
-    bin_add(&ctx->bins[s][0][k[0]], &ctx->counts[s][0][k[0]], lo, hi);
-    bin_add(&ctx->bins[s][1][k[1]], &ctx->counts[s][1][k[1]], lo, hi);
-    bin_add(&ctx->bins[s][2][k[2]], &ctx->counts[s][2][k[2]], lo, hi);
+    bin_add(&w->bins[s][0][k[0]], &w->counts[s][0][k[0]], lo, hi);
+    bin_add(&w->bins[s][1][k[1]], &w->counts[s][1][k[1]], lo, hi);
+    bin_add(&w->bins[s][2][k[2]], &w->counts[s][2][k[2]], lo, hi);
 }
 
 /* Bins slots [begin, end) into set 0 (and set 1 for the odd records when n_sets is 2),
  * all three bin indices with one vector computation; the min/max clamp also maps an
  * infinite product to the last bin. A flat axis has scale 0 and so puts everything in
  * bin 0, where it is never read. */
-static void bin_float(binned_ctx *ctx, uint32_t begin, uint32_t end, uint32_t n_sets, uint32_t nb,
-                      const float cmin[3], const float scale_f[3]) {
-    bo_v4 vcmin = bo_v4_set3(cmin[0], cmin[1], cmin[2]);
-    bo_v4 vscale = bo_v4_set3(scale_f[0], scale_f[1], scale_f[2]);
+static void bin_float(const binned_ctx *ctx, binned_worker *w, uint32_t begin, uint32_t end,
+                      uint32_t n_sets, const bvh__binned_plan *plan) {
+    const uint32_t nb = plan->nb;
+    bo_v4 vcmin = bo_v4_set3(plan->cmin[0], plan->cmin[1], plan->cmin[2]);
+    bo_v4 vscale = bo_v4_set3(plan->scale_f[0], plan->scale_f[1], plan->scale_f[2]);
     bo_v4 vlast = bo_v4_splat((float)(nb - 1));
     const aabb *boxes = ctx->boxes;
     uint32_t i = begin;
     if (n_sets == 2) {
         for (; i + 1 < end; i += 2) {
-            bin_box(ctx, 0, &boxes[i], vcmin, vscale, vlast);
-            bin_box(ctx, 1, &boxes[i + 1], vcmin, vscale, vlast);
+            bin_box(w, 0, &boxes[i], vcmin, vscale, vlast);
+            bin_box(w, 1, &boxes[i + 1], vcmin, vscale, vlast);
         }
     }
     for (; i < end; ++i) {
-        bin_box(ctx, 0, &boxes[i], vcmin, vscale, vlast);
+        bin_box(w, 0, &boxes[i], vcmin, vscale, vlast);
     }
     if (n_sets == 2) {
         for (int a = 0; a < 3; ++a) {
             for (uint32_t b = 0; b < nb; ++b) {
-                bin *into = &ctx->bins[0][a][b];
-                const bin *from = &ctx->bins[1][a][b];
+                bin *into = &w->bins[0][a][b];
+                const bin *from = &w->bins[1][a][b];
                 into->lo = bo_v4_min(into->lo, from->lo);
                 into->hi = bo_v4_max(into->hi, from->hi);
-                ctx->counts[0][a][b] += ctx->counts[1][a][b];
+                w->counts[0][a][b] += w->counts[1][a][b];
             }
         }
     }
 }
 
 /* The same in double, for extents a float cannot hold. */
-static void bin_double(binned_ctx *ctx, uint32_t begin, uint32_t end, uint32_t nb,
-                       const float cmin[3], const double scale[3]) {
+static void bin_double(const binned_ctx *ctx, binned_worker *w, uint32_t begin, uint32_t end,
+                       const bvh__binned_plan *plan) {
     for (uint32_t i = begin; i < end; ++i) {
         const aabb *box = &ctx->boxes[i];
         bo_v4 vlo = bo_v4_load3(box->min), vhi = bo_v4_load3(box->max);
         for (int a = 0; a < 3; ++a) {
-            if (scale[a] != 0.0) {
-                uint32_t b = bin_of(box_centroid(box, a), cmin[a], scale[a], nb);
-                bin_add(&ctx->bins[0][a][b], &ctx->counts[0][a][b], vlo, vhi);
+            if (plan->scale[a] != 0.0) {
+                uint32_t b =
+                    bvh__bin_of(bvh__box_centroid(box, a), plan->cmin[a], plan->scale[a], plan->nb);
+                bin_add(&w->bins[0][a][b], &w->counts[0][a][b], vlo, vhi);
             }
         }
     }
 }
 
-typedef struct best_split {
-    double cost;
-    int axis; /* -1: none found */
-    uint32_t bin, balance;
-} best_split;
+static inline void bin_range(const binned_ctx *ctx, binned_worker *w, uint32_t begin, uint32_t end,
+                             const bvh__binned_plan *plan) {
+    uint32_t n_sets = plan->use_float && end - begin >= TWO_SETS_MIN ? 2u : 1u;
+    clear_bins(w, n_sets, plan->nb);
+    if (plan->use_float) {
+        bin_float(ctx, w, begin, end, n_sets, plan);
+    } else {
+        bin_double(ctx, w, begin, end, plan);
+    }
+}
 
-/* The SAH sweep of one axis over set 0: the boundaries in order, a boundary replacing
- * the best only when strictly better (cost, then balance), as the axes are visited in
- * order, so ties go to the lowest axis and bin. */
-static void sweep_axis(binned_ctx *ctx, int a, uint32_t n, uint32_t nb, best_split *best) {
-    const bin *bins = ctx->bins[0][a];
-    const uint32_t *counts = ctx->counts[0][a];
+/* The SAH sweep of one axis over bin set `set`: the boundaries in order, a boundary
+ * replacing the best only when strictly better (cost, then balance), as the axes are
+ * visited in order, so ties go to the lowest axis and bin. */
+static void sweep_axis(binned_worker *w, int set, int a, uint32_t n, uint32_t nb,
+                       bvh__binned_best *best) {
+    const bin *bins = w->bins[set][a];
+    const uint32_t *counts = w->counts[set][a];
     bo_v4 lo = bo_v4_splat(FLT_MAX), hi = bo_v4_splat(-FLT_MAX);
     uint32_t cnt = 0;
     double area = 0.0;
@@ -328,10 +239,10 @@ static void sweep_axis(binned_ctx *ctx, int a, uint32_t n, uint32_t nb, best_spl
             lo = bo_v4_min(bins[b].lo, lo);
             hi = bo_v4_max(bins[b].hi, hi);
             cnt += counts[b];
-            area = v4_half_area(lo, hi);
+            area = bvh__v4_half_area(lo, hi);
         }
-        ctx->right_area[b] = area;
-        ctx->right_count[b] = cnt;
+        w->right_area[b] = area;
+        w->right_count[b] = cnt;
     }
     lo = bo_v4_splat(FLT_MAX);
     hi = bo_v4_splat(-FLT_MAX);
@@ -343,11 +254,11 @@ static void sweep_axis(binned_ctx *ctx, int a, uint32_t n, uint32_t nb, best_spl
         lo = bo_v4_min(bins[b - 1].lo, lo);
         hi = bo_v4_max(bins[b - 1].hi, hi);
         cnt += counts[b - 1];
-        uint32_t rc = ctx->right_count[b];
+        uint32_t rc = w->right_count[b];
         if (rc == 0) {
             break; /* and so for every later boundary */
         }
-        double cost = v4_half_area(lo, hi) * (double)cnt + ctx->right_area[b] * (double)rc;
+        double cost = bvh__v4_half_area(lo, hi) * (double)cnt + w->right_area[b] * (double)rc;
         uint32_t balance = cnt > n / 2 ? cnt - n / 2 : n / 2 - cnt;
         if (best->axis < 0 || cost < best->cost ||
             (cost == best->cost && balance < best->balance)) {
@@ -359,31 +270,41 @@ static void sweep_axis(binned_ctx *ctx, int a, uint32_t n, uint32_t nb, best_spl
     }
 }
 
-/* Partitions slots [begin, end) by bin (left: bin < split_bin), growing each side's
- * centroid bounds on the way, and pushes both children's bounds. Returns the first
- * right slot. Float bin indices: bin_of_f(c) < split_bin exactly when the unclamped
- * (c - cmin) * scale < split_bin. */
-static uint32_t partition(binned_ctx *ctx, uint32_t begin, uint32_t end, int axis,
-                          uint32_t split_bin, int use_float, const float cmin[3],
-                          const float scale_f[3], const double scale[3], uint32_t nb) {
+static inline bvh__binned_best sweep_bins(binned_worker *w, int set, uint32_t n,
+                                          const bvh__binned_plan *plan) {
+    bvh__binned_best best = {-1.0, -1, 0, UINT32_MAX};
+    for (int a = 0; a < 3; ++a) {
+        if (plan->scale[a] != 0.0) {
+            sweep_axis(w, set, a, n, plan->nb, &best);
+        }
+    }
+    return best;
+}
+
+/* The team split's entry points to the two steps above, which the one-thread split
+ * calls directly (inlined: most nodes are small, and calls cost there). */
+void bvh__binned_bin(const binned_ctx *ctx, binned_worker *w, uint32_t begin, uint32_t end,
+                     const bvh__binned_plan *plan) {
+    bin_range(ctx, w, begin, end, plan);
+}
+
+bvh__binned_best bvh__binned_sweep(binned_worker *w, int set, uint32_t n,
+                                   const bvh__binned_plan *plan) {
+    return sweep_bins(w, set, n, plan);
+}
+
+/* Partitions slots [begin, end) of t by the cut (left first), growing each side's
+ * centroid bounds on the way, and stashes both children's bounds. Returns the first
+ * right slot. */
+static uint32_t partition(binned_ctx *ctx, const bvh__task *t, bvh__binned_cut cut) {
     bo_v4 lmin = bo_v4_splat(FLT_MAX), lmax = bo_v4_splat(-FLT_MAX);
     bo_v4 rmin = lmin, rmax = lmax;
-    bo_v4 vcmin = bo_v4_set3(cmin[0], cmin[1], cmin[2]);
-    bo_v4 vscale = bo_v4_set3(scale_f[0], scale_f[1], scale_f[2]);
-    bo_v4 vsplit = bo_v4_splat((float)split_bin);
-    uint32_t i = begin, j = end;
+    uint32_t i = t->begin, j = t->end;
     while (i < j) {
         bo_v4 lo, hi;
-        box_load(&ctx->boxes[i], &lo, &hi);
-        bo_v4 c = v4_centroid(lo, hi);
-        int left;
-        if (use_float) {
-            left = v4_below(c, vcmin, vscale, vsplit, axis);
-        } else {
-            float ca = box_centroid(&ctx->boxes[i], axis);
-            left = bin_of(ca, cmin[axis], scale[axis], nb) < split_bin;
-        }
-        if (left) {
+        bvh__box_load(&ctx->boxes[i], &lo, &hi);
+        bo_v4 c = bvh__v4_centroid(lo, hi);
+        if (bvh__binned_goes_left(&cut, &ctx->boxes[i], c)) {
             lmin = bo_v4_min(c, lmin);
             lmax = bo_v4_max(c, lmax);
             ++i;
@@ -393,103 +314,161 @@ static uint32_t partition(binned_ctx *ctx, uint32_t begin, uint32_t end, int axi
             swap_slots(ctx, i, --j);
         }
     }
-    float b[4][3];
-    v4_store3(b[0], lmin);
-    v4_store3(b[1], lmax);
-    v4_store3(b[2], rmin);
-    v4_store3(b[3], rmax);
-    /* The driver takes the left child first: push it last. */
-    push_child(ctx, i, end, b[2], b[3]);
-    push_child(ctx, begin, i, b[0], b[1]);
+    float lb[2][3], rb[2][3];
+    bvh__v4_store3(lb[0], lmin);
+    bvh__v4_store3(lb[1], lmax);
+    bvh__v4_store3(rb[0], rmin);
+    bvh__v4_store3(rb[1], rmax);
+    stash_children(ctx, t, i, lb, rb);
     return i;
 }
 
-static uint32_t binned_split(void *vctx, uint32_t begin, uint32_t end, uint32_t depth) {
-    binned_ctx *ctx = vctx;
-    const uint32_t n = end - begin;
-    const uint32_t nb = n < ctx->n_bins ? n : ctx->n_bins;
-    if (n == 2) {
-        return begin + 1; /* the only split there is */
+void bvh__binned_plan_make(const binned_ctx *ctx, uint32_t n, const float cmin[3],
+                           const double ext[3], bvh__binned_plan *plan) {
+    plan->nb = n < ctx->n_bins ? n : ctx->n_bins;
+    plan->use_float = 1;
+    for (int a = 0; a < 3; ++a) {
+        plan->cmin[a] = cmin[a];
+        plan->scale[a] = ext[a] > 0.0 ? (double)plan->nb / ext[a] : 0.0;
+        plan->scale_f[a] = (float)plan->scale[a];
+        plan->use_float &=
+            (float)ext[a] < FLT_MAX && (plan->scale[a] == 0.0 || plan->scale_f[a] > 0.0f);
     }
-    float cmin[3], cmax[3];
-    centroid_bounds(ctx, begin, end, cmin, cmax);
+}
+
+/* The stashed centroid bounds of t's node, their extents, and the longest axis. */
+static int node_extents(const binned_ctx *ctx, const bvh__task *t, float cmin[3], float cmax[3],
+                        double ext[3]) {
+    const aabb *b = &ctx->tree->nodes[t->node].box;
     int longest = 0;
-    double ext[3];
     for (int k = 0; k < 3; ++k) {
+        cmin[k] = b->min[k];
+        cmax[k] = b->max[k];
         ext[k] = (double)cmax[k] - (double)cmin[k];
         if (ext[k] > ext[longest]) {
             longest = k;
         }
     }
+    return longest;
+}
+
+static uint32_t binned_split(void *vctx, uint32_t worker, const bvh__task *t) {
+    binned_ctx *ctx = vctx;
+    binned_worker *w = &ctx->workers[worker];
+    const uint32_t n = t->end - t->begin;
+    if (n == 2) {
+        return t->begin + 1; /* the only split there is */
+    }
+    float cmin[3], cmax[3];
+    double ext[3];
+    int longest = node_extents(ctx, t, cmin, cmax, ext);
     if (ext[longest] == 0.0) {
-        return begin + n / 2; /* every centroid coincides */
+        /* Every centroid coincides, in both halves too. */
+        float b[2][3] = {{cmin[0], cmin[1], cmin[2]}, {cmax[0], cmax[1], cmax[2]}};
+        stash_children(ctx, t, t->begin + n / 2, b, b);
+        return t->begin + n / 2;
     }
-    if (depth >= BVH__BUILD_MAX_DEPTH) {
-        return refs_object_median(ctx, begin, end, longest);
+    if (t->depth >= BVH__BUILD_MAX_DEPTH) {
+        return bvh__binned_median(ctx, w, t, longest);
     }
-    double scale[3];
-    float scale_f[3];
-    int use_float = 1;
-    for (int a = 0; a < 3; ++a) {
-        scale[a] = ext[a] > 0.0 ? (double)nb / ext[a] : 0.0;
-        scale_f[a] = (float)scale[a];
-        use_float &= (float)ext[a] < FLT_MAX && (scale[a] == 0.0 || scale_f[a] > 0.0f);
-    }
-    uint32_t n_sets = use_float && n >= TWO_SETS_MIN ? 2u : 1u;
-    clear_bins(ctx, n_sets, nb);
-    if (use_float) {
-        bin_float(ctx, begin, end, n_sets, nb, cmin, scale_f);
-    } else {
-        bin_double(ctx, begin, end, nb, cmin, scale);
-    }
-    best_split best = {-1.0, -1, 0, UINT32_MAX};
-    for (int a = 0; a < 3; ++a) {
-        if (scale[a] != 0.0) {
-            sweep_axis(ctx, a, n, nb, &best);
-        }
-    }
+    bvh__binned_plan plan;
+    bvh__binned_plan_make(ctx, n, cmin, ext, &plan);
+    bin_range(ctx, w, t->begin, t->end, &plan);
+    bvh__binned_best best = sweep_bins(w, 0, n, &plan);
     if (best.axis < 0) {
-        return refs_object_median(ctx, begin, end, longest);
+        return bvh__binned_median(ctx, w, t, longest);
     }
-    return partition(ctx, begin, end, best.axis, best.bin, use_float, cmin, scale_f, scale, nb);
+    return partition(ctx, t, bvh__binned_cut_make(&plan, best.axis, best.bin));
 }
 
-/* bvh__refit_topdown_order with the leaves' boxes read from the slot-ordered boxes
- * (leaf box = the union of the empty box and its one box, which is that box). */
-static void refit_from_slots(bvh_tree *tree) {
-    for (uint32_t i = tree->n_nodes; i-- > 0;) {
-        bvh_node *nd = &tree->nodes[i];
-        if (bvh__is_leaf(nd)) {
-            aabb b = aabb_empty();
-            for (uint32_t k = 0; k < nd->n_prims; ++k) {
-                b = aabb_union(b, tree->prim_boxes[nd->child[0] + k]);
+static aabb binned_leaf_box(const void *vctx, uint32_t slot) {
+    const binned_ctx *ctx = vctx;
+    return ctx->boxes[slot];
+}
+
+/* The root's centroid bounds, by slices on the team. */
+typedef struct root_job {
+    binned_ctx *ctx;
+    uint32_t n_parts;
+    float part[BVH__BUILD_MAX_THREADS][2][3];
+} root_job;
+
+static void root_bounds_part(void *arg, uint32_t thread) {
+    root_job *job = arg;
+    uint32_t cb, ce;
+    bvh__chunk(0, job->ctx->n_refs, thread, job->n_parts, &cb, &ce);
+    range_bounds(job->ctx, cb, ce, job->part[thread]);
+}
+
+static void stash_root_bounds(binned_ctx *ctx, bvh__team *team) {
+    root_job *job = malloc(sizeof *job);
+    float b[2][3];
+    if (!job) {
+        range_bounds(ctx, 0, ctx->n_refs, b);
+    } else {
+        job->ctx = ctx;
+        job->n_parts = bvh__team_size(team);
+        bvh__team_run(team, root_bounds_part, job);
+        for (int k = 0; k < 3; ++k) {
+            b[0][k] = FLT_MAX;
+            b[1][k] = -FLT_MAX;
+            for (uint32_t t = 0; t < job->n_parts; ++t) {
+                b[0][k] = job->part[t][0][k] < b[0][k] ? job->part[t][0][k] : b[0][k];
+                b[1][k] = job->part[t][1][k] > b[1][k] ? job->part[t][1][k] : b[1][k];
             }
-            nd->box = b;
-        } else {
-            nd->box = aabb_union(tree->nodes[nd->child[0]].box, tree->nodes[nd->child[1]].box);
         }
+        free(job);
     }
+    bvh__binned_stash(ctx, 0, b[0], b[1]);
 }
 
-bo_status bvh__build_binned(bvh_tree *tree, const bvh_build_config *cfg, bo_error *err) {
-    bo_status st = BO_OK;
-    binned_ctx *ctx = malloc(sizeof *ctx);
+static void free_ctx(binned_ctx *ctx, uint32_t n_workers) {
+    for (uint32_t i = 0; ctx->workers && i < n_workers; ++i) {
+        free(ctx->workers[i].slot_idx);
+        free(ctx->workers[i].centroids);
+    }
+    free(ctx->back_left);
+    free(ctx->front_right);
+    free(ctx->moved_ids);
+    free(ctx->moved_boxes);
+    free(ctx->left);
+    free(ctx->workers);
+    free(ctx);
+}
+
+bo_status bvh__build_binned(bvh_tree *tree, const bvh_build_config *cfg, const bvh__build_par *par,
+                            bo_error *err) {
+    const uint32_t n = tree->n_prims;
+    bvh__team *team = par->team && n >= par->tuning.par_min ? par->team : NULL;
+    const uint32_t n_workers = bvh__team_size(team);
+    binned_ctx *ctx = calloc(1, sizeof *ctx);
     if (!ctx) {
         return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the binned builder's state");
     }
+    ctx->tree = tree;
     ctx->boxes = tree->prim_boxes;
     ctx->ids = tree->prim_idx;
-    ctx->centroids = NULL;
-    ctx->slot_idx = NULL;
-    ctx->n_refs = tree->n_prims;
-    ctx->n_pending = 0;
+    ctx->n_refs = n;
     ctx->n_bins = cfg->n_bins;
-    st = bvh__build_topdown(tree, binned_split, ctx, err);
-    if (st == BO_OK) {
-        refit_from_slots(tree);
+    ctx->workers = calloc(n_workers, sizeof *ctx->workers);
+    bool ok = ctx->workers != NULL;
+    if (ok && team) {
+        ctx->left = malloc((size_t)n + 1);
+        ctx->moved_boxes = malloc(sizeof(aabb) * ((size_t)n + 1));
+        ctx->moved_ids = malloc(sizeof(uint32_t) * ((size_t)n + 1));
+        ctx->front_right = malloc(sizeof(uint32_t) * ((size_t)n / 2 + 1));
+        ctx->back_left = malloc(sizeof(uint32_t) * ((size_t)n / 2 + 1));
+        ok = ctx->left && ctx->moved_boxes && ctx->moved_ids && ctx->front_right && ctx->back_left;
     }
-    free(ctx->slot_idx);
-    free(ctx->centroids);
-    free(ctx);
+    if (!ok) {
+        free_ctx(ctx, n_workers);
+        return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the binned builder's state");
+    }
+    if (n >= 3) {
+        stash_root_bounds(ctx, team);
+    }
+    bvh__builder_ops ops = {ctx, binned_split, bvh__binned_split_team, binned_leaf_box};
+    bo_status st = bvh__build_tree(tree, &ops, team, &par->tuning, err);
+    free_ctx(ctx, n_workers);
     return st;
 }

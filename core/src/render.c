@@ -1,7 +1,6 @@
 /* render_scene_create / destroy: what tracing and shading need, prepared once. */
 #include "core/render.h"
 
-#include "core/build.h"
 #include "raycast_internal.h"
 #include "render_internal.h"
 
@@ -15,7 +14,7 @@ void render_config_defaults(render_config *cfg) {
     cfg->width = 320;
     cfg->height = 240;
     cfg->n_threads = 1;
-    cfg->bvh_width = 4;
+    cfg->bvh_width = 8;
     cfg->intersect = RENDER_INTERSECT_WATERTIGHT;
     cfg->povray_cache_order = false;
     cfg->cancel = NULL;
@@ -28,52 +27,50 @@ static double now_seconds(void) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* A BVH (binned SAH: the fastest build, and hits do not depend on the tree) over the
- * listed triangles of `world`, prim i = tris[i]. */
-static bo_status bvh_over(const mesh *world, const uint32_t *tris, uint32_t n,
-                          const ray_bvh_config *rcfg, ray_bvh **out, bo_error *err) {
-    *out = NULL;
-    float *pos = malloc((size_t)n * 9 * sizeof *pos);
-    uint32_t *idx = malloc((size_t)n * 3 * sizeof *idx);
-    mesh *m = NULL;
-    bvh_tree *tree = NULL;
-    bo_status st = BO_OK;
-    if (pos == NULL || idx == NULL) {
-        st = bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for a shadow BVH");
-        goto done;
-    }
-    for (uint32_t i = 0; i < n; ++i) {
-        float *c = pos + 9 * (size_t)i;
-        mesh_triangle(world, tris[i], c, c + 3, c + 6);
-        for (uint32_t k = 0; k < 3; ++k) {
-            idx[3 * (size_t)i + k] = 3 * i + k;
-        }
-    }
-    st = mesh_create(pos, 3 * n, idx, n, &m, err);
-    if (st == BO_OK) {
-        bvh_build_config bc;
-        bvh_build_config_defaults(&bc);
-        bc.builder = BVH_BUILDER_BINNED;
-        st = bvh_build_mesh(m, &bc, &tree, err);
-    }
-    if (st == BO_OK) {
-        st = ray_bvh_create(tree, m, rcfg, out, err);
-    }
-done:
-    bvh_destroy(tree);
-    mesh_destroy(m);
-    free(idx);
-    free(pos);
-    return st;
-}
-
 /* The number of triangles of instance i. */
 static uint32_t instance_tris(const scene *s, uint32_t i) {
     return s->meshes[s->instances[i].mesh_idx].n_triangles;
 }
 
-static bo_status prepare_shadows(render_scene *rs, const mesh *world, const ray_bvh_config *rcfg,
-                                 bo_error *err) {
+/* Shadow rays go through the camera tree, keyed (ray_bvh_set_keys): a caster's key is
+ * its object's rank in the order the tree's leaves first reach the objects, so that the
+ * keys of one object, and of neighbouring objects, lie together in the tree and a
+ * keyed query skips the rest; a triangle of a no_shadow instance has NO_KEY, outside
+ * every query's range. One pass over the triangles instead of a BVH build per object
+ * and one over the casters (the preparation cost more than the rays, issue 12). */
+#define NO_KEY UINT32_MAX
+
+/* Keys the camera tree for the shadow queries: each casting object's key is its rank in
+ * the order the tree's slots first reach it. */
+static bo_status key_casters(render_scene *rs, bo_error *err) {
+    const scene *s = rs->s;
+    uint32_t *prim_key = malloc((rs->n_tris > 0 ? rs->n_tris : 1) * sizeof *prim_key);
+    if (prim_key == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the shadow keys");
+    }
+    for (uint32_t i = 0; i < s->n_instances; ++i) {
+        const scene_instance *in = &s->instances[i];
+        for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
+            prim_key[t] = in->no_shadow ? NO_KEY : in->object_idx; /* ranked below */
+        }
+    }
+    rs->n_shadow_keys = 0;
+    const ray_bvh *rb = rs->camera_bvh;
+    for (uint32_t k = 0; k < rb->n_tris; ++k) {
+        uint32_t o = prim_key[rb->tris[k].prim_idx];
+        if (o != NO_KEY && rs->objects[o].key == NO_KEY) {
+            rs->objects[o].key = rs->n_shadow_keys++;
+        }
+    }
+    for (uint32_t t = 0; t < rs->n_tris; ++t) {
+        prim_key[t] = prim_key[t] == NO_KEY ? NO_KEY : rs->objects[prim_key[t]].key;
+    }
+    bo_status st = ray_bvh_set_keys(rs->camera_bvh, prim_key, err);
+    free(prim_key);
+    return st;
+}
+
+static bo_status prepare_shadows(render_scene *rs, bo_error *err) {
     const scene *s = rs->s;
     uint32_t n_obj = s->n_objects;
     rs->objects = calloc(n_obj > 0 ? n_obj : 1, sizeof *rs->objects);
@@ -89,15 +86,19 @@ static bo_status prepare_shadows(render_scene *rs, const mesh *world, const ray_
             n_cast += instance_tris(s, i);
         }
     }
-    /* The one object holding every caster is traced with shadow_bvh: its triangles
-     * need no list. */
-    uint32_t acc = 0;
+    /* Objects small enough for a loop keep a list of their triangles. */
+    uint32_t acc = 0, n_casting = 0, last_casting = 0;
     for (uint32_t o = 0; o < n_obj; ++o) {
         render__object *ob = &rs->objects[o];
-        ob->all_casters = ob->count == n_cast && n_cast > RENDER__OBJECT_LOOP_MAX;
+        if (ob->count > 0) {
+            ++n_casting;
+            last_casting = o;
+        }
+        ob->looped = ob->count <= RENDER__OBJECT_LOOP_MAX;
         ob->first = acc;
-        acc += ob->all_casters ? 0 : ob->count;
+        acc += ob->looped ? ob->count : 0;
         ob->count = 0;
+        ob->key = NO_KEY;
     }
     rs->obj_tris = malloc((acc > 0 ? acc : 1) * sizeof *rs->obj_tris);
     if (rs->obj_tris == NULL) {
@@ -106,48 +107,20 @@ static bo_status prepare_shadows(render_scene *rs, const mesh *world, const ray_
     for (uint32_t i = 0; i < s->n_instances; ++i) {
         const scene_instance *in = &s->instances[i];
         render__object *o = &rs->objects[in->object_idx];
-        if (in->no_shadow) {
-            continue;
-        }
-        if (o->all_casters) {
-            o->count += instance_tris(s, i);
-            continue;
-        }
-        for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
-            rs->obj_tris[o->first + o->count++] = t;
-        }
-    }
-    bo_status st;
-    if (n_cast == rs->n_tris) {
-        rs->shadow_bvh = rs->camera_bvh;
-    } else if (n_cast > 0) {
-        rs->shadow_map = malloc(n_cast * sizeof *rs->shadow_map);
-        if (rs->shadow_map == NULL) {
-            return bo_error_set(err, BO_ERR_NOMEM, "render: out of memory for the shadow map");
-        }
-        uint32_t k = 0;
-        for (uint32_t i = 0; i < s->n_instances; ++i) {
-            if (!s->instances[i].no_shadow) {
-                for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
-                    rs->shadow_map[k++] = t;
-                }
-            }
-        }
-        st = bvh_over(world, rs->shadow_map, n_cast, rcfg, &rs->shadow_bvh, err);
-        if (st != BO_OK) {
-            return st;
-        }
-    }
-    for (uint32_t o = 0; o < n_obj; ++o) {
-        render__object *ob = &rs->objects[o];
-        if (!ob->all_casters && ob->count > RENDER__OBJECT_LOOP_MAX) {
-            st = bvh_over(world, rs->obj_tris + ob->first, ob->count, rcfg, &ob->bvh, err);
-            if (st != BO_OK) {
-                return st;
+        if (!in->no_shadow && o->looped) {
+            for (uint32_t t = rs->inst_first[i]; t < rs->inst_first[i + 1]; ++t) {
+                rs->obj_tris[o->first + o->count++] = t;
             }
         }
     }
-    return BO_OK;
+    rs->casters_keyed = n_cast < rs->n_tris;
+    if (!rs->casters_keyed && n_casting == 1) {
+        /* Every triangle casts, for one object: no query needs keys. */
+        rs->objects[last_casting].key = 0;
+        rs->n_shadow_keys = 1;
+        return BO_OK;
+    }
+    return n_cast > 0 ? key_casters(rs, err) : BO_OK;
 }
 
 /* tri_slot from the flattened camera tree: degenerate triangles have no slot. */
@@ -381,6 +354,7 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
     ray_bvh_config rcfg;
     ray_bvh_config_defaults(&rcfg);
     rcfg.width = cfg->bvh_width;
+    rcfg.n_threads = cfg->n_threads;
     st = ray_bvh_create(tree, world, &rcfg, &rs->camera_bvh, err);
     if (st == BO_OK) {
         st = map_slots(rs, err);
@@ -394,7 +368,7 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
         }
     }
     if (rs->shadows) {
-        st = prepare_shadows(rs, world, &rcfg, err);
+        st = prepare_shadows(rs, err);
         if (st != BO_OK) {
             goto fail;
         }
@@ -419,18 +393,9 @@ void render_scene_destroy(render_scene *rs) {
     if (rs == NULL) {
         return;
     }
-    if (rs->objects != NULL) {
-        for (uint32_t o = 0; o < rs->s->n_objects; ++o) {
-            ray_bvh_destroy(rs->objects[o].bvh);
-        }
-    }
-    if (rs->shadow_bvh != rs->camera_bvh) {
-        ray_bvh_destroy(rs->shadow_bvh);
-    }
     ray_bvh_destroy(rs->camera_bvh);
     free(rs->objects);
     free(rs->obj_tris);
-    free(rs->shadow_map);
     free(rs->inv);
     free(rs->inv_identity);
     free(rs->pov);

@@ -23,9 +23,9 @@
 #define RENDER__OBJECT_LOOP_MAX 16u
 
 typedef struct render__object {
-    uint32_t first, count; /* range of render_scene.obj_tris */
-    ray_bvh *bvh;          /* over those triangles when count > RENDER__OBJECT_LOOP_MAX */
-    bool all_casters;      /* the only casting object: shadow_bvh serves, bvh stays NULL */
+    uint32_t first, count; /* range of render_scene.obj_tris, when looped */
+    uint32_t key;          /* its casters' key in camera_bvh (UINT32_MAX: none cast) */
+    bool looped;           /* at most RENDER__OBJECT_LOOP_MAX casters: a loop tests them */
 } render__object;
 
 struct render_scene {
@@ -61,11 +61,13 @@ struct render_scene {
     aabb pov_bounds; /* the world mesh's: no ray travels farther than its far corner */
     ray_bvh *camera_bvh;     /* all triangles */
     bool shadows;            /* some light casts shadows */
-    ray_bvh *shadow_bvh;     /* casters only; == camera_bvh when every object casts */
-    uint32_t *shadow_map;    /* shadow_bvh prim -> world triangle; NULL when identity */
+    /* Shadow rays: camera_bvh keyed by object (render.c, prepare_shadows). The casters
+     * have keys [0, n_shadow_keys); casters_keyed: some triangle does not cast, so the
+     * main shadow query is keyed by that range. */
+    uint32_t n_shadow_keys;
+    bool casters_keyed;
     render__object *objects; /* n_objects of the scene, when shadows */
-    uint32_t *obj_tris;      /* world triangles of each object, casters only, for the
-                                objects that are not all_casters */
+    uint32_t *obj_tris;      /* casting world triangles of each looped object */
 };
 
 #define RENDER__NO_SLOT UINT32_MAX

@@ -1,6 +1,7 @@
 /* One 32x32 block of a render: camera rays, POV-Ray shading and shadow rays, and the
  * record of one pixel for render_inspect_pixel. */
 #include "core/camera.h"
+#include "core/raycast_packet.h"
 #include "core/render.h"
 #include "render_internal.h"
 
@@ -78,7 +79,6 @@ static double object_len(const render_scene *rs, uint32_t ii, const float d[3]) 
  * in world units (t / len). */
 typedef struct pov_ctx {
     const render_scene *rs;
-    const uint32_t *map; /* the BVH's prim -> world triangle; NULL: identity */
     const double *org, *dir; /* the world ray: the point and unit direction, in double */
     uint32_t inst;           /* the instance of o_org, o_dir, len; UINT32_MAX: none yet */
     double o_org[3], o_dir[3], len;
@@ -158,9 +158,8 @@ static bool pov_depth(pov_ctx *c, uint32_t t, uint32_t ii, double *depth) {
 
 static bool pov_test(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
     pov_ctx *c = ctx;
-    uint32_t wt = c->map != NULL ? c->map[prim] : prim;
     double depth;
-    if (!pov_depth(c, wt, render__instance_of(c->rs, wt), &depth)) {
+    if (!pov_depth(c, prim, render__instance_of(c->rs, prim), &depth)) {
         return false;
     }
     *t = (float)depth;
@@ -188,33 +187,65 @@ static float pov_query_slack(const render_scene *rs, const ray_precise *r, const
     return (float)((double)rs->pov_slack + 2.0 * dev * reach);
 }
 
-/* One closest-hit query of r over bvh, by the scene's triangle test. dir: r's direction
- * in double (the POV-Ray test uses it; the watertight one uses r->dir). scene_walk: the
- * POV-Ray test reaches objects through POV-Ray's scene tree (pov_ctx). */
-static bool query_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                      const ray_precise *r, const double *dir, bool scene_walk, ray_hit *h,
-                      ray_counters *cnt) {
-    if (rs->pov == NULL) {
-        return ray_bvh_intersect_precise(bvh, r, h, cnt);
+/* Which triangles of the camera tree a query sees: all, or those whose key (render.c,
+ * prepare_shadows) is in [lo, hi]. */
+typedef struct key_range {
+    bool keyed;
+    uint32_t lo, hi;
+} key_range;
+
+static const key_range ALL_TRIANGLES = {false, 0, 0};
+
+/* The casters of object obj (which has some). */
+static key_range object_keys(const render_scene *rs, uint32_t obj) {
+    if (!rs->casters_keyed && rs->n_shadow_keys == 1) {
+        return ALL_TRIANGLES; /* the one object casting, and every triangle casts */
     }
-    pov_ctx c = {.rs = rs, .map = map, .org = r->org, .dir = dir, .inst = UINT32_MAX,
-                 .scene_walk = scene_walk};
-    return ray_bvh_intersect_with(bvh, r, pov_test, &c, pov_query_slack(rs, r, dir), h, cnt);
+    uint32_t k = rs->objects[obj].key;
+    return (key_range){true, k, k};
 }
 
-/* Along r, the nearest triangle hit that counts for its mesh, among instances not in
- * mask: its object depth in (DEPTH_TOLERANCE, MAX_DISTANCE). bvh's prim i is world
- * triangle map[i] (i when map is NULL). Returns the world triangle, or RAY_NO_HIT; *h is
- * the hit and *inst its instance. r->tmin moves past hits that do not count; a mesh hit
- * beyond MAX_DISTANCE joins the mask (its farther hits are beyond too). */
-static uint32_t next_hit(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                         ray_precise *r, const double *dir, bool scene_walk, inst_mask *mask,
-                         ray_hit *h, uint32_t *inst, ray_counters *cnt) {
+/* One closest-hit query of r over the camera tree, by the scene's triangle test. dir:
+ * r's direction in double (the POV-Ray test uses it; the watertight one uses r->dir).
+ * scene_walk: the POV-Ray test reaches objects through POV-Ray's scene tree (pov_ctx). */
+static bool query_hit(const render_scene *rs, key_range keys, const ray_precise *r,
+                      const double *dir, bool scene_walk, ray_hit *h, ray_counters *cnt) {
+    ray_query q;
+    ray_query_defaults(&q);
+    q.keyed = keys.keyed;
+    q.key_lo = keys.lo;
+    q.key_hi = keys.hi;
+    if (rs->pov == NULL) {
+        return ray_bvh_intersect_query(rs->camera_bvh, r, &q, h, cnt);
+    }
+    pov_ctx c = {.rs = rs, .org = r->org, .dir = dir, .inst = UINT32_MAX,
+                 .scene_walk = scene_walk};
+    q.test = pov_test;
+    q.test_ctx = &c;
+    q.slack = pov_query_slack(rs, r, dir);
+    return ray_bvh_intersect_query(rs->camera_bvh, r, &q, h, cnt);
+}
+
+/* Along r, the nearest triangle hit among `keys` that counts for its mesh, among
+ * instances not in mask: its object depth in (DEPTH_TOLERANCE, MAX_DISTANCE). Returns
+ * the world triangle, or RAY_NO_HIT; *h is the hit and *inst its instance. r->tmin moves
+ * past hits that do not count; a mesh hit beyond MAX_DISTANCE joins the mask (its
+ * farther hits are beyond too). first (NULL: none) is the first query's answer, already
+ * traced (in a packet). */
+static uint32_t next_hit(const render_scene *rs, key_range keys, ray_precise *r,
+                         const double *dir, bool scene_walk, inst_mask *mask,
+                         const ray_hit *first, ray_hit *h, uint32_t *inst, ray_counters *cnt) {
     for (;;) {
-        if (!query_hit(rs, bvh, map, r, dir, scene_walk, h, cnt)) {
+        if (first != NULL) {
+            *h = *first;
+            first = NULL;
+            if (h->prim_idx == RAY_NO_HIT) {
+                return RAY_NO_HIT;
+            }
+        } else if (!query_hit(rs, keys, r, dir, scene_walk, h, cnt)) {
             return RAY_NO_HIT;
         }
-        uint32_t t = map != NULL ? map[h->prim_idx] : h->prim_idx;
+        uint32_t t = h->prim_idx;
         uint32_t ii = render__instance_of(rs, t);
         if (is_masked(mask, ii)) {
             r->tmin = nextafterf(h->t, INFINITY);
@@ -285,7 +316,7 @@ static void walk_add(walk_ctx *c, uint32_t wt) {
 
 static bool walk_collect(void *ctx, uint32_t prim, float tmin, float tmax, float *t) {
     walk_ctx *c = ctx;
-    walk_add(c, c->pov.map != NULL ? c->pov.map[prim] : prim);
+    walk_add(c, prim);
     (void)tmin;
     (void)tmax;
     (void)t;
@@ -319,29 +350,36 @@ static bool walk_pushed(walk_ctx *c, double from, double hi, blocker *b) {
     return found;
 }
 
-/* walk_pushed for instance ii over bvh (prim i = world triangle map[i]) along r. */
-static bool walk_bvh(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                     const ray_precise *r0, const double *dir, uint32_t ii, double from,
-                     double hi, blocker *b) {
-    walk_ctx c = {.pov = {.rs = rs, .map = map, .org = r0->org, .dir = dir, .inst = UINT32_MAX},
+/* walk_pushed for the casting instance ii along r, over its object's triangles. */
+static bool walk_bvh(const render_scene *rs, const ray_precise *r0, const double *dir,
+                     uint32_t ii, double from, double hi, blocker *b) {
+    walk_ctx c = {.pov = {.rs = rs, .org = r0->org, .dir = dir, .inst = UINT32_MAX},
                   .inst = ii};
     ray_precise r = *r0;
     r.tmin = rs->depth_lo; /* the whole ray: hits beyond the window change the walk too */
     r.tmax = rs->depth_hi;
+    key_range keys = object_keys(rs, rs->s->instances[ii].object_idx);
+    ray_query q;
+    ray_query_defaults(&q);
+    q.test = walk_collect;
+    q.test_ctx = &c;
+    q.slack = pov_query_slack(rs, &r, dir);
+    q.keyed = keys.keyed;
+    q.key_lo = keys.lo;
+    q.key_hi = keys.hi;
     ray_hit h;
     ray_counters cnt = {0};
-    (void)ray_bvh_intersect_with(bvh, &r, walk_collect, &c, pov_query_slack(rs, &r, dir), &h,
-                                 &cnt);
+    (void)ray_bvh_intersect_query(rs->camera_bvh, &r, &q, &h, &cnt);
     return walk_pushed(&c, from, hi, b);
 }
 
-/* Whether, along r (window [r->tmin, r->tmax]), some mesh of bvh whose nearest hit
- * counts has that hit at depth >= from; *b is the nearest such mesh. With POV-Ray's
+/* Whether, along r (window [r->tmin, r->tmax]), some mesh among `keys` whose nearest
+ * hit counts has that hit at depth >= from; *b is the nearest such mesh. With POV-Ray's
  * test, a mesh whose nearest hit falls before from still counts with a farther hit its
  * walk pushes (walk_bvh). */
-static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const uint32_t *map,
-                            ray_precise r, const double *dir, bool scene_walk, double from,
-                            blocker *b, ray_counters *cnt) {
+static bool first_mesh_from(const render_scene *rs, key_range keys, ray_precise r,
+                            const double *dir, bool scene_walk, double from, blocker *b,
+                            ray_counters *cnt) {
     inst_mask mask = {0};
     const ray_precise r0 = r;
     blocker alt;
@@ -349,7 +387,7 @@ static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const ui
     for (;;) {
         ray_hit h;
         uint32_t ii = 0;
-        uint32_t t = next_hit(rs, bvh, map, &r, dir, scene_walk, &mask, &h, &ii, cnt);
+        uint32_t t = next_hit(rs, keys, &r, dir, scene_walk, &mask, NULL, &h, &ii, cnt);
         if (t == RAY_NO_HIT) {
             if (have_alt) {
                 *b = alt;
@@ -364,7 +402,7 @@ static bool first_mesh_from(const render_scene *rs, const ray_bvh *bvh, const ui
             return true;
         }
         blocker p;
-        if (rs->pov != NULL && walk_bvh(rs, bvh, map, &r0, dir, ii, from, (double)r0.tmax, &p) &&
+        if (rs->pov != NULL && walk_bvh(rs, &r0, dir, ii, from, (double)r0.tmax, &p) &&
             (!have_alt || p.depth < alt.depth)) {
             alt = p;
             have_alt = true;
@@ -441,15 +479,10 @@ static bool first_mesh_from_loop(const render_scene *rs, const render__object *o
 static bool object_blocks(const render_scene *rs, uint32_t obj, ray_precise r, const double *dir,
                           blocker *b, render_stats *st) {
     const render__object *o = &rs->objects[obj];
-    if (o->all_casters) {
-        return first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, false, MIN_DEPTH, b,
-                               &st->shadow);
+    if (o->looped) {
+        return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, b, st);
     }
-    if (o->bvh != NULL) {
-        return first_mesh_from(rs, o->bvh, rs->obj_tris + o->first, r, dir, false, MIN_DEPTH,
-                               b, &st->shadow);
-    }
-    return first_mesh_from_loop(rs, o, &r, dir, MIN_DEPTH, b, st);
+    return first_mesh_from(rs, object_keys(rs, obj), r, dir, false, MIN_DEPTH, b, &st->shadow);
 }
 
 /* The inspector's record of a blocked light. */
@@ -471,7 +504,7 @@ static void note_blocker(render_light_probe *lp, const render_scene *rs, const b
  * blocker. */
 static bool shadowed(const render_scene *rs, render__tracer *wk, uint32_t l, const double p[3],
                      const double dir[3], double dist, render_light_probe *lp) {
-    if (rs->shadow_bvh == NULL) {
+    if (rs->n_shadow_keys == 0) {
         return false; /* nothing casts */
     }
     ray_precise r;
@@ -498,8 +531,8 @@ static bool shadowed(const render_scene *rs, render__tracer *wk, uint32_t l, con
         return false;
     }
     blocker b;
-    if (!first_mesh_from(rs, rs->shadow_bvh, rs->shadow_map, r, dir, true, SHADOW_TOL, &b,
-                         &wk->st.shadow)) {
+    key_range casters = {rs->casters_keyed, 0, rs->n_shadow_keys - 1};
+    if (!first_mesh_from(rs, casters, r, dir, true, SHADOW_TOL, &b, &wk->st.shadow)) {
         return false;
     }
     note_blocker(lp, rs, &b, false);
@@ -724,11 +757,8 @@ static void note_hit(render_pixel_probe *pr, const render_scene *rs, uint32_t t,
     pr->n_same_depth = count_same_depth(rs, o, d, pr->depth);
 }
 
-/* The camera ray's hit (section 2.2): the nearest mesh whose own nearest hit is at
- * MIN_ISECT_DEPTH or farther. Returns its world triangle (*h, *ii its hit and instance)
- * or RAY_NO_HIT. */
-static uint32_t camera_hit(const render_scene *rs, const double o[3], const double d[3],
-                           ray_hit *h, uint32_t *ii, ray_counters *cnt) {
+/* The camera ray's first query: from o along d over the whole depth window. */
+static ray_precise camera_ray(const render_scene *rs, const double o[3], const double d[3]) {
     ray_precise r;
     for (int k = 0; k < 3; ++k) {
         r.org[k] = o[k];
@@ -736,11 +766,21 @@ static uint32_t camera_hit(const render_scene *rs, const double o[3], const doub
     }
     r.tmin = rs->depth_lo;
     r.tmax = rs->depth_hi;
+    return r;
+}
+
+/* The camera ray's hit (section 2.2): the nearest mesh whose own nearest hit is at
+ * MIN_ISECT_DEPTH or farther. Returns its world triangle (*h, *ii its hit and instance)
+ * or RAY_NO_HIT. first (NULL: none): the answer to camera_ray's query, traced already. */
+static uint32_t camera_hit(const render_scene *rs, const double o[3], const double d[3],
+                           const ray_hit *first, ray_hit *h, uint32_t *ii, ray_counters *cnt) {
+    ray_precise r = camera_ray(rs, o, d);
     inst_mask mask = {0};
     uint32_t t = RAY_NO_HIT;
-    while ((t = next_hit(rs, rs->camera_bvh, NULL, &r, d, true, &mask, h, ii, cnt)) !=
+    while ((t = next_hit(rs, ALL_TRIANGLES, &r, d, true, &mask, first, h, ii, cnt)) !=
                RAY_NO_HIT &&
            (double)h->t < MIN_DEPTH) {
+        first = NULL;
         if (!mask_add(&mask, *ii)) {
             return RAY_NO_HIT;
         }
@@ -748,10 +788,11 @@ static uint32_t camera_hit(const render_scene *rs, const double o[3], const doub
     return t;
 }
 
-/* Section 6 for the camera ray from o along unit d. pr (NULL allowed) records what the ray
- * met; its lights array has one entry per scene light. */
+/* Section 6 for the camera ray from o along unit d (first as in camera_hit). pr (NULL
+ * allowed) records what the ray met; its lights array has one entry per scene light. */
 static void trace_pixel(const render_scene *rs, render__tracer *wk, const double o[3],
-                        const double d[3], float out[3], render_pixel_probe *pr) {
+                        const double d[3], const ray_hit *first, float out[3],
+                        render_pixel_probe *pr) {
     const scene *s = rs->s;
     wk->st.primary_rays++;
     if (pr != NULL) {
@@ -760,7 +801,7 @@ static void trace_pixel(const render_scene *rs, render__tracer *wk, const double
     }
     ray_hit h;
     uint32_t ii = 0;
-    uint32_t t = camera_hit(rs, o, d, &h, &ii, &wk->st.primary);
+    uint32_t t = camera_hit(rs, o, d, first, &h, &ii, &wk->st.primary);
     if (t == RAY_NO_HIT) {
         for (int k = 0; k < 3; ++k) {
             out[k] = s->has_background ? (float)s->background[k] : 0.0f;
@@ -904,7 +945,7 @@ uint32_t render__camera_ties(const render__tracer *tr, uint32_t x, uint32_t y) {
     ray_hit h;
     uint32_t ii = 0;
     ray_counters cnt = {0};
-    if (camera_hit(tr->rs, tr->view.location, d, &h, &ii, &cnt) == RAY_NO_HIT) {
+    if (camera_hit(tr->rs, tr->view.location, d, NULL, &h, &ii, &cnt) == RAY_NO_HIT) {
         return 0;
     }
     return count_same_depth(tr->rs, tr->view.location, d, (double)h.t);
@@ -921,14 +962,27 @@ void render__trace_block(render__tracer *tr, uint32_t b, uint32_t last) {
         tr->cache[l] = NO_OBJECT; /* per block: the image must not depend on the threads */
     }
     for (uint32_t j = y0; j < y1; ++j) {
-        for (uint32_t i = x0; i < x1; ++i) {
-            double d[3];
-            camera_dir(tr, i, j, d);
-            uint32_t px = j * tr->w + i;
-            trace_pixel(rs, tr, cv->location, d, tr->rgb + 3 * (size_t)px,
-                        px == last ? tr->probe : NULL);
-            if (px == last) {
-                return;
+        for (uint32_t i0 = x0; i0 < x1; i0 += RAY_PACKET_SIZE) {
+            /* The camera rays of up to 8 neighbouring pixels are one packet (the
+             * watertight test; POV-Ray's test keeps its per-ray state, one by one). */
+            uint32_t n = x1 - i0 < RAY_PACKET_SIZE ? x1 - i0 : RAY_PACKET_SIZE;
+            double d[RAY_PACKET_SIZE][3];
+            ray_precise rays[RAY_PACKET_SIZE];
+            ray_hit first[RAY_PACKET_SIZE];
+            for (uint32_t k = 0; k < n; ++k) {
+                camera_dir(tr, i0 + k, j, d[k]);
+                rays[k] = camera_ray(rs, cv->location, d[k]);
+            }
+            if (rs->pov == NULL) {
+                ray_bvh_intersect_packet(rs->camera_bvh, rays, n, NULL, first, &tr->st.primary);
+            }
+            for (uint32_t k = 0; k < n; ++k) {
+                uint32_t px = j * tr->w + i0 + k;
+                trace_pixel(rs, tr, cv->location, d[k], rs->pov == NULL ? &first[k] : NULL,
+                            tr->rgb + 3 * (size_t)px, px == last ? tr->probe : NULL);
+                if (px == last) {
+                    return;
+                }
             }
         }
     }

@@ -55,6 +55,9 @@ static inline bool edge_test(const ray__tri_ray *r, const float *p, double *t_nu
     const double cx = cx0 - r->sx * cz0, cy = cy0 - r->sy * cz0;
     const double eu = cx * by - cy * bx;
     const double ev = ax * cy - ay * cx;
+    if ((eu < 0.0 && ev > 0.0) || (eu > 0.0 && ev < 0.0)) {
+        return false; /* opposite signs already: most misses end here, one edge sooner */
+    }
     const double ew = bx * ay - by * ax;
     if ((eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0)) {
         return false;

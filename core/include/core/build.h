@@ -24,9 +24,14 @@ typedef enum bvh_builder {
 typedef struct bvh_build_config {
     bvh_builder builder;
     uint32_t n_bins; /* binned SAH only; 2..256 */
+    /* Threads the build runs on, the caller's included: 0 or 1 is the calling thread
+     * alone, at most 64. Sweep and binned share out their work; median runs on one
+     * thread. The tree is the same, bit for bit, for any count. The threads are
+     * started and joined within the call; one that cannot be started is done without. */
+    uint32_t n_threads;
 } bvh_build_config;
 
-/* builder = sweep, n_bins = 32. */
+/* builder = sweep, n_bins = 32, n_threads = 1. */
 void bvh_build_config_defaults(bvh_build_config *cfg);
 
 /* "median", "sweep", "binned". */
@@ -35,7 +40,8 @@ const char *bvh_builder_name(bvh_builder builder);
 bool bvh_builder_parse(const char *name, bvh_builder *out);
 
 /* Builds over n_prims boxes (copied). cfg NULL means defaults. Fails with
- * BO_ERR_INVALID_ARG for n_prims == 0 or a non-finite box. */
+ * BO_ERR_INVALID_ARG for n_prims == 0 or a non-finite box, BO_ERR_LIMIT for more than
+ * 64 threads. */
 bo_status bvh_build(const aabb *prim_boxes, uint32_t n_prims, const bvh_build_config *cfg,
                     bvh_tree **out, bo_error *err);
 

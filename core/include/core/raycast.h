@@ -2,9 +2,13 @@
  *
  * ray_bvh_create flattens any valid bvh_tree (built, optimized, collapsed: leaves need
  * not hold contiguous primitive ranges) in one preorder pass into nodes that carry their
- * children's boxes (4-wide by default, or binary; the first child right after its
+ * children's boxes (8-wide by default, 4-wide or binary; the first child right after its
  * parent) and a triangle array holding each leaf's corners in place, so that a leaf is
  * one contiguous read. The copy does not reference the tree or the mesh afterwards.
+ * The 8-wide kernels run with AVX2 where the CPU has it (the box tests of all eight
+ * children at once, the triangle tests four at a time in double lanes), with SSE2
+ * otherwise; raycast_packet.h traces coherent rays eight at a time. Every width,
+ * instruction set and packet gives the same hits, bit for bit.
  *
  * Queries, for a ray org + t * dir with t in the closed window [tmin, tmax]:
  * - ray_bvh_intersect: the closest hit (ordered traversal, nearer child first);
@@ -28,10 +32,10 @@
  *   plane counts as inside). Axis-parallel rays, rays starting on a box face, and
  *   coordinates from 1e-30 to 1e30 are supported.
  * - Any depth of tree is safe: the traversal stack is sized from the tree depth at
- *   flatten time (a 128-entry stack on the C stack covers depth <= 42 at width 4 and
- *   <= 126 at width 2; deeper trees use a heap stack, one per call for the single-ray
- *   functions, one per thread for batches; a single-ray call falls back to a loop over
- *   all triangles, with the same result, if that allocation fails).
+ *   flatten time (a 256-entry stack on the C stack covers depth <= 36 at width 8, <= 85
+ *   at width 4 and <= 254 at width 2; deeper trees use a heap stack, one per call for
+ *   the single-ray functions, one per thread for batches; a single-ray call falls back
+ *   to a loop over all triangles, with the same result, if that allocation fails).
  *
  * Rays are float: the box and triangle tests see exactly the same ray. A ray with a
  * non-finite origin or direction, a zero direction, or a NaN window never hits.
@@ -85,22 +89,37 @@ typedef struct ray_counters {
 
 typedef struct ray_bvh ray_bvh;
 
+/* The instruction set of the 8-wide kernels. AUTO: AVX2 where the CPU has it (the
+ * AVX-512 kernels measured 0.90x the AVX2 ones, bench/results/isa_compare.md), else
+ * SSE2. Another value asks for that set (one the CPU lacks falls back to the next lower
+ * one), for tests and benchmarks; every set gives the same hits. */
+typedef enum ray_isa {
+    RAY_ISA_AUTO,
+    RAY_ISA_SSE2, /* the x86-64 baseline (plain C elsewhere) */
+    RAY_ISA_AVX2,
+    RAY_ISA_AVX512, /* F and VL */
+} ray_isa;
+
 typedef struct ray_bvh_config {
-    /* Children per flattened node: 4 (SSE box tests of four children at once; 1.6x to
-     * 2.4x the rays per second of width 2 on the benchmark scenes,
-     * bench/results/raycaster.md) or 2 (one node per inner node of the tree, as it
-     * is). Both give the same hits. Default 4. */
+    /* Children per flattened node: 8 (AVX2 or AVX-512 box tests of eight children at
+     * once, two SSE halves without them), 4 (SSE box tests of four children) or 2 (one
+     * node per inner node of the tree, as it is). All give the same hits. Default 8,
+     * the fastest on the benchmark scenes (bench/results/raycaster.md). */
     uint32_t width;
+    ray_isa isa; /* width 8 only; default AUTO */
+    /* Threads that copy the triangles' corners (large trees only; the result is the same
+     * for any count). 0 or 1: the caller's alone (the default); at most 8 are used. */
+    uint32_t n_threads;
 } ray_bvh_config;
 
 void ray_bvh_config_defaults(ray_bvh_config *cfg);
 
 /* Flattens `tree`, whose primitive i is triangle i of `m`, into a new ray_bvh (*out,
- * owned by the caller, released with ray_bvh_destroy). With width 4, each flattened node
+ * owned by the caller, released with ray_bvh_destroy). With width 4 or 8, each flattened node
  * takes the children of a tree node and, while there is room, replaces its largest inner
  * child by that child's children (the leaves stay the tree's leaves). cfg NULL means
  * defaults. Borrows tree and m for the call only. Fails with BO_ERR_INVALID_ARG for a
- * width other than 2 or 4, when the tree has no root, when its primitive count differs
+ * width other than 2, 4 or 8, when the tree has no root, when its primitive count differs
  * from the mesh's triangle count, or when a triangle lies outside the box of the leaf
  * holding it (a tree built over another mesh); BO_ERR_NOMEM. */
 bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_config *cfg,
@@ -109,7 +128,8 @@ bo_status ray_bvh_create(const bvh_tree *tree, const mesh *m, const ray_bvh_conf
 void ray_bvh_destroy(ray_bvh *rb);
 
 typedef struct ray_bvh_info {
-    uint32_t width;   /* children per node: 2 or 4 */
+    uint32_t width;   /* children per node: 2, 4 or 8 */
+    ray_isa isa;      /* the kernels' instruction set (SSE2 for widths 2 and 4) */
     uint32_t n_nodes; /* flattened inner nodes (a root leaf gets one) */
     uint32_t n_leaves;
     uint32_t n_tris; /* triangles stored: the mesh's minus the degenerate ones */
@@ -157,6 +177,32 @@ typedef bool (*ray_tri_test)(void *ctx, uint32_t prim_idx, float tmin, float tma
  * a little outside the corners the tree was built over. */
 bool ray_bvh_intersect_with(const ray_bvh *rb, const ray_precise *r, ray_tri_test test, void *ctx,
                             float slack, ray_hit *hit /* out */, ray_counters *cnt);
+
+/* Keys for filtered queries: triangle i of the mesh gets key prim_key[i] (any values;
+ * prim_key has the mesh's triangle count). A keyed query then sees only the triangles
+ * whose key is in its range and skips every subtree with no such key, so one tree
+ * serves queries over any subset (an object's triangles, the shadow casters) at about
+ * the cost of a tree over that subset alone when the keys of a subset lie together in
+ * space. Replaces earlier keys; the only call that changes a ray_bvh, so it must not
+ * run while another thread queries it. BO_ERR_NOMEM. */
+bo_status ray_bvh_set_keys(ray_bvh *rb, const uint32_t *prim_key, bo_error *err);
+
+/* The options of a general closest-hit query. */
+typedef struct ray_query {
+    ray_tri_test test; /* NULL: the watertight test */
+    void *test_ctx;
+    float slack; /* as in ray_bvh_intersect_with; the boxes are widened when test is set */
+    bool keyed;  /* only triangles whose key (ray_bvh_set_keys) is in [key_lo, key_hi] */
+    uint32_t key_lo, key_hi;
+} ray_query;
+
+/* test NULL, slack 0, not keyed. */
+void ray_query_defaults(ray_query *q);
+
+/* ray_bvh_intersect_precise or _with, by q (NULL: defaults); a keyed query on a ray_bvh
+ * without keys hits nothing. */
+bool ray_bvh_intersect_query(const ray_bvh *rb, const ray_precise *r, const ray_query *q,
+                             ray_hit *hit /* out */, ray_counters *cnt);
 bool ray_triangle_intersect_precise(const ray_precise *r, const float v0[3], const float v1[3],
                                     const float v2[3], ray_hit *hit /* out */);
 

@@ -89,7 +89,7 @@ typedef struct render_config {
                                    render_scene_create (render_image ignores it) */
     uint32_t n_threads;     /* >= 1, at most 1024; threads are started per call (the caller
                                is one of them); default 1 */
-    uint32_t bvh_width;     /* ray_bvh_config.width: 2 or 4; default 4 */
+    uint32_t bvh_width;     /* ray_bvh_config.width: 2, 4 or 8; default 8 */
     /* render_image only: one thread takes the blocks in order and keeps the shadow cache
      * from block to block, as POV-Ray's single render thread does, instead of emptying
      * it per block (n_threads is then ignored). Default false. For reproducing POV-Ray's

@@ -12,7 +12,18 @@ bo_add_test(test_core_raycast SOURCES test_raycast.c LIBS bvhopt_core LABELS uni
     TIMEOUT 300)
 target_include_directories(test_core_raycast PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
+# White-box like test_core_raycast (a deep caterpillar tree): packets against single rays.
+bo_add_test(test_core_raycast_packet SOURCES test_raycast_packet.c LIBS bvhopt_core
+    LABELS unit threads TIMEOUT 300)
+target_include_directories(test_core_raycast_packet PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+
 # White-box: POV-Ray's triangle numerics (tri_povray.c) through core's private header.
 bo_add_test(test_core_tri_povray SOURCES test_tri_povray.c LIBS bvhopt_core LABELS unit
     TIMEOUT 60)
 target_include_directories(test_core_tri_povray PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+
+# White-box: the parallel builders against one thread, with tiny thresholds set through
+# core's private header so that the team paths run on small inputs too.
+bo_add_test(test_core_build_parallel SOURCES test_build_parallel.c LIBS bvhopt_core
+    LABELS unit threads TIMEOUT 600)
+target_include_directories(test_core_build_parallel PRIVATE ${CMAKE_SOURCE_DIR}/core/src)

@@ -3,6 +3,7 @@
  * an independent double-precision Moller-Trumbore; watertightness on closed meshes;
  * any-hit against closest-hit; batches identical for any thread count; deep trees. */
 #include "bvh_internal.h"
+#include "raycast_internal.h"
 #include "check.h"
 #include "core/build.h"
 #include "core/collapse.h"
@@ -53,13 +54,16 @@ static bvh_tree *make_tree(const mesh *m, int which) {
     return t;
 }
 
-/* Every case runs for both node widths (main). */
+/* Every case runs for every node width, and width 8 for every instruction set this CPU
+ * has (main). */
 static uint32_t g_width = 4;
+static ray_isa g_isa = RAY_ISA_AUTO;
 
 static ray_bvh *flatten(const bvh_tree *t, const mesh *m) {
     ray_bvh_config cfg;
     ray_bvh_config_defaults(&cfg);
     cfg.width = g_width;
+    cfg.isa = g_isa;
     ray_bvh *rb = NULL;
     bo_error err;
     bo_error_clear(&err);
@@ -68,6 +72,9 @@ static ray_bvh *flatten(const bvh_tree *t, const mesh *m) {
         ray_bvh_info info;
         ray_bvh_get_info(rb, &info);
         CHECK_EQ(info.width, g_width);
+        if (g_width == 8 && g_isa != RAY_ISA_AUTO) {
+            CHECK_LE(info.isa, g_isa); /* capped, never above what was asked */
+        }
     }
     return rb;
 }
@@ -186,6 +193,9 @@ typedef struct cmp_stats {
 } cmp_stats;
 
 /* Every tree of the scene against the brute force, closest and any hit. */
+/* check_scene's rays have their directions multiplied by this (1: unit directions). */
+static float g_dir_scale = 1.0f;
+
 static void check_scene(const char *name, const mesh *m, int n_rays, uint64_t seed) {
     aabb b = mesh_bounds(m);
     ray *rays = malloc(sizeof *rays * (size_t)n_rays);
@@ -195,6 +205,9 @@ static void check_scene(const char *name, const mesh *m, int n_rays, uint64_t se
     int ref_hits = 0;
     for (int i = 0; i < n_rays; ++i) {
         rays[i] = gen_ray(m, t0, &b, &s, i % 4);
+        for (int k = 0; k < 3; ++k) {
+            rays[i].dir[k] *= g_dir_scale;
+        }
         ref_hits += brute_closest(m, &rays[i], &ref[i]);
     }
     for (int w = 0; w < N_TREES; ++w) {
@@ -269,6 +282,18 @@ static void test_extreme_scales(void) {
     for (int i = 0; i < 4; ++i) {
         mesh *m = soup_scaled(1500, 20 + (uint64_t)i, scales[i]);
         check_scene("scaled", m, 1500, 30 + (uint64_t)i);
+        mesh_destroy(m);
+    }
+    /* Directions as small as the coordinates (a direction taken between two points of
+     * the 1e-30 soup): components below 2^-126, whose reciprocals overflow, made the
+     * box tests cull boxes the ray enters (ray__box_dir_scale); 1e-38 takes some into
+     * the subnormals. */
+    const float dir_scales[2] = {1e-30f, 1e-38f};
+    for (int i = 0; i < 2; ++i) {
+        mesh *m = soup_scaled(1500, 21, 1e-30);
+        g_dir_scale = dir_scales[i];
+        check_scene("tiny directions", m, 1500, 31 + (uint64_t)i);
+        g_dir_scale = 1.0f;
         mesh_destroy(m);
     }
     /* Far from the origin: a soup of size 20 around 1e5. */
@@ -745,9 +770,11 @@ static void test_deep_tree(void) {
     ray_bvh *rb = flatten(t, m);
     ray_bvh_info info;
     ray_bvh_get_info(rb, &info);
-    /* Width 4 takes three leaves and the next inner node per flattened node. */
-    CHECK_EQ(info.depth, g_width == 2 ? 699 : 233);
-    CHECK_EQ(info.n_nodes, g_width == 2 ? 699 : 233);
+    /* Width 4 takes three leaves and the next inner node per flattened node, width 8
+     * seven leaves and the next inner node. */
+    uint32_t expect = g_width == 2 ? 699 : g_width == 4 ? 233 : 100;
+    CHECK_EQ(info.depth, expect);
+    CHECK_EQ(info.n_nodes, expect);
     CHECK_EQ(info.n_leaves, 700);
     aabb b = mesh_bounds(m);
     uint64_t s = 71;
@@ -796,7 +823,7 @@ static void test_node_counts(void) {
         if (g_width == 2) {
             CHECK_EQ(info.n_nodes, inner);
         } else {
-            CHECK_GE(info.n_nodes, (inner + 2) / 3);
+            CHECK_GE(info.n_nodes, (inner + g_width - 2) / (g_width - 1));
             CHECK_LE(info.n_nodes, inner);
         }
         CHECK_EQ(info.n_leaves, st.n_leaves);
@@ -877,10 +904,10 @@ static void test_degenerate_and_args(void) {
     CHECK_EQ(ray_bvh_create(t, three, NULL, &bad, &err), BO_ERR_INVALID_ARG);
     CHECK_CONTAINS(err.message, "2 primitives but the mesh 3");
     CHECK_EQ(ray_bvh_create(NULL, three, NULL, &bad, NULL), BO_ERR_INVALID_ARG);
-    ray_bvh_config wide = {8};
+    ray_bvh_config wide = {16, RAY_ISA_AUTO, 1};
     bo_error_clear(&err);
     CHECK_EQ(ray_bvh_create(t, deg, &wide, &bad, &err), BO_ERR_INVALID_ARG);
-    CHECK_CONTAINS(err.message, "width 8");
+    CHECK_CONTAINS(err.message, "width 16");
     ray_bvh_destroy(NULL);
     bvh_destroy(t);
     mesh_destroy(other);
@@ -934,6 +961,7 @@ static bool precise_test(void *ctx, uint32_t prim, float tmin, float tmax, float
  * and width; a float origin gives exactly the plain query's hit; a custom test through
  * ray_bvh_intersect_with, with slack, finds the same hits. */
 static void test_precise_origins(void) {
+    const uint32_t run_width = g_width;
     for (int far = 0; far < 2; ++far) {
         double off = far ? 60000.0 : 0.0;
         mesh *m0 = soup_random(1500, 33 + (uint64_t)far, 20.0, 2.0);
@@ -951,7 +979,7 @@ static void test_precise_origins(void) {
         CHECK_OK(mesh_create(pos, nv, mesh_indices(m0), nt, &m, &err), &err);
         uint64_t s = 99 + (uint64_t)far;
         for (int which = 0; which < N_TREES; ++which) {
-            for (uint32_t width = 2; width <= 4; width += 2) {
+            for (uint32_t width = 2; width <= 8; width *= 2) {
                 g_width = width;
                 bvh_tree *t = make_tree(m, which);
                 ray_bvh *rb = flatten(t, m);
@@ -1012,11 +1040,113 @@ static void test_precise_origins(void) {
                 bvh_destroy(t);
             }
         }
-        g_width = 4;
+        g_width = run_width;
         mesh_destroy(m);
         mesh_destroy(m0);
         free(pos);
     }
+}
+
+/* ray_bvh_create copies the corners on several threads for a large tree: the flattened
+ * copy (nodes, slots, corners, ids) is the same byte for byte as on one thread. */
+static void test_threaded_flatten(void) {
+    mesh *m = soup_random(70000, 58, 50.0, 1.0);
+    bvh_tree *t = make_tree(m, 0);
+    ray_bvh_config cfg;
+    ray_bvh_config_defaults(&cfg);
+    cfg.width = g_width;
+    cfg.isa = g_isa;
+    ray_bvh *one = NULL, *three = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(ray_bvh_create(t, m, &cfg, &one, &err), &err);
+    cfg.n_threads = 3;
+    CHECK_OK(ray_bvh_create(t, m, &cfg, &three, &err), &err);
+    CHECK_EQ(one->n_tris, 70000u);
+    CHECK_EQ(three->n_tris, one->n_tris);
+    CHECK_EQ(three->n_nodes, one->n_nodes);
+    CHECK(memcmp(one->tris, three->tris, sizeof(ray__tri) * one->n_tris) == 0);
+    size_t node_bytes = g_width == 8   ? sizeof(ray__node8)
+                        : g_width == 4 ? sizeof(ray__node4)
+                                       : sizeof(ray__node);
+    const void *n1 = g_width == 8 ? (const void *)one->nodes8
+                     : g_width == 4 ? (const void *)one->nodes4 : (const void *)one->nodes;
+    const void *n3 = g_width == 8 ? (const void *)three->nodes8
+                     : g_width == 4 ? (const void *)three->nodes4 : (const void *)three->nodes;
+    CHECK(memcmp(n1, n3, node_bytes * one->n_nodes) == 0);
+    ray_bvh_destroy(one);
+    ray_bvh_destroy(three);
+    bvh_destroy(t);
+    mesh_destroy(m);
+}
+
+/* Keyed queries (ray_bvh_set_keys, ray_bvh_intersect_query): the closest hit among the
+ * triangles whose key is in the range equals a brute-force loop over those triangles
+ * alone, for every tree, for single keys, ranges, a range no triangle has and keys set
+ * again; a key range that is not contiguous in space (keys by triangle id modulo 7)
+ * still gives exact results; with no keys set, a keyed query hits nothing. */
+static void test_keyed_queries(void) {
+    mesh *m = soup_random(1200, 57, 20.0, 2.0);
+    uint32_t nt = mesh_n_triangles(m);
+    uint32_t *key = malloc(sizeof *key * nt);
+    aabb b = mesh_bounds(m);
+    for (int which = 0; which < N_TREES; which += 2) {
+        bvh_tree *t = make_tree(m, which);
+        ray_bvh *rb = flatten(t, m);
+        ray_query q;
+        ray_query_defaults(&q);
+        q.keyed = true;
+        ray_precise rp0 = {{0.0, 0.0, 0.0}, {1.0f, 0.0f, 0.0f}, 0.0f, INFINITY};
+        ray_hit h0;
+        CHECK(!ray_bvh_intersect_query(rb, &rp0, &q, &h0, NULL)); /* no keys yet */
+        for (int scheme = 0; scheme < 2; ++scheme) {
+            /* 0: keys by position (x of the first corner, 6 bands); 1: id modulo 7. */
+            for (uint32_t i = 0; i < nt; ++i) {
+                float a[3], c1[3], c2[3];
+                mesh_triangle(m, i, a, c1, c2);
+                double f = ((double)a[0] - (double)b.min[0]) /
+                           ((double)b.max[0] - (double)b.min[0] + 1e-9);
+                key[i] = scheme == 0 ? (uint32_t)(6.0 * f) : i % 7;
+            }
+            bo_error err;
+            bo_error_clear(&err);
+            CHECK_OK(ray_bvh_set_keys(rb, key, &err), &err);
+            static const uint32_t ranges[][2] = {{0, 0}, {2, 3}, {5, 6}, {0, 6}, {9, 12}};
+            uint64_t s = 400 + (uint64_t)which;
+            int hits = 0, bad = 0;
+            for (int k = 0; k < 300; ++k) {
+                ray r = gen_ray(m, t, &b, &s, k % 4);
+                ray_precise rp = {{r.org[0], r.org[1], r.org[2]},
+                                  {r.dir[0], r.dir[1], r.dir[2]}, r.tmin, r.tmax};
+                for (size_t g = 0; g < sizeof ranges / sizeof ranges[0]; ++g) {
+                    q.key_lo = ranges[g][0];
+                    q.key_hi = ranges[g][1];
+                    ray_hit h, ref = {INFINITY, 0.0f, 0.0f, RAY_NO_HIT};
+                    bool hit = ray_bvh_intersect_query(rb, &rp, &q, &h, NULL);
+                    for (uint32_t i = 0; i < nt; ++i) {
+                        if (key[i] < q.key_lo || key[i] > q.key_hi) {
+                            continue;
+                        }
+                        float a[3], c1[3], c2[3];
+                        mesh_triangle(m, i, a, c1, c2);
+                        ray_hit x;
+                        if (ray_triangle_intersect(&r, a, c1, c2, &x) && x.t < ref.t) {
+                            ref = x;
+                            ref.prim_idx = i;
+                        }
+                    }
+                    hits += hit;
+                    bad += hit != (ref.prim_idx != RAY_NO_HIT) || (hit && !same_hit(&h, &ref));
+                }
+            }
+            CHECK_EQ(bad, 0);
+            CHECK_GT(hits, 100);
+        }
+        ray_bvh_destroy(rb);
+        bvh_destroy(t);
+    }
+    free(key);
+    mesh_destroy(m);
 }
 
 int main(int argc, char **argv) {
@@ -1028,11 +1158,23 @@ int main(int argc, char **argv) {
         BO_TEST(test_any_hit_windows), BO_TEST(test_batch_threads),
         BO_TEST(test_deep_tree),       BO_TEST(test_degenerate_and_args),
         BO_TEST(test_node_counts),     BO_TEST(test_cyclic_tree),
+        BO_TEST(test_keyed_queries),   BO_TEST(test_threaded_flatten),
+    };
+    /* Width 8 with each instruction set (capped to what the CPU has), then 4 and 2. */
+    static const struct {
+        uint32_t width;
+        ray_isa isa;
+        const char *name;
+    } runs[] = {
+        {8, RAY_ISA_AVX512, "8, AVX-512"}, {8, RAY_ISA_AVX2, "8, AVX2"},
+        {8, RAY_ISA_SSE2, "8, SSE2"},     {4, RAY_ISA_AUTO, "4"},
+        {2, RAY_ISA_AUTO, "2"},
     };
     int rc = 0;
-    for (uint32_t w = 4; w >= 2; w -= 2) {
-        g_width = w;
-        fprintf(stderr, "-- node width %u\n", w);
+    for (size_t i = 0; i < sizeof runs / sizeof runs[0]; ++i) {
+        g_width = runs[i].width;
+        g_isa = runs[i].isa;
+        fprintf(stderr, "-- node width %s\n", runs[i].name);
         rc |= bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     }
     return rc;
