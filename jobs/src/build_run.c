@@ -101,7 +101,9 @@ bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, b
         res->n_builds = i + 1;
     }
     res->build_seconds = median(res->build_seconds_all, n, scratch);
-    st = job__build_validate(res, "building", err);
+    if (!spec->collapse) { /* else the collapsed tree, the one traced, is checked */
+        st = job__build_validate(res, "building", err);
+    }
 done:
     free(scratch);
     return st;
@@ -123,7 +125,7 @@ bo_status job__build_collapse(const job__build_spec *spec, job__build_result *re
         bo_error_prefix(err, "%s: leaf collapse: ", spec->path);
         return st;
     }
-    return job__build_validate(res, "the leaf collapse", err);
+    return job__build_validate(res, "building and the leaf collapse", err);
 }
 
 void job__build_measure(const job__build_spec *spec, job__build_result *res) {

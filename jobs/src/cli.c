@@ -76,6 +76,8 @@ static const char *const help_details[] = {
     "  --max-leaf N     largest leaf the collapse may make (default 8)\n"
     "  --ct X, --ci Y   SAH traversal and intersection costs (default 3 and 2)\n"
     "  --repeat N       build N times from scratch and report the median build time\n"
+    "  --threads N      build on N threads, 1..64 (default 1; render builds on its own\n"
+    "                   threads); the tree is the same for any N\n"
     "  --json           print one JSON object instead of the text report\n"
     "\n"
     "optimize options (and --builder, --bins, --ct, --ci, --json as for build):\n"

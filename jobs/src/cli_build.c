@@ -127,6 +127,13 @@ static int parse_build_options(int argc, char **argv, const job_cli_io *io, buil
             rc = job__cli_parse_u32(v, 1, JOB_BUILD_MAX_REPEAT, &o->spec.repeat)
                      ? 0
                      : usage_fail(io, "build", "--repeat must be an integer in 1..10000", v);
+        } else if (rc < 0 && job__cli_option(argc, argv, &i, "--threads", &v)) {
+            if (!v) {
+                return missing_value(io, "build", "--threads");
+            }
+            rc = job__cli_parse_u32(v, 1, 64, &o->spec.build.n_threads)
+                     ? 0
+                     : usage_fail(io, "build", "--threads must be an integer in 1..64", v);
         }
         if (rc >= 0) {
             if (rc != 0) {
@@ -215,6 +222,8 @@ static json_t *report_json(const job__build_spec *spec, const job__build_result 
     ok = ok && put(o, "ct", json_real(spec->cost.ct));
     ok = ok && put(o, "ci", json_real(spec->cost.ci));
     ok = ok && put(o, "repeat", json_integer(res->n_builds));
+    uint32_t threads = spec->build.n_threads > 1 ? spec->build.n_threads : 1;
+    ok = ok && put(o, "threads", json_integer(threads));
     ok = ok && put(o, "build_seconds", json_real(res->build_seconds));
     ok = ok && put(o, "build_seconds_all", timings_array(res));
     ok = ok && put(o, "import_seconds", json_real(res->import_seconds));

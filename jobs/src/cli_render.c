@@ -151,6 +151,8 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
          * --bins alone is accepted here too. */
         o->spec.build.builder = BVH_BUILDER_BINNED;
     }
+    /* The build runs on the render's threads (the tree is the same for any count). */
+    o->spec.build.n_threads = o->rc.n_threads < 64 ? o->rc.n_threads : 64;
     int rc = job__cli_build_options_check(CMD, io, &o->spec, &o->flags);
     if (rc >= 0) {
         return rc;
@@ -258,7 +260,13 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         return st;
     }
     out->res.n_degenerate = mesh_count_degenerate(out->res.mesh);
-    st = job__build_tree(&o->spec, &out->res, err);
+    /* The build's threads would wait for the image module's load (img_preload_done):
+     * while it runs, the build takes one core and the load the other. */
+    job__build_spec spec = o->spec;
+    if (!img_preload_done(*preload)) {
+        spec.build.n_threads = 1;
+    }
+    st = job__build_tree(&spec, &out->res, err);
     if (st == BO_OK && o->optimize) {
         st = bvh_clone(out->res.tree, &out->initial, err);
         finish_preload(preload);
@@ -292,11 +300,9 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         out->identical = memcmp(out->img, out->img_initial, n) == 0;
     }
     t0 = job__build_now_seconds();
-    st = img_write_exr(o->out_path, out->img, o->rc.width, o->rc.height, err);
     with_extension(o->out_path, ".png", out->png_path, sizeof out->png_path);
-    if (st == BO_OK) {
-        st = img_write_png(out->png_path, out->img, o->rc.width, o->rc.height, err);
-    }
+    st = img_write_exr_png(o->out_path, out->png_path, out->img, o->rc.width, o->rc.height,
+                           err);
     out->write_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK && o->reference != NULL) {
         st = compare_reference(o, out, err);

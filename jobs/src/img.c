@@ -3,12 +3,16 @@
  * the running program; in ../lib/bvhopt/ from it (an installed layout); at the path the
  * build put it (tests run from their own folders). img_preload_async runs the same
  * pthread_once load on a thread of its own. */
+#define _GNU_SOURCE /* SCHED_IDLE */
 #include "img_module.h"
 #include "jobs/img.h"
 
 #include <dlfcn.h>
 #include <limits.h>
+#include <stdbool.h>
 #include <pthread.h>
+#include <sched.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -123,6 +127,45 @@ bo_status img_write_png(const char *path, const float *rgb, uint32_t width, uint
     return st != BO_OK ? st : module.write_png(path, rgb, width, height, err);
 }
 
+typedef struct png_job {
+    const char *path;
+    const float *rgb;
+    uint32_t width, height;
+    bo_error err;
+    bo_status st;
+} png_job;
+
+static void *png_main(void *arg) {
+    png_job *j = arg;
+    j->st = module.write_png(j->path, j->rgb, j->width, j->height, &j->err);
+    return NULL;
+}
+
+bo_status img_write_exr_png(const char *exr_path, const char *png_path, const float *rgb,
+                            uint32_t width, uint32_t height, bo_error *err) {
+    bo_status st = ensure_module(exr_path, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    png_job j = {.path = png_path, .rgb = rgb, .width = width, .height = height, .st = BO_OK};
+    bo_error_clear(&j.err);
+    pthread_t thread;
+    bool threaded = pthread_create(&thread, NULL, png_main, &j) == 0;
+    st = module.write_exr(exr_path, rgb, width, height, err);
+    if (threaded) {
+        (void)pthread_join(thread, NULL);
+    } else {
+        png_main(&j);
+    }
+    if (st == BO_OK && j.st != BO_OK) {
+        st = j.st;
+        if (err != NULL && err->status == BO_OK) {
+            *err = j.err;
+        }
+    }
+    return st;
+}
+
 bo_status img_read(const char *path, float **pixels, uint32_t *width, uint32_t *height,
                    uint32_t *channels, bo_error *err) {
     *pixels = NULL;
@@ -139,12 +182,26 @@ void img_free(float *pixels) {
 
 struct img_preload {
     pthread_t thread;
+    atomic_bool done;
 };
 
 static void *preload_main(void *arg) {
-    (void)arg;
+    img_preload *p = arg;
+#if defined(SCHED_IDLE)
+    /* The load (~0.5 s of relocations) runs only on a core nothing else wants: beside the
+     * one-thread phases, and not inside the timings of the phases that use every core
+     * (it shared the cores with the render before). A caller that needs the module
+     * waits for it, which leaves a core idle for it. */
+    struct sched_param idle = {0};
+    (void)pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle);
+#endif
     (void)pthread_once(&module_once, load_module);
+    atomic_store(&p->done, true);
     return NULL;
+}
+
+bool img_preload_done(img_preload *p) {
+    return p == NULL || atomic_load(&p->done);
 }
 
 bo_status img_preload_async(img_preload **out, bo_error *err) {
@@ -153,7 +210,8 @@ bo_status img_preload_async(img_preload **out, bo_error *err) {
     if (p == NULL) {
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory to preload the image module");
     }
-    int rc = pthread_create(&p->thread, NULL, preload_main, NULL);
+    atomic_init(&p->done, false);
+    int rc = pthread_create(&p->thread, NULL, preload_main, p);
     if (rc != 0) {
         free(p);
         return bo_error_set(err, BO_ERR_EXTERNAL,

@@ -7,7 +7,9 @@
 #include <OpenImageIO/imageio.h>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <new>
 #include <string>
 
@@ -60,6 +62,70 @@ float srgb_encode(float v) {
     return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
 }
 
+/* The 8-bit sRGB code of a linear value, lround(255 * srgb_encode(v)), by a table: one
+ * pow per pixel channel was most of the PNG write (2.4 million of them at 1024 x 768).
+ * The floats in [0, 1) fall in buckets by their top 16 bits; a bucket is narrower than
+ * the step between two codes (v / 128 against 1 / (255 srgb'(v)) for every v < 1), so it
+ * holds at most one code change: its code at the start, and the first float of the next
+ * code. Those are found once, by bisection over the ordered bit patterns of the
+ * non-negative floats with the same formula, so every code is the formula's own. */
+class SrgbCodes {
+  public:
+    SrgbCodes() {
+        float first[256]; /* first[k]: the smallest float whose code is >= k */
+        first[0] = 0.0f;
+        for (int k = 1; k < 256; ++k) {
+            uint32_t lo = 0, hi = ONE; /* code(1) = 255 >= k */
+            while (lo < hi) {
+                uint32_t mid = lo + (hi - lo) / 2;
+                if (code_of(from_bits(mid)) >= k) {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            first[k] = from_bits(lo);
+        }
+        int k = 0;
+        for (uint32_t b = 0; b < N_BUCKETS; ++b) {
+            float start = from_bits(b << SHIFT);
+            while (k < 255 && first[k + 1] <= start) {
+                ++k;
+            }
+            base_[b] = (unsigned char)k;
+            next_[b] = k < 255 ? first[k + 1] : 2.0f; /* 2: beyond every value in [0, 1) */
+        }
+    }
+    unsigned char code(float v) const {
+        if (!(v > 0.0f)) {
+            return 0; /* also NaN, as srgb_encode */
+        }
+        if (v >= 1.0f) {
+            return 255;
+        }
+        uint32_t b = to_bits(v) >> SHIFT;
+        return (unsigned char)(base_[b] + (v >= next_[b] ? 1 : 0));
+    }
+
+  private:
+    static constexpr uint32_t ONE = 0x3f800000u; /* the bits of 1.0f */
+    static constexpr int SHIFT = 16;
+    static constexpr uint32_t N_BUCKETS = ONE >> SHIFT;
+    static int code_of(float v) { return (int)std::lround(255.0f * srgb_encode(v)); }
+    static float from_bits(uint32_t b) {
+        float f;
+        std::memcpy(&f, &b, sizeof f);
+        return f;
+    }
+    static uint32_t to_bits(float f) {
+        uint32_t b;
+        std::memcpy(&b, &f, sizeof b);
+        return b;
+    }
+    unsigned char base_[N_BUCKETS];
+    float next_[N_BUCKETS];
+};
+
 } // namespace
 
 extern "C" bo_status img_module_write_exr(const char *path, const float *rgb, uint32_t width,
@@ -89,11 +155,15 @@ extern "C" bo_status img_module_write_png(const char *path, const float *rgb, ui
         if (px == nullptr) {
             return fail(err, BO_ERR_NOMEM, "out of memory writing", path, "");
         }
+        static const SrgbCodes codes; /* thread-safe initialization (C++11) */
         for (size_t i = 0; i < n; ++i) {
-            px[i] = (unsigned char)std::lround(255.0f * srgb_encode(rgb[i]));
+            px[i] = codes.code(rgb[i]);
         }
         ImageSpec spec((int)width, (int)height, 3, TypeDesc::UINT8);
         spec.attribute("oiio:ColorSpace", "sRGB");
+        /* A preview: zlib's fastest level, a third of the default level's time for a
+         * file about a tenth larger. */
+        spec.attribute("png:compressionLevel", 1);
         bo_status st = write_image(path, px, TypeDesc::UINT8, width, height, spec, err);
         std::free(px);
         return st;

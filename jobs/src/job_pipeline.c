@@ -156,23 +156,26 @@ static bo_status add_artifact(pipe_state *ps, const char *name, bo_error *err) {
 }
 
 /* Image files are written by OpenImageIO, which picks the format from the extension:
- * the temp name keeps it ("image.tmp.exr"), then the file is published as `name`. */
-typedef bo_status (*image_writer)(const char *path, const float *rgb, uint32_t w, uint32_t h,
-                                  bo_error *err);
-
-static bo_status write_image(pipe_state *ps, const char *stem, const char *ext, image_writer fn,
-                             const float *rgb, bo_error *err) {
-    char name[64], tmp[JOB_PIPELINE_PATH_SIZE + 16], path[JOB_PIPELINE_PATH_SIZE + 16];
-    (void)snprintf(name, sizeof name, "%s%s", stem, ext);
-    (void)snprintf(tmp, sizeof tmp, "%s/%s.tmp%s", ps->in->out_dir, stem, ext);
-    out_path(ps, name, path, sizeof path);
-    bo_status st = fn(tmp, rgb, ps->rc.width, ps->rc.height, err);
-    if (st == BO_OK) {
-        st = job__file_atomic_publish(tmp, path, err);
-    } else {
-        (void)remove(tmp);
+ * the temp names keep it ("image.tmp.exr"), then each file is published as its name.
+ * The image and its preview are written at once (img_write_exr_png). */
+static bo_status write_images(pipe_state *ps, const float *rgb, bo_error *err) {
+    static const char *const names[2] = {"image.exr", "preview.png"};
+    char tmp[2][JOB_PIPELINE_PATH_SIZE + 16], path[JOB_PIPELINE_PATH_SIZE + 16];
+    (void)snprintf(tmp[0], sizeof tmp[0], "%s/image.tmp.exr", ps->in->out_dir);
+    (void)snprintf(tmp[1], sizeof tmp[1], "%s/preview.tmp.png", ps->in->out_dir);
+    bo_status st = img_write_exr_png(tmp[0], tmp[1], rgb, ps->rc.width, ps->rc.height, err);
+    for (int i = 0; i < 2; ++i) {
+        if (st == BO_OK) {
+            out_path(ps, names[i], path, sizeof path);
+            st = job__file_atomic_publish(tmp[i], path, err);
+        }
+        if (st == BO_OK) {
+            st = add_artifact(ps, names[i], err);
+        } else {
+            (void)remove(tmp[i]);
+        }
     }
-    return st == BO_OK ? add_artifact(ps, name, err) : st;
+    return st;
 }
 
 static bo_status write_json(pipe_state *ps, const char *name, json_t *j, bo_error *err) {
@@ -419,10 +422,7 @@ static bo_status do_render(pipe_state *ps, bo_error *err) {
 static bo_status do_encode(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_ENCODING);
-    bo_status st = write_image(ps, "image", ".exr", img_write_exr, ps->img, err);
-    if (st == BO_OK) {
-        st = write_image(ps, "preview", ".png", img_write_png, ps->img, err);
-    }
+    bo_status st = write_images(ps, ps->img, err);
     if (st == BO_OK) {
         phase_run(ps, PHASE_ENCODING, t0);
     }
@@ -582,6 +582,8 @@ static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pi
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     uint32_t all = ncpu > 0 ? (uint32_t)(ncpu < 1024 ? ncpu : 1024) : 1;
     ps->rc.n_threads = in->spec->threads > 0 ? in->spec->threads : all;
+    /* The build runs on the render's threads (the tree is the same for any count). */
+    ps->bspec.build.n_threads = ps->rc.n_threads < 64 ? ps->rc.n_threads : 64;
     ps->rc.intersect =
         in->spec->intersect_povray ? RENDER_INTERSECT_POVRAY : RENDER_INTERSECT_WATERTIGHT;
 }

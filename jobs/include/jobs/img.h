@@ -7,6 +7,7 @@
 
 #include "core/status.h"
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -22,6 +23,12 @@ bo_status img_write_exr(const char *path, const float *rgb, uint32_t width, uint
  * clamped to [0, 1] before encoding). */
 bo_status img_write_png(const char *path, const float *rgb, uint32_t width, uint32_t height,
                         bo_error *err);
+
+/* Both of the above for one image, the PNG on a second thread while this one writes the
+ * EXR (the two writes took about the same time, one after the other). The EXR's error
+ * wins when both fail; without a thread, one after the other. */
+bo_status img_write_exr_png(const char *exr_path, const char *png_path, const float *rgb,
+                            uint32_t width, uint32_t height, bo_error *err);
 
 /* Reads any image OIIO knows as floats (*pixels: malloc'd, width x height x channels,
  * released with img_free). On failure *pixels is NULL. */
@@ -48,6 +55,11 @@ bo_status img_preload_async(img_preload **out /* out */, bo_error *err);
 /* Waits for the loading thread to finish and frees the handle. NULL-safe. Call it
  * before exiting or forking. */
 void img_preload_join(img_preload *p);
+
+/* Whether the load has finished (true for NULL). While it runs, the dynamic loader's
+ * lock stalls every pthread_create of the process (0.24 s for one, measured): work that
+ * would start threads waits for the load or does without them. */
+bool img_preload_done(img_preload *p);
 
 #ifdef __cplusplus
 }
