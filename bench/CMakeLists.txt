@@ -20,6 +20,15 @@ if(_bo_embree)
         raycast/bench_embree.c)
     target_link_libraries(raycast_bench PRIVATE bvhopt_scenes bvhopt_core ${_bo_embree}
         Threads::Threads bo_warnings)
+    # A second's smoke test of raycast_bench and of bench/raycaster.py's tables on the
+    # bundled bunny (every node width, both Embree build qualities and packet groupings).
+    find_package(Python3 COMPONENTS Interpreter QUIET)
+    if(Python3_Interpreter_FOUND)
+        add_test(NAME bench_raycast_smoke
+            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/raycast/smoke_test.py
+                $<TARGET_FILE:raycast_bench> ${PROJECT_SOURCE_DIR})
+        set_tests_properties(bench_raycast_smoke PROPERTIES TIMEOUT 120 LABELS "bench")
+    endif()
 else()
     message(STATUS "Embree 3 not found: bench/raycast (raycast_bench) is not built")
 endif()

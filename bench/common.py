@@ -19,14 +19,55 @@ def shared_dir():
     return os.path.abspath(d)
 
 
-def release_binary():
-    """Builds the Release configuration (benchmarks never use a debug build) and
-    returns the path of bvhopt."""
-    build = os.path.join(ROOT, "build", "release")
-    subprocess.run(["cmake", "-S", ROOT, "-B", build, "-G", "Ninja",
-                    "-DCMAKE_BUILD_TYPE=Release"], check=True, stdout=subprocess.DEVNULL)
-    subprocess.run(["cmake", "--build", build], check=True, stdout=subprocess.DEVNULL)
-    return os.path.join(build, "bvhopt")
+def build_dir(arg=None):
+    """The build folder a benchmark uses: `arg` (relative to the current folder, else to
+    the repository root), else $BVHOPT_BUILD, else build/release."""
+    arg = arg or os.environ.get("BVHOPT_BUILD")
+    if not arg:
+        return os.path.join(ROOT, "build", "release")
+    for cand in (os.path.abspath(arg), os.path.join(ROOT, arg)):
+        if os.path.isdir(cand):
+            return cand
+    return os.path.abspath(arg)
+
+
+def build_type(build):
+    """CMAKE_BUILD_TYPE of a configured build folder, or None."""
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as f:
+            for line in f:
+                if line.startswith("CMAKE_BUILD_TYPE:"):
+                    return line.split("=", 1)[1].strip()
+    except OSError:
+        pass
+    return None
+
+
+def release_build(build=None, targets=()):
+    """Builds `targets` (default all) of a Release build folder (benchmarks never use a
+    debug build) and returns the folder (see build_dir). build/release is configured
+    every time; a folder given by --build or $BVHOPT_BUILD only when it has no
+    CMakeCache.txt yet (its own options, e.g. BO_WERROR, stay), with a warning when it is
+    not a Release build."""
+    given = bool(build or os.environ.get("BVHOPT_BUILD"))
+    build = build_dir(build)
+    if not given or build_type(build) is None:
+        subprocess.run(["cmake", "-S", ROOT, "-B", build, "-G", "Ninja",
+                        "-DCMAKE_BUILD_TYPE=Release"], check=True, stdout=subprocess.DEVNULL)
+    elif build_type(build) != "Release":
+        print(f"bench: warning: {build} is a {build_type(build) or 'default'} build, "
+              "not Release", file=sys.stderr)
+    argv = ["cmake", "--build", build]
+    for t in targets:
+        argv += ["--target", t]
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+    return build
+
+
+def release_binary(build=None):
+    """Builds the Release configuration (see release_build) and returns the path of
+    bvhopt."""
+    return os.path.join(release_build(build), "bvhopt")
 
 
 def machine():

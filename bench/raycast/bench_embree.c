@@ -8,13 +8,21 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
-#define CHUNK 256u /* rays per work item, a multiple of 8 */
+#define CHUNK 256u /* rays per work item, a multiple of 64 (whole 8x8 tiles) */
 
 struct bench_embree {
     RTCDevice device;
     RTCScene scene;
+    double build_seconds;
 };
+
+static double wall_now(void) {
+    struct timespec ts;
+    timespec_get(&ts, TIME_UTC);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 bench_embree *bench_embree_create(const mesh *m, int high, char *msg, size_t msg_cap) {
     bench_embree *e = calloc(1, sizeof *e);
@@ -48,7 +56,9 @@ bench_embree *bench_embree_create(const mesh *m, int high, char *msg, size_t msg
     rtcCommitGeometry(g);
     rtcAttachGeometry(e->scene, g);
     rtcReleaseGeometry(g);
+    double t0 = wall_now();
     rtcCommitScene(e->scene);
+    e->build_seconds = wall_now() - t0;
     enum RTCError err = rtcGetDeviceError(e->device);
     if (err != RTC_ERROR_NONE) {
         snprintf(msg, msg_cap, "building the Embree scene failed (error %d)", (int)err);
@@ -56,6 +66,10 @@ bench_embree *bench_embree_create(const mesh *m, int high, char *msg, size_t msg
         return NULL;
     }
     return e;
+}
+
+double bench_embree_build_seconds(const bench_embree *e) {
+    return e ? e->build_seconds : 0.0;
 }
 
 void bench_embree_destroy(bench_embree *e) {
@@ -109,6 +123,7 @@ typedef struct job {
     const ray *rays;
     size_t n;
     int width;
+    int flags;
     ray_hit *hits;
     uint8_t *occluded;
 } job;
@@ -156,11 +171,28 @@ static void record_hit(ray_hit *h, float t, float u, float v, unsigned geom, uns
     }
 }
 
+/* The ray of lane l in the group of 8 starting at i (a multiple of 8). */
+static size_t lane_index(const job *j, size_t i, int l) {
+    if (!(j->flags & BENCH_EMBREE_BLOCK4X2)) {
+        return i + (size_t)l;
+    }
+    /* Group k of its 8x8 tile is the 4x2 block at column 4 (k % 2), rows 2 (k / 2). */
+    size_t base = i & ~(size_t)63, k = (i & 63) >> 3;
+    return base + (2 * (k >> 1) + ((size_t)l >> 2)) * 8 + 4 * (k & 1) + ((size_t)l & 3);
+}
+
+static void init_context(const job *j, struct RTCIntersectContext *ic) {
+    rtcInitIntersectContext(ic);
+    if (j->width == 8 && (j->flags & BENCH_EMBREE_COHERENT)) {
+        ic->flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    }
+}
+
 static void intersect_item(void *ctx, size_t item) {
     job *j = ctx;
     size_t begin = item * CHUNK, end = begin + CHUNK < j->n ? begin + CHUNK : j->n;
     struct RTCIntersectContext ic;
-    rtcInitIntersectContext(&ic);
+    init_context(j, &ic);
     if (j->width == 1) {
         for (size_t i = begin; i < end; ++i) {
             struct RTCRayHit rh;
@@ -175,15 +207,17 @@ static void intersect_item(void *ctx, size_t item) {
     for (size_t i = begin; i < end; i += 8) {
         struct RTCRayHit8 rh;
         RTC_ALIGN(32) int valid[8];
+        size_t idx[8];
         for (int l = 0; l < 8; ++l) {
             valid[l] = i + (size_t)l < end ? -1 : 0;
-            set_ray8(&rh.ray, l, &j->rays[valid[l] ? i + (size_t)l : i]);
+            idx[l] = valid[l] ? lane_index(j, i, l) : i;
+            set_ray8(&rh.ray, l, &j->rays[idx[l]]);
             rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
             rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
         }
         rtcIntersect8(valid, j->e->scene, &ic, &rh);
-        for (int l = 0; l < 8 && i + (size_t)l < end; ++l) {
-            record_hit(&j->hits[i + (size_t)l], rh.ray.tfar[l], rh.hit.u[l], rh.hit.v[l],
+        for (int l = 0; l < 8 && valid[l]; ++l) {
+            record_hit(&j->hits[idx[l]], rh.ray.tfar[l], rh.hit.u[l], rh.hit.v[l],
                        rh.hit.geomID[l], rh.hit.primID[l]);
         }
     }
@@ -193,7 +227,7 @@ static void occluded_item(void *ctx, size_t item) {
     job *j = ctx;
     size_t begin = item * CHUNK, end = begin + CHUNK < j->n ? begin + CHUNK : j->n;
     struct RTCIntersectContext ic;
-    rtcInitIntersectContext(&ic);
+    init_context(j, &ic);
     if (j->width == 1) {
         for (size_t i = begin; i < end; ++i) {
             struct RTCRay r;
@@ -206,25 +240,32 @@ static void occluded_item(void *ctx, size_t item) {
     for (size_t i = begin; i < end; i += 8) {
         struct RTCRay8 r;
         RTC_ALIGN(32) int valid[8];
+        size_t idx[8];
         for (int l = 0; l < 8; ++l) {
             valid[l] = i + (size_t)l < end ? -1 : 0;
-            set_ray8(&r, l, &j->rays[valid[l] ? i + (size_t)l : i]);
+            idx[l] = valid[l] ? lane_index(j, i, l) : i;
+            set_ray8(&r, l, &j->rays[idx[l]]);
         }
         rtcOccluded8(valid, j->e->scene, &ic, &r);
-        for (int l = 0; l < 8 && i + (size_t)l < end; ++l) {
-            j->occluded[i + (size_t)l] = r.tfar[l] == -INFINITY;
+        for (int l = 0; l < 8 && valid[l]; ++l) {
+            j->occluded[idx[l]] = r.tfar[l] == -INFINITY;
         }
     }
 }
 
-void bench_embree_intersect(bench_embree *e, const ray *rays, size_t n, int width,
+/* The 4x2 grouping needs whole tiles; otherwise the rows of 8 are used. */
+static int effective_flags(int flags, size_t n) {
+    return n % 64 == 0 ? flags : flags & ~BENCH_EMBREE_BLOCK4X2;
+}
+
+void bench_embree_intersect(bench_embree *e, const ray *rays, size_t n, int width, int flags,
                             uint32_t n_threads, ray_hit *hits) {
-    job j = {e, rays, n, width, hits, NULL};
+    job j = {e, rays, n, width, effective_flags(flags, n), hits, NULL};
     bench_parallel((n + CHUNK - 1) / CHUNK, n_threads, intersect_item, &j);
 }
 
-void bench_embree_occluded(bench_embree *e, const ray *rays, size_t n, int width,
+void bench_embree_occluded(bench_embree *e, const ray *rays, size_t n, int width, int flags,
                            uint32_t n_threads, uint8_t *occluded) {
-    job j = {e, rays, n, width, NULL, occluded};
+    job j = {e, rays, n, width, effective_flags(flags, n), NULL, occluded};
     bench_parallel((n + CHUNK - 1) / CHUNK, n_threads, occluded_item, &j);
 }

@@ -1,12 +1,21 @@
-/* raycast_bench: Mrays/s of bvhopt's raycaster (start tree, by default sweep SAH, and the
- * optimized tree) and of
- * Embree 3 (rtcIntersect1/rtcOccluded1 and the 8-wide packets) on the same rays, in the
- * same run, on 1 and 2 threads; plus hit agreement. Prints one JSON object on stdout.
+/* raycast_bench: Mrays/s of bvhopt's raycaster (the start tree, by default sweep SAH, and
+ * the optimized tree, at every node width asked for and accepted by ray_bvh_create) and
+ * of Embree 3 (build quality medium and high, each with rtcIntersect1/rtcOccluded1 and
+ * with the 8-wide packet calls under a coherent intersect context) on the same rays, in
+ * the same run, on 1 and 2 threads; node visits and triangle tests per ray of ours; hit
+ * agreement. Prints one JSON object on stdout.
  *
  *   raycast_bench MESH [--width 1024] [--height 768] [--threads 1,2] [--runs 5]
- *                      [--optimize-seconds 60] [--embree-quality medium|high]
- *                      [--node-width 4|2] [--no-embree] [--cpu-clock]
- *                      [--start median|sweep|binned]
+ *                      [--optimize-seconds 60] [--embree-quality medium|high|both]
+ *                      [--embree-context coherent|incoherent] [--embree-group 8x1|4x2|both]
+ *                      [--widths 4,8] [--node-width W] [--no-embree] [--cpu-clock]
+ *                      [--start median|sweep|binned] [--isa auto|sse2|avx2|avx512]
+ * The packet calls take 8 consecutive rays, one row of an 8x8 tile (8x1), or a 4x2 pixel
+ * block of the tile (4x2; shadow rays keep the primary rays' order, so there the block
+ * holds the shadow rays of 8 neighbouring hits only while every primary ray hits); both
+ * adds the 4x2 methods ("embree_Q_8_4x2") next to the 8x1 ones.
+ * A width that ray_bvh_create rejects with BO_ERR_INVALID_ARG (e.g. 8 before the 8-wide
+ * layout exists) is skipped with a message on stderr and listed in "widths_skipped".
  * The JSON keys say "sweep" for the start tree whatever --start is; "start" names it. */
 #include "bench_embree.h"
 #include "bench_rays.h"
@@ -15,6 +24,7 @@
 #include "core/cost.h"
 #include "core/optimize.h"
 #include "core/raycast.h"
+#include "core/raycast_packet.h"
 #include "scenes/mesh_import.h"
 
 #include <math.h>
@@ -25,19 +35,21 @@
 
 #define MAX_RUNS    15
 #define MAX_THREADS 8
-enum { M_SWEEP, M_OPT, M_EMB1, M_EMB8, N_METHODS };
-static const char *const method_names[N_METHODS] = {"ours_sweep", "ours_optimized", "embree_1",
-                                                    "embree_8"};
+#define MAX_WIDTHS  4
+#define MAX_METHODS (4 * MAX_WIDTHS + 6)
 
 typedef struct opts {
     const char *path;
     uint32_t width, height, runs;
     uint32_t threads[MAX_THREADS], n_threads;
     double optimize_seconds;
-    int embree_high;
-    int no_embree;       /* --no-embree: ours only (development) */
-    uint32_t node_width; /* --node-width 2|4 */
-    bvh_builder start;   /* --start: the tree the optimizer starts from (default sweep) */
+    int embree_medium, embree_high; /* --embree-quality: which scenes to build */
+    int embree_coherent;            /* BENCH_EMBREE_COHERENT for the packet calls */
+    int embree_groups;              /* 1: 8x1, 2: 4x2, 3: both */
+    int no_embree;                  /* --no-embree: ours only */
+    uint32_t widths[MAX_WIDTHS], n_widths; /* --widths / --node-width */
+    bvh_builder start; /* --start: the tree the optimizer starts from (default sweep) */
+    ray_isa isa;       /* --isa: the cap on the 8-wide kernels' instruction set */
 } opts;
 
 /* --cpu-clock: time by process CPU time (clock()), for A/B runs on a busy machine with
@@ -53,6 +65,24 @@ static double now(void) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* "4,8" into v (at most cap entries); returns the count, 0 on a bad list. */
+static uint32_t parse_list(const char *s, uint32_t *v, uint32_t cap) {
+    uint32_t n = 0;
+    for (char *p = (char *)s; *p;) {
+        char *q;
+        unsigned long x = strtoul(p, &q, 10);
+        if (q == p || n == cap || x == 0 || x > 64) {
+            return 0;
+        }
+        v[n++] = (uint32_t)x;
+        p = q + (*q == ',');
+        if (*q && *q != ',') {
+            return 0;
+        }
+    }
+    return n;
+}
+
 static int parse_args(int argc, char **argv, opts *o) {
     memset(o, 0, sizeof *o);
     o->width = 1024;
@@ -62,7 +92,11 @@ static int parse_args(int argc, char **argv, opts *o) {
     o->threads[1] = 2;
     o->n_threads = 2;
     o->optimize_seconds = 60.0;
-    o->node_width = 4;
+    o->widths[0] = 4;
+    o->n_widths = 1;
+    o->embree_medium = o->embree_high = 1;
+    o->embree_coherent = BENCH_EMBREE_COHERENT;
+    o->embree_groups = 1;
     o->start = BVH_BUILDER_SWEEP;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -87,8 +121,13 @@ static int parse_args(int argc, char **argv, opts *o) {
             o->width = (uint32_t)strtoul(v, NULL, 10);
         } else if (strcmp(a, "--height") == 0) {
             o->height = (uint32_t)strtoul(v, NULL, 10);
-        } else if (strcmp(a, "--node-width") == 0) {
-            o->node_width = (uint32_t)strtoul(v, NULL, 10);
+        } else if (strcmp(a, "--node-width") == 0 || strcmp(a, "--widths") == 0) {
+            o->n_widths = parse_list(v, o->widths, MAX_WIDTHS);
+            if (o->n_widths == 0) {
+                fprintf(stderr, "raycast_bench: %s takes up to %d node widths, e.g. 4,8\n", a,
+                        MAX_WIDTHS);
+                return -1;
+            }
         } else if (strcmp(a, "--runs") == 0) {
             o->runs = (uint32_t)strtoul(v, NULL, 10);
         } else if (strcmp(a, "--optimize-seconds") == 0) {
@@ -99,13 +138,52 @@ static int parse_args(int argc, char **argv, opts *o) {
                 return -1;
             }
         } else if (strcmp(a, "--embree-quality") == 0) {
-            o->embree_high = strcmp(v, "high") == 0;
-        } else if (strcmp(a, "--threads") == 0) {
-            o->n_threads = 0;
-            for (char *p = (char *)v; *p && o->n_threads < MAX_THREADS;) {
-                o->threads[o->n_threads++] = (uint32_t)strtoul(p, &p, 10);
-                p += *p == ',';
+            int both = strcmp(v, "both") == 0;
+            o->embree_medium = both || strcmp(v, "medium") == 0;
+            o->embree_high = both || strcmp(v, "high") == 0;
+            if (!o->embree_medium && !o->embree_high) {
+                fprintf(stderr, "raycast_bench: --embree-quality must be medium, high or both\n");
+                return -1;
             }
+        } else if (strcmp(a, "--isa") == 0) {
+            static const struct {
+                const char *name;
+                ray_isa isa;
+            } isas[] = {{"auto", RAY_ISA_AUTO},
+                        {"sse2", RAY_ISA_SSE2},
+                        {"avx2", RAY_ISA_AVX2},
+                        {"avx512", RAY_ISA_AVX512}};
+            size_t k = 0;
+            while (k < 4 && strcmp(v, isas[k].name) != 0) {
+                ++k;
+            }
+            if (k == 4) {
+                fprintf(stderr, "raycast_bench: --isa must be auto, sse2, avx2 or avx512\n");
+                return -1;
+            }
+            o->isa = isas[k].isa;
+        } else if (strcmp(a, "--embree-context") == 0) {
+            if (strcmp(v, "coherent") == 0) {
+                o->embree_coherent = BENCH_EMBREE_COHERENT;
+            } else if (strcmp(v, "incoherent") == 0) {
+                o->embree_coherent = 0;
+            } else {
+                fprintf(stderr, "raycast_bench: --embree-context must be coherent or incoherent\n");
+                return -1;
+            }
+        } else if (strcmp(a, "--embree-group") == 0) {
+            if (strcmp(v, "8x1") == 0) {
+                o->embree_groups = 1;
+            } else if (strcmp(v, "4x2") == 0) {
+                o->embree_groups = 2;
+            } else if (strcmp(v, "both") == 0) {
+                o->embree_groups = 3;
+            } else {
+                fprintf(stderr, "raycast_bench: --embree-group must be 8x1, 4x2 or both\n");
+                return -1;
+            }
+        } else if (strcmp(a, "--threads") == 0) {
+            o->n_threads = parse_list(v, o->threads, MAX_THREADS);
         } else {
             fprintf(stderr, "raycast_bench: unknown option %s\n", a);
             return -1;
@@ -114,15 +192,11 @@ static int parse_args(int argc, char **argv, opts *o) {
     if (!o->path || o->width % 8 || o->height % 8 || o->width == 0 || o->height == 0 ||
         o->runs == 0 || o->runs > MAX_RUNS || o->n_threads == 0) {
         fprintf(stderr, "usage: raycast_bench MESH [--width W] [--height H] (multiples of 8) "
-                        "[--threads 1,2] [--runs 1..15] [--optimize-seconds S] "
-                        "[--embree-quality medium|high] [--start median|sweep|binned]\n");
+                        "[--threads 1,2] [--runs 1..15] [--optimize-seconds S] [--widths 4,8] "
+                        "[--embree-quality medium|high|both] [--embree-context "
+                        "coherent|incoherent] [--embree-group 8x1|4x2|both] [--no-embree] "
+                        "[--start median|sweep|binned]\n");
         return -1;
-    }
-    for (uint32_t i = 0; i < o->n_threads; ++i) {
-        if (o->threads[i] == 0 || o->threads[i] > 64) {
-            fprintf(stderr, "raycast_bench: thread counts must be 1..64\n");
-            return -1;
-        }
     }
     return 0;
 }
@@ -137,19 +211,23 @@ static double median(double *v, uint32_t n) {
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/* Our trees, and each flattened at every accepted width: rb[w][0] sweep, rb[w][1]
+ * optimized, for widths[w]. */
 typedef struct trees {
     bvh_tree *sweep, *opt;
-    ray_bvh *rb[2];
+    uint32_t widths[MAX_WIDTHS], n_widths;
+    ray_bvh *rb[MAX_WIDTHS][2];
+    uint32_t skipped[MAX_WIDTHS], n_skipped;
+    char skip_msg[MAX_WIDTHS][BO_ERROR_MESSAGE_MAX];
     double build_s, optimize_s, cost_sweep, cost_opt;
 } trees;
 
-static int make_trees(const mesh *m, bvh_builder start, double opt_seconds, uint32_t width,
-                      trees *t) {
+static int make_trees(const mesh *m, const opts *o, trees *t) {
     bo_error err;
     bo_error_clear(&err);
     bvh_build_config bc;
     bvh_build_config_defaults(&bc);
-    bc.builder = start;
+    bc.builder = o->start;
     double t0 = now();
     if (bvh_build_mesh(m, &bc, &t->sweep, &err) != BO_OK) {
         goto fail;
@@ -163,9 +241,9 @@ static int make_trees(const mesh *m, bvh_builder start, double opt_seconds, uint
     bvh_optimize_config oc;
     bvh_optimize_config_defaults(&oc);
     oc.track_collapsed = &cc;
-    oc.time_limit = opt_seconds;
+    oc.time_limit = o->optimize_seconds;
     t0 = now();
-    if (opt_seconds > 0.0 && bvh_optimize(t->opt, &oc, NULL, NULL, &err) != BO_OK) {
+    if (o->optimize_seconds > 0.0 && bvh_optimize(t->opt, &oc, NULL, NULL, &err) != BO_OK) {
         goto fail;
     }
     t->optimize_s = now() - t0;
@@ -174,12 +252,38 @@ static int make_trees(const mesh *m, bvh_builder start, double opt_seconds, uint
     }
     t->cost_sweep = bvh_cost_sah(t->sweep, &cc.cost);
     t->cost_opt = bvh_cost_sah(t->opt, &cc.cost);
-    ray_bvh_config rc;
-    ray_bvh_config_defaults(&rc);
-    rc.width = width;
-    if (ray_bvh_create(t->sweep, m, &rc, &t->rb[0], &err) != BO_OK ||
-        ray_bvh_create(t->opt, m, &rc, &t->rb[1], &err) != BO_OK) {
-        goto fail;
+    for (uint32_t w = 0; w < o->n_widths; ++w) {
+        ray_bvh_config rc;
+        ray_bvh_config_defaults(&rc);
+        rc.width = o->widths[w];
+        rc.isa = o->isa;
+        uint32_t k = t->n_widths;
+        bo_status st = ray_bvh_create(t->sweep, m, &rc, &t->rb[k][0], &err);
+        if (st == BO_OK) {
+            st = ray_bvh_create(t->opt, m, &rc, &t->rb[k][1], &err);
+            if (st != BO_OK) {
+                ray_bvh_destroy(t->rb[k][0]);
+                t->rb[k][0] = NULL;
+            }
+        }
+        if (st == BO_ERR_INVALID_ARG) {
+            /* A width this build's raycaster does not offer (yet): skip it. */
+            fprintf(stderr, "raycast_bench: node width %u skipped: ray_bvh_create: %s\n",
+                    o->widths[w], err.message);
+            t->skipped[t->n_skipped] = o->widths[w];
+            snprintf(t->skip_msg[t->n_skipped], sizeof t->skip_msg[0], "%s", err.message);
+            ++t->n_skipped;
+            bo_error_clear(&err);
+            continue;
+        }
+        if (st != BO_OK) {
+            goto fail;
+        }
+        t->widths[t->n_widths++] = o->widths[w];
+    }
+    if (t->n_widths == 0) {
+        fprintf(stderr, "raycast_bench: no node width of --widths is supported\n");
+        return -1;
     }
     return 0;
 fail:
@@ -187,99 +291,208 @@ fail:
     return -1;
 }
 
-/* One timed trace of method `mth`; returns seconds. */
-static double trace(int mth, const trees *t, bench_embree *e, const ray *rays, size_t n, int shadow,
-                    uint32_t n_threads, ray_hit *hits, uint8_t *occ) {
+/* One method: ours (a tree at a width) or Embree (a build quality, 1 or 8 rays a call). */
+typedef struct method {
+    char name[32];
+    int embree;       /* 0: ours */
+    uint32_t w, tree; /* ours: trees.rb[w][tree] */
+    int pkt;          /* ours: traced in packets of 8 (core/raycast_packet.h) */
+    int high, packet; /* Embree: scene, 1 or 8 */
+    int flags;        /* Embree packets: BENCH_EMBREE_* */
+} method;
+
+static uint32_t make_methods(const opts *o, const trees *t, method *ms) {
+    uint32_t n = 0;
+    for (uint32_t w = 0; w < t->n_widths; ++w) {
+        for (uint32_t k = 0; k < 2; ++k) {
+            method *m = &ms[n++];
+            memset(m, 0, sizeof *m);
+            snprintf(m->name, sizeof m->name, "ours_%s_w%u", k ? "optimized" : "sweep",
+                     t->widths[w]);
+            m->w = w;
+            m->tree = k;
+            if (t->widths[w] == 2) {
+                continue; /* no packet kernel: the same single rays */
+            }
+            method *p = &ms[n++];
+            *p = *m;
+            snprintf(p->name, sizeof p->name, "ours_%s_w%u_pkt", k ? "optimized" : "sweep",
+                     t->widths[w]);
+            p->pkt = 1;
+        }
+    }
+    for (int high = 0; high < 2 && !o->no_embree; ++high) {
+        if (!(high ? o->embree_high : o->embree_medium)) {
+            continue;
+        }
+        for (int g = 0; g < 3; ++g) { /* single rays, packets 8x1, packets 4x2 */
+            if (g > 0 && !(o->embree_groups & g)) {
+                continue;
+            }
+            method *m = &ms[n++];
+            memset(m, 0, sizeof *m);
+            snprintf(m->name, sizeof m->name, "embree_%s_%d%s", high ? "high" : "medium",
+                     g ? 8 : 1, g == 2 && o->embree_groups == 3 ? "_4x2" : "");
+            m->embree = 1;
+            m->high = high;
+            m->packet = g ? 8 : 1;
+            m->flags = g ? o->embree_coherent | (g == 2 ? BENCH_EMBREE_BLOCK4X2 : 0) : 0;
+        }
+    }
+    return n;
+}
+
+/* One timed trace of method m; returns seconds. */
+static double trace(const method *m, const trees *t, bench_embree *const e[2],
+                    const ray *rays, size_t n, int shadow, uint32_t n_threads, ray_hit *hits,
+                    uint8_t *occ) {
     ray_batch_config cfg;
     ray_batch_config_defaults(&cfg);
     cfg.n_threads = n_threads;
     double t0 = now();
-    if (mth == M_SWEEP || mth == M_OPT) {
-        const ray_bvh *rb = t->rb[mth == M_OPT];
-        bo_status st = shadow ? ray_bvh_occluded_batch(rb, rays, n, &cfg, occ, NULL, NULL, NULL)
-                              : ray_bvh_intersect_batch(rb, rays, n, &cfg, hits, NULL, NULL, NULL);
+    if (!m->embree) {
+        const ray_bvh *rb = t->rb[m->w][m->tree];
+        bo_status st;
+        if (m->pkt) {
+            st = shadow ? ray_bvh_occluded_batch_packets(rb, rays, n, &cfg, occ, NULL, NULL)
+                        : ray_bvh_intersect_batch_packets(rb, rays, n, &cfg, hits, NULL, NULL);
+        } else {
+            st = shadow ? ray_bvh_occluded_batch(rb, rays, n, &cfg, occ, NULL, NULL, NULL)
+                        : ray_bvh_intersect_batch(rb, rays, n, &cfg, hits, NULL, NULL, NULL);
+        }
         if (st != BO_OK) {
             fprintf(stderr, "raycast_bench: batch failed (%s)\n", bo_status_name(st));
         }
     } else if (shadow) {
-        bench_embree_occluded(e, rays, n, mth == M_EMB8 ? 8 : 1, n_threads, occ);
+        bench_embree_occluded(e[m->high], rays, n, m->packet, m->flags, n_threads, occ);
     } else {
-        bench_embree_intersect(e, rays, n, mth == M_EMB8 ? 8 : 1, n_threads, hits);
+        bench_embree_intersect(e[m->high], rays, n, m->packet, m->flags, n_threads, hits);
     }
     return now() - t0;
 }
 
 typedef struct agreement {
-    size_t hit_mismatch[N_METHODS]; /* against ours_sweep: hit/miss differs */
-    size_t prim_mismatch[N_METHODS];
-    size_t t_mismatch[N_METHODS]; /* both hit the same triangle, |dt| > 1e-4 t */
-    size_t occ_mismatch[N_METHODS];
-    size_t bitwise_diff_opt; /* ours: sweep and optimized hit records differ */
+    size_t hit_mismatch; /* against ours_sweep at the first width: hit/miss differs */
+    size_t prim_mismatch;
+    size_t t_mismatch; /* both hit the same triangle, |dt| > 1e-4 t */
+    size_t occ_mismatch;
+    size_t bitwise_diff; /* hit records not bit-identical */
 } agreement;
 
 static void compare(const ray_hit *ref, const ray_hit *h, size_t n, const uint8_t *oref,
-                    const uint8_t *o, size_t ns, int mth, agreement *a) {
+                    const uint8_t *o, size_t ns, agreement *a) {
     for (size_t i = 0; i < n; ++i) {
         bool hr = ref[i].prim_idx != RAY_NO_HIT, hh = h[i].prim_idx != RAY_NO_HIT;
         if (hr != hh) {
-            a->hit_mismatch[mth]++;
+            a->hit_mismatch++;
         } else if (hr && ref[i].prim_idx != h[i].prim_idx) {
-            a->prim_mismatch[mth]++;
+            a->prim_mismatch++;
         } else if (hr && fabs((double)ref[i].t - (double)h[i].t) > 1e-4 * (double)ref[i].t) {
-            a->t_mismatch[mth]++;
+            a->t_mismatch++;
         }
-        if (mth == M_OPT && memcmp(&ref[i], &h[i], sizeof ref[i]) != 0) {
-            a->bitwise_diff_opt++;
+        if (memcmp(&ref[i], &h[i], sizeof ref[i]) != 0) {
+            a->bitwise_diff++;
         }
     }
     for (size_t i = 0; i < ns; ++i) {
-        a->occ_mismatch[mth] += oref[i] != o[i];
+        a->occ_mismatch += oref[i] != o[i];
     }
 }
 
-static void print_json(const opts *o, const mesh *m, const trees *t, size_t n_primary,
-                       size_t n_shadow, size_t n_hits, double mrays[][MAX_THREADS][2],
-                       const agreement *a, const ray_counters cnt[2][2]) {
-    ray_bvh_info info[2];
-    ray_bvh_get_info(t->rb[0], &info[0]);
-    ray_bvh_get_info(t->rb[1], &info[1]);
+typedef struct results {
+    size_t n_primary, n_shadow, n_hits;
+    double mrays[MAX_METHODS][MAX_THREADS][2];
+    agreement agree[MAX_METHODS];
+    ray_counters cnt[MAX_WIDTHS][2][2]; /* [width][tree][primary, shadow] */
+    double embree_build_s[2];
+} results;
+
+static double per_ray(uint64_t v, size_t n) {
+    return (double)v / (double)(n ? n : 1);
+}
+
+static void print_json(const opts *o, const mesh *m, const trees *t, const method *ms,
+                       uint32_t n_methods, const results *r) {
     printf("{\"mesh\": \"%s\", \"triangles\": %u, \"width\": %u, \"height\": %u, "
            "\"runs\": %u,\n",
            o->path, mesh_n_triangles(m), o->width, o->height, o->runs);
-    printf(" \"node_width\": %u, \"start\": \"%s\",\n", info[0].width,
-           bvh_builder_name(o->start));
-    printf(" \"primary_rays\": %zu, \"primary_hits\": %zu, \"shadow_rays\": %zu,\n", n_primary,
-           n_hits, n_shadow);
-    printf(" \"build_seconds\": %.4f, \"optimize_seconds\": %.3f, \"sah_sweep\": %.4f, "
-           "\"sah_optimized\": %.4f, \"embree_quality\": \"%s\",\n",
-           t->build_s, t->optimize_s, t->cost_sweep, t->cost_opt,
-           o->embree_high ? "high" : "medium");
-    for (int k = 0; k < 2; ++k) {
-        printf(" \"tree_%s\": {\"nodes\": %u, \"leaves\": %u, \"depth\": %u, \"bytes\": %zu, "
-               "\"primary_node_visits\": %.2f, \"primary_tri_tests\": %.2f, "
-               "\"shadow_node_visits\": %.2f, \"shadow_tri_tests\": %.2f},\n",
-               k ? "optimized" : "sweep", info[k].n_nodes, info[k].n_leaves, info[k].depth,
-               info[k].bytes, (double)cnt[k][0].node_visits / (double)n_primary,
-               (double)cnt[k][0].tri_tests / (double)n_primary,
-               (double)cnt[k][1].node_visits / (double)(n_shadow ? n_shadow : 1),
-               (double)cnt[k][1].tri_tests / (double)(n_shadow ? n_shadow : 1));
+    printf(" \"node_widths\": [");
+    for (uint32_t w = 0; w < t->n_widths; ++w) {
+        printf("%s%u", w ? ", " : "", t->widths[w]);
     }
-    printf(" \"mrays\": {");
-    for (int mth = 0; mth < N_METHODS; ++mth) {
-        printf("%s\"%s\": {", mth ? ", " : "", method_names[mth]);
+    printf("], \"node_isas\": [");
+    static const char *const isa_names[] = {"auto", "sse2", "avx2", "avx512"};
+    for (uint32_t w = 0; w < t->n_widths; ++w) {
+        ray_bvh_info info;
+        ray_bvh_get_info(t->rb[w][0], &info);
+        printf("%s\"%s\"", w ? ", " : "", isa_names[info.isa]);
+    }
+    printf("], \"widths_skipped\": [");
+    for (uint32_t w = 0; w < t->n_skipped; ++w) {
+        printf("%s{\"width\": %u, \"message\": \"", w ? ", " : "", t->skipped[w]);
+        for (const char *c = t->skip_msg[w]; *c; ++c) {
+            if (*c == '"' || *c == '\\') {
+                putchar('\\');
+            }
+            putchar((unsigned char)*c >= 0x20 ? *c : ' ');
+        }
+        printf("\"}");
+    }
+    printf("], \"start\": \"%s\",\n", bvh_builder_name(o->start));
+    printf(" \"primary_rays\": %zu, \"primary_hits\": %zu, \"shadow_rays\": %zu,\n", r->n_primary,
+           r->n_hits, r->n_shadow);
+    printf(" \"build_seconds\": %.4f, \"optimize_seconds\": %.3f, \"sah_sweep\": %.4f, "
+           "\"sah_optimized\": %.4f,\n",
+           t->build_s, t->optimize_s, t->cost_sweep, t->cost_opt);
+    printf(" \"embree\": {\"qualities\": [");
+    int first = 1;
+    for (int high = 0; high < 2 && !o->no_embree; ++high) {
+        if (high ? o->embree_high : o->embree_medium) {
+            printf("%s\"%s\"", first ? "" : ", ", high ? "high" : "medium");
+            first = 0;
+        }
+    }
+    printf("], \"build_seconds\": {\"medium\": %.4f, \"high\": %.4f}, \"packet_context\": "
+           "\"%s\", \"packet_group\": \"%s\"},\n",
+           r->embree_build_s[0], r->embree_build_s[1],
+           o->embree_coherent ? "coherent" : "incoherent",
+           o->embree_groups == 3 ? "both" : o->embree_groups == 2 ? "4x2" : "8x1");
+    printf(" \"trees\": {");
+    for (uint32_t w = 0; w < t->n_widths; ++w) {
+        for (uint32_t k = 0; k < 2; ++k) {
+            ray_bvh_info info;
+            ray_bvh_get_info(t->rb[w][k], &info);
+            const ray_counters *c = r->cnt[w][k];
+            printf("%s\n  \"%s_w%u\": {\"width\": %u, \"nodes\": %u, \"leaves\": %u, "
+                   "\"depth\": %u, \"bytes\": %zu, \"primary_node_visits\": %.2f, "
+                   "\"primary_tri_tests\": %.2f, \"shadow_node_visits\": %.2f, "
+                   "\"shadow_tri_tests\": %.2f}",
+                   w || k ? "," : "", k ? "optimized" : "sweep", t->widths[w], info.width,
+                   info.n_nodes, info.n_leaves, info.depth, info.bytes,
+                   per_ray(c[0].node_visits, r->n_primary), per_ray(c[0].tri_tests, r->n_primary),
+                   per_ray(c[1].node_visits, r->n_shadow), per_ray(c[1].tri_tests, r->n_shadow));
+        }
+    }
+    printf("},\n \"methods\": [");
+    for (uint32_t i = 0; i < n_methods; ++i) {
+        printf("%s\"%s\"", i ? ", " : "", ms[i].name);
+    }
+    printf("],\n \"mrays\": {");
+    for (uint32_t i = 0; i < n_methods; ++i) {
+        printf("%s\n  \"%s\": {", i ? "," : "", ms[i].name);
         for (uint32_t ti = 0; ti < o->n_threads; ++ti) {
             printf("%s\"%u\": {\"primary\": %.3f, \"shadow\": %.3f}", ti ? ", " : "",
-                   o->threads[ti], mrays[mth][ti][0], mrays[mth][ti][1]);
+                   o->threads[ti], r->mrays[i][ti][0], r->mrays[i][ti][1]);
         }
         printf("}");
     }
-    printf("},\n \"agreement\": {\"ours_sweep_vs_optimized_bitwise_diffs\": %zu",
-           a->bitwise_diff_opt);
-    for (int mth = 1; mth < N_METHODS; ++mth) {
-        printf(", \"%s\": {\"hit_mismatch\": %zu, \"prim_mismatch\": %zu, \"t_mismatch\": %zu, "
-               "\"occluded_mismatch\": %zu}",
-               method_names[mth], a->hit_mismatch[mth], a->prim_mismatch[mth], a->t_mismatch[mth],
-               a->occ_mismatch[mth]);
+    printf("},\n \"agreement\": {\"reference\": \"%s\"", ms[0].name);
+    for (uint32_t i = 1; i < n_methods; ++i) {
+        const agreement *a = &r->agree[i];
+        printf(",\n  \"%s\": {\"hit_mismatch\": %zu, \"prim_mismatch\": %zu, \"t_mismatch\": %zu, "
+               "\"occluded_mismatch\": %zu, \"bitwise_diffs\": %zu}",
+               ms[i].name, a->hit_mismatch, a->prim_mismatch, a->t_mismatch, a->occ_mismatch,
+               a->bitwise_diff);
     }
     printf("}}\n");
 }
@@ -296,10 +509,11 @@ int main(int argc, char **argv) {
         fprintf(stderr, "raycast_bench: %s\n", err.message);
         return 1;
     }
-    trees t;
-    memset(&t, 0, sizeof t);
+    static trees t;
+    static results res;
+    static method ms[MAX_METHODS];
     char msg[256];
-    bench_embree *e = NULL;
+    bench_embree *e[2] = {NULL, NULL};
     int rc = 1;
     size_t n = (size_t)o.width * o.height;
     ray *primary = malloc(sizeof *primary * n), *shadow = malloc(sizeof *shadow * n);
@@ -311,66 +525,80 @@ int main(int argc, char **argv) {
     }
     fprintf(stderr, "%s: %u triangles; building trees (optimizing up to %.0f s)\n", o.path,
             mesh_n_triangles(m), o.optimize_seconds);
-    if (make_trees(m, o.start, o.optimize_seconds, o.node_width, &t) != 0) {
+    if (make_trees(m, &o, &t) != 0) {
         goto done;
     }
-    e = o.no_embree ? NULL : bench_embree_create(m, o.embree_high, msg, sizeof msg);
-    if (!e && !o.no_embree) {
-        fprintf(stderr, "raycast_bench: embree: %s\n", msg);
-        goto done;
+    for (int high = 0; high < 2 && !o.no_embree; ++high) {
+        if (!(high ? o.embree_high : o.embree_medium)) {
+            continue;
+        }
+        e[high] = bench_embree_create(m, high, msg, sizeof msg);
+        if (!e[high]) {
+            fprintf(stderr, "raycast_bench: embree: %s\n", msg);
+            goto done;
+        }
+        res.embree_build_s[high] = bench_embree_build_seconds(e[high]);
     }
+    uint32_t n_methods = make_methods(&o, &t, ms);
     aabb bounds = mesh_bounds(m);
     float light[3];
     bench_light(&bounds, light);
     bench_primary_rays(&bounds, o.width, o.height, primary);
-    /* The reference hits (ours, sweep tree) define the shadow rays every method traces. */
-    ray_counters cnt[2][2];
-    memset(cnt, 0, sizeof cnt);
+    /* The reference hits (ours, sweep tree, first width) define the shadow rays every
+     * method traces; one single-threaded pass per tree and width counts the work. */
     ray_batch_config one;
     ray_batch_config_defaults(&one);
-    ray_bvh_intersect_batch(t.rb[0], primary, n, &one, ref, NULL, &cnt[0][0], NULL);
-    size_t n_hits = 0;
+    ray_bvh_intersect_batch(t.rb[0][0], primary, n, &one, ref, NULL, &res.cnt[0][0][0], NULL);
+    res.n_primary = n;
     for (size_t i = 0; i < n; ++i) {
-        n_hits += ref[i].prim_idx != RAY_NO_HIT;
+        res.n_hits += ref[i].prim_idx != RAY_NO_HIT;
     }
     size_t ns = bench_shadow_rays(primary, ref, n, light, shadow);
-    ray_bvh_occluded_batch(t.rb[0], shadow, ns, &one, oref, NULL, &cnt[0][1], NULL);
-    ray_bvh_intersect_batch(t.rb[1], primary, n, &one, hits, NULL, &cnt[1][0], NULL);
-    ray_bvh_occluded_batch(t.rb[1], shadow, ns, &one, occ, NULL, &cnt[1][1], NULL);
+    res.n_shadow = ns;
+    ray_bvh_occluded_batch(t.rb[0][0], shadow, ns, &one, oref, NULL, &res.cnt[0][0][1], NULL);
+    for (uint32_t w = 0; w < t.n_widths; ++w) {
+        for (uint32_t k = w ? 0 : 1; k < 2; ++k) {
+            ray_bvh_intersect_batch(t.rb[w][k], primary, n, &one, hits, NULL, &res.cnt[w][k][0],
+                                    NULL);
+            ray_bvh_occluded_batch(t.rb[w][k], shadow, ns, &one, occ, NULL, &res.cnt[w][k][1],
+                                   NULL);
+        }
+    }
 
-    static double secs[N_METHODS][MAX_THREADS][2][MAX_RUNS];
-    double mrays[N_METHODS][MAX_THREADS][2];
-    agreement a;
-    memset(&a, 0, sizeof a);
+    static double secs[MAX_METHODS][MAX_THREADS][2][MAX_RUNS];
     for (uint32_t run = 0; run < o.runs; ++run) {
         fprintf(stderr, "  run %u/%u\n", run + 1, o.runs);
         for (uint32_t ti = 0; ti < o.n_threads; ++ti) {
-            for (int mth = 0; mth < (o.no_embree ? M_EMB1 : N_METHODS); ++mth) {
-                secs[mth][ti][0][run] = trace(mth, &t, e, primary, n, 0, o.threads[ti], hits, occ);
-                secs[mth][ti][1][run] = trace(mth, &t, e, shadow, ns, 1, o.threads[ti], hits, occ);
-                if (run == 0 && ti == 0 && mth != M_SWEEP) {
-                    /* hits holds this method's primary hits only if the shadow trace did
-                     * not overwrite them: it writes occ, so compare now. */
-                    compare(ref, hits, n, oref, occ, ns, mth, &a);
+            for (uint32_t i = 0; i < n_methods; ++i) {
+                secs[i][ti][0][run] =
+                    trace(&ms[i], &t, e, primary, n, 0, o.threads[ti], hits, occ);
+                secs[i][ti][1][run] =
+                    trace(&ms[i], &t, e, shadow, ns, 1, o.threads[ti], hits, occ);
+                if (run == 0 && ti == 0 && i > 0) {
+                    /* hits holds this method's primary hits (the shadow trace writes
+                     * occ), so compare now. */
+                    compare(ref, hits, n, oref, occ, ns, &res.agree[i]);
                 }
             }
         }
     }
-    memset(mrays, 0, sizeof mrays);
-    for (int mth = 0; mth < (o.no_embree ? M_EMB1 : N_METHODS); ++mth) {
+    for (uint32_t i = 0; i < n_methods; ++i) {
         for (uint32_t ti = 0; ti < o.n_threads; ++ti) {
-            mrays[mth][ti][0] = (double)n / median(secs[mth][ti][0], o.runs) * 1e-6;
-            mrays[mth][ti][1] = (double)ns / median(secs[mth][ti][1], o.runs) * 1e-6;
-            fprintf(stderr, "  %-15s %u thr: primary %7.2f  shadow %7.2f Mrays/s\n",
-                    method_names[mth], o.threads[ti], mrays[mth][ti][0], mrays[mth][ti][1]);
+            res.mrays[i][ti][0] = (double)n / median(secs[i][ti][0], o.runs) * 1e-6;
+            res.mrays[i][ti][1] = (double)ns / median(secs[i][ti][1], o.runs) * 1e-6;
+            fprintf(stderr, "  %-20s %u thr: primary %7.2f  shadow %7.2f Mrays/s\n", ms[i].name,
+                    o.threads[ti], res.mrays[i][ti][0], res.mrays[i][ti][1]);
         }
     }
-    print_json(&o, m, &t, n, ns, n_hits, mrays, &a, (const ray_counters(*)[2])cnt);
+    print_json(&o, m, &t, ms, n_methods, &res);
     rc = 0;
 done:
-    bench_embree_destroy(e);
-    ray_bvh_destroy(t.rb[0]);
-    ray_bvh_destroy(t.rb[1]);
+    bench_embree_destroy(e[0]);
+    bench_embree_destroy(e[1]);
+    for (uint32_t w = 0; w < MAX_WIDTHS; ++w) {
+        ray_bvh_destroy(t.rb[w][0]);
+        ray_bvh_destroy(t.rb[w][1]);
+    }
     bvh_destroy(t.sweep);
     bvh_destroy(t.opt);
     free(primary);
