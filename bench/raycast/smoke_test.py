@@ -28,7 +28,9 @@ def main():
         print(f"note: node width {s['width']} skipped: {s['message']}")
     n = r["primary_rays"]
     assert n == 64 * 48 and r["primary_hits"] > 0 and r["shadow_rays"] > 0, r
-    expect = [f"ours_{t}_w{w}" for w in widths for t in ("sweep", "optimized")]
+    # Each tree at each width, and in packets of 8 where the width has a packet kernel.
+    expect = [f"ours_{t}_w{w}{p}" for w in widths for t in ("sweep", "optimized")
+              for p in (("", "_pkt") if w != 2 else ("",))]
     expect += [f"embree_{q}_{m}" for q in ("medium", "high") for m in ("1", "8", "8_4x2")]
     assert r["methods"] == expect, r["methods"]
     for m in expect:
