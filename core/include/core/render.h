@@ -3,15 +3,16 @@
  *
  * render_scene_create takes a parsed scene, the world mesh scene_flatten made of it and
  * a BVH over that mesh (built, optimized or collapsed: any valid tree), and prepares:
- * - the flattened ray_bvh of the tree (camera rays, and shadow rays when no object is
- *   no_shadow);
- * - a second BVH over the shadow-casting triangles when some object is no_shadow;
+ * - the flattened ray_bvh of the tree, for camera and shadow rays;
+ * - for shadow rays, keys on the camera tree's triangles (their object's rank; none for
+ *   a no_shadow instance's), so that the casters' query skips the others;
  * - per-triangle data (instance, local triangle, object) and, per instance, the inverse
  *   transform, to shade in POV-Ray's way: the geometric normal from the object-space
  *   corners, or the barycentric interpolation of the unit vertex normals, both taken to
  *   world space as normals (n * (M^-1)^T) and normalized;
  * - for POV-Ray's per-light "last blocker" shadow cache, a way to test one top-level
- *   object alone (a small BVH per object with more than 16 triangles, else a loop).
+ *   object alone (a query keyed by the object on the camera tree, or a loop over the
+ *   triangles of an object with at most 16).
  * Nothing is built for shadows when no light casts them.
  *
  * render_image then traces one ray through each pixel centre (section 3), shades the hit
@@ -113,7 +114,7 @@ typedef struct render_stats {
     uint64_t cache_hits;     /* cached-object tests that found the light blocked */
     ray_counters primary;    /* node visits and triangle tests of camera rays */
     ray_counters shadow;     /* of shadow rays, cache tests included */
-    double prepare_seconds;  /* render_scene_create: flattening, shadow BVHs */
+    double prepare_seconds;  /* render_scene_create: flattening, shadow-ray keys */
     double trace_seconds;    /* render_image: tracing and shading, wall clock */
 } render_stats;
 
