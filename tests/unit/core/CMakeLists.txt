@@ -8,8 +8,9 @@ bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS u
 target_include_directories(test_core_optimize PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # White-box: the raycaster test builds a deep caterpillar tree through the private header.
+# Every case at five widths and instruction sets: about 8 minutes under ThreadSanitizer.
 bo_add_test(test_core_raycast SOURCES test_raycast.c LIBS bvhopt_core LABELS unit threads
-    TIMEOUT 300)
+    TIMEOUT 900)
 target_include_directories(test_core_raycast PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # White-box like test_core_raycast (a deep caterpillar tree): packets against single rays.
