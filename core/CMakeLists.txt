@@ -21,6 +21,7 @@ add_library(bvhopt_core STATIC
     src/optimize_insert.c
     src/optimize_trace.c
     src/optimize_parallel.c
+    src/optimize_endpoints.c
     src/mat4.c
     src/camera.c
     src/scene.c
@@ -45,6 +46,8 @@ add_library(bvhopt_core STATIC
     src/render.c
     src/render_trace.c
     src/render_image.c
+    src/ray_sample.c
+    src/ray_sample_trace.c
 )
 target_include_directories(bvhopt_core PUBLIC include PRIVATE src)
 target_link_libraries(bvhopt_core PUBLIC m Threads::Threads PRIVATE bo_warnings)

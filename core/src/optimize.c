@@ -1,5 +1,6 @@
 /* bvh_optimize: the batch loop of the insertion optimizer and its stop rules. */
 #include "collapse_internal.h"
+#include "optimize_endpoints_internal.h"
 #include "optimize_internal.h"
 
 #include <math.h>
@@ -29,6 +30,28 @@ void bvh_optimize_config_defaults(bvh_optimize_config *cfg) {
     cfg->accept_collapsed = true;
     cfg->skip_settled = true;
     cfg->random_below = 0.003;
+    cfg->objective = BVH_OBJECTIVE_SAH;
+    cfg->end_points = NULL;
+    /* The best share of those tried (0.02 to 0.4) on horse, sibenik and crytek_sponza
+     * with camera hit points and a light: larger shares trade more primary-ray work for
+     * less shadow-ray work than they gain. */
+    cfg->end_point_share = 0.1;
+}
+
+static const char *const objective_names[] = {"sah", "sah-ep"};
+
+const char *bvh_objective_name(bvh_objective o) {
+    return (unsigned)o <= BVH_OBJECTIVE_SAH_EP ? objective_names[o] : "unknown";
+}
+
+bool bvh_objective_parse(const char *name, bvh_objective *out) {
+    for (unsigned i = 0; i <= BVH_OBJECTIVE_SAH_EP; ++i) {
+        if (name && strcmp(name, objective_names[i]) == 0) {
+            *out = (bvh_objective)i;
+            return true;
+        }
+    }
+    return false;
 }
 
 static const char *const measure_names[] = {"combined", "area", "random"};
@@ -86,6 +109,11 @@ typedef struct opt_state {
     double *settled;      /* the mover's settled marks (skip_settled), else NULL */
     bvh__dirty_set dirty; /* nodes whose kept selection measure is out of date */
     bvh__par *par;        /* the batch-parallel mode's threads, else NULL */
+    /* SAH_EP: the end-point grid, and ep pointing at it (NULL: the SAH objective). The
+     * sums above (inner_sum, leaf_area_sum) then hold m' instead of areas, so cost_of
+     * is the SAH-EP cost; root_area stays SA(root). */
+    bvh__ep_grid ep_grid;
+    const bvh__ep_grid *ep;
 } opt_state;
 
 static double cost_of(const opt_state *s) {
@@ -127,7 +155,9 @@ static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
     }
     double t = s->cfg->clock(s->cfg->clock_user);
     double c = bvh__collapse_cost(s->tree, s->cfg->track_collapsed, s->collapse);
-    if (c < s->best_collapsed) {
+    /* SAH_EP returns the last tree (the lowest summed measure): the collapsed cost is
+     * only reported, so no best tree is kept (and none is put back). */
+    if (!s->ep && c < s->best_collapsed) {
         s->best_collapsed = c;
         s->best_root = s->tree->root;
         memcpy(s->best_nodes, s->tree->nodes, sizeof(bvh_node) * s->tree->n_nodes);
@@ -136,12 +166,15 @@ static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
     return c;
 }
 
-/* Puts back the tree with the best collapsed cost, if the last one is worse. */
-static void restore_best_collapsed(opt_state *s, double last_collapsed) {
+/* Puts back the tree with the best collapsed cost, if the last one is worse; true if
+ * it did. */
+static bool restore_best_collapsed(opt_state *s, double last_collapsed) {
     if (s->collapse && !s->mover.cc && s->best_collapsed < last_collapsed) {
         memcpy(s->tree->nodes, s->best_nodes, sizeof(bvh_node) * s->tree->n_nodes);
         s->tree->root = s->best_root;
+        return true;
     }
+    return false;
 }
 
 static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *cfg,
@@ -157,6 +190,19 @@ static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *c
     if ((unsigned)cfg->select > BVH_SELECT_RANDOM) {
         return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown selection measure %d",
                             (int)cfg->select);
+    }
+    if ((unsigned)cfg->objective > BVH_OBJECTIVE_SAH_EP) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown objective %d", (int)cfg->objective);
+    }
+    if (cfg->objective == BVH_OBJECTIVE_SAH_EP) {
+        if (!cfg->end_points || cfg->end_points->n == 0 || !cfg->end_points->xyz) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG,
+                                "the sah-ep objective needs at least one ray end point");
+        }
+        if (!(cfg->end_point_share >= 0.0 && cfg->end_point_share <= 1.0)) {
+            return bo_error_set(err, BO_ERR_INVALID_ARG, "end-point share %g is outside [0, 1]",
+                                cfg->end_point_share);
+        }
     }
     if (cfg->threads > 64) {
         return bo_error_set(err, BO_ERR_LIMIT, "optimizer: %u threads (at most 64)", cfg->threads);
@@ -177,13 +223,35 @@ static bo_status check_config(const bvh_tree *tree, const bvh_optimize_config *c
     return BO_OK;
 }
 
-static bo_status record(bvh_trace *trace, uint32_t batch, double seconds, double cost,
-                        double best, uint32_t moved, double collapsed, bo_error *err) {
+static bo_status record(bvh_trace *trace, uint32_t batch, double seconds, double cost, double best,
+                        uint32_t moved, double collapsed, const double ray[2], bo_error *err) {
     if (!trace) {
         return BO_OK;
     }
-    bvh_trace_point p = {batch, seconds, cost, best, moved, collapsed};
+    bvh_trace_point p = {batch, seconds, cost, best, moved, collapsed, ray[0], ray[1]};
     return bvh_trace_append(trace, &p, err);
+}
+
+/* Batches 0, 1, 2, 3, 4, 6, then the powers of two: about log-spaced in time (batches
+ * take about equal time), at least 10 on a run of 100 batches, and few enough that a
+ * checkpoint (a collapsed copy priced on a ray sample) stays a small share of the run. */
+static bool checkpoint_due(uint32_t batch) {
+    return batch <= 4u || batch == 6u || (batch & (batch - 1u)) == 0u;
+}
+
+/* Runs the checkpoint hook on the tree as it stands (when due or forced), its time left
+ * out of the trace's seconds. value gets NaN when there is none. Returns false when
+ * the hook asked to stop. */
+static bool checkpoint_now(opt_state *s, uint32_t batch, bool force, double seconds,
+                           double value[2]) {
+    value[0] = value[1] = NAN;
+    if (!s->cfg->checkpoint || !(force || checkpoint_due(batch))) {
+        return true;
+    }
+    double t = s->cfg->clock(s->cfg->clock_user);
+    bool go_on = s->cfg->checkpoint(s->cfg->checkpoint_user, s->tree, batch, seconds, value);
+    s->paused += s->cfg->clock(s->cfg->clock_user) - t;
+    return go_on;
 }
 
 /* Scratch and sums for a run; on failure the caller still calls state_free. */
@@ -239,12 +307,25 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
             return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");
         }
     }
-    /* Both sums in one pass, each in bvh__inner_area_sum's order. The areas are kept
-     * for the collapse plan and the first selection, in the selector's measure array,
-     * which the first selection fills only after reading them. */
+    s->root_area = bvh__node_area(&tree->nodes[tree->root]);
+    if (cfg->objective == BVH_OBJECTIVE_SAH_EP) {
+        /* Every box the run makes lies in the root's, so only points in it can count. */
+        bo_status st = bvh__ep_grid_build(&s->ep_grid, cfg->end_points,
+                                          &tree->nodes[tree->root].box, BVH__EP_MAX_CELLS, err);
+        if (st != BO_OK) {
+            return st;
+        }
+        bvh__ep_grid_set_share(&s->ep_grid, cfg->end_point_share, s->root_area);
+        s->ep = &s->ep_grid;
+        s->mover.ep = s->ep;
+        s->sel.ep = s->ep;
+    }
+    /* Both sums in one pass, each in bvh__inner_area_sum's order. The areas (m' for
+     * SAH_EP) are kept for the collapse plan and the first selection, in the selector's
+     * measure array, which the first selection fills only after reading them. */
     double *area = s->sel.measure;
     for (uint32_t i = 0; i < nn; ++i) {
-        double a = bvh__node_area(&tree->nodes[i]);
+        double a = bvh__objective_measure(s->ep, &tree->nodes[i].box);
         area[i] = a;
         if (bvh__is_leaf(&tree->nodes[i])) {
             s->leaf_area_sum += a;
@@ -253,8 +334,8 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
         }
     }
     s->sel.node_area = area;
-    s->root_area = bvh__node_area(&tree->nodes[tree->root]);
-    if (cfg->track_collapsed && cfg->accept_collapsed && s->root_area > 0.0 &&
+    /* SAH_EP judges moves by the summed measure alone (accept_collapsed is ignored). */
+    if (!s->ep && cfg->track_collapsed && cfg->accept_collapsed && s->root_area > 0.0 &&
         tree->n_prims >= 4) {
         bo_status st = bvh__ccost_init(&s->ccost, tree, cfg->track_collapsed, area, err);
         if (st != BO_OK) {
@@ -263,13 +344,14 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
         s->mover.cc = &s->ccost;
     }
     if (cfg->parallel || cfg->threads >= 2) {
-        return bvh__par_create(tree, cfg->threads, &s->par, err);
+        return bvh__par_create(tree, cfg->threads, s->ep, &s->par, err);
     }
     return BO_OK;
 }
 
 static void state_free(opt_state *s) {
     bvh__par_destroy(s->par);
+    bvh__ep_grid_free(&s->ep_grid);
     bvh__ccost_free(&s->ccost);
     free(s->best_nodes);
     bvh__collapse_scratch_destroy(s->collapse);
@@ -299,6 +381,7 @@ typedef struct run_progress {
     uint32_t batch;
     bvh_select_measure mode;
     uint64_t rng;
+    uint32_t last_checkpoint; /* the last batch the checkpoint hook saw */
 } run_progress;
 
 /* The stop rules checked before a batch; true (and the reason set) to stop. */
@@ -306,7 +389,7 @@ static bool stop_before_batch(const opt_state *s, const run_progress *p,
                               bvh_optimize_result *res) {
     const bvh_optimize_config *cfg = s->cfg;
     if (cfg->target_cost > 0.0 &&
-        (s->collapse ? p->last_collapsed : p->cost) <= cfg->target_cost) {
+        (s->collapse && !s->ep ? p->last_collapsed : p->cost) <= cfg->target_cost) {
         res->stop_reason = BVH_STOP_TARGET_COST;
         return true;
     }
@@ -373,7 +456,7 @@ static bo_status validate_batch(const opt_state *s, uint32_t batch, bvh_select_m
         st = bo_error_set(err, BO_ERR_INTERNAL, "kept selection measure of node %u is stale "
                           "after batch %u", bad, batch);
     }
-    double exact = bvh__inner_area_sum(s->tree);
+    double exact = bvh__inner_measure_sum(s->tree, s->ep);
     if (st == BO_OK && !(fabs(exact - s->inner_sum) <= 1e-9 * exact)) {
         st = bo_error_set(err, BO_ERR_INTERNAL, "incremental area sum %.17g differs from the "
                           "recomputed %.17g after batch %u", s->inner_sum, exact, batch);
@@ -448,7 +531,7 @@ static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result 
         res->moves_kept += moved;
         ++p->batch;
         if (p->batch % RESYNC_BATCHES == 0) {
-            s->inner_sum = bvh__inner_area_sum(s->tree);
+            s->inner_sum = bvh__inner_measure_sum(s->tree, s->ep);
         }
         if (cfg->validate_each_batch) {
             bo_status st = validate_batch(s, p->batch, p->mode, err);
@@ -463,7 +546,14 @@ static bo_status run_batches(opt_state *s, run_progress *p, bvh_optimize_result 
             p->last_collapsed = p->collapsed;
         }
         double seconds = optimizer_time(s);
-        bo_status st = record(trace, p->batch, seconds, p->cost, p->best, moved, p->collapsed, err);
+        double ray[2];
+        if (!checkpoint_now(s, p->batch, false, seconds, ray)) {
+            res->stop_reason = BVH_STOP_CANCELLED;
+            stopped = true;
+        }
+        p->last_checkpoint = isnan(ray[0]) && isnan(ray[1]) ? p->last_checkpoint : p->batch;
+        bo_status st =
+            record(trace, p->batch, seconds, p->cost, p->best, moved, p->collapsed, ray, err);
         if (st != BO_OK) {
             return st;
         }
@@ -505,13 +595,20 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
         res->cost_before = res->cost_after = bvh_cost_sah(tree, &cfg.cost);
         res->collapsed_before = res->collapsed_after = collapsed_now(&s, 0, true);
         res->stop_reason = BVH_STOP_NOTHING_TO_DO;
-        st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0,
-                    res->collapsed_before, err);
+        double ray[2];
+        (void)checkpoint_now(&s, 0, true, 0.0, ray);
+        st = record(trace, 0, 0.0, res->cost_before, res->cost_before, 0, res->collapsed_before,
+                    ray, err);
         goto done;
     }
     run_progress p;
     memset(&p, 0, sizeof p);
     p.cost = p.best = p.best_for_stall = res->cost_before = cost_of(&s);
+    if (s.ep) {
+        /* The run goes by the SAH-EP cost; the result also tells the SAH one. */
+        res->measure_before = p.cost;
+        res->cost_before = bvh_cost_sah(tree, &cfg.cost);
+    }
     p.collapsed = p.last_collapsed = res->collapsed_before = collapsed_now(&s, 0, true);
     if (s.mover.cc) {
         p.best_for_stall = p.collapsed;
@@ -519,8 +616,12 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     p.prev_judged = p.best_for_stall;
     p.mode = cfg.select;
     p.rng = cfg.seed;
-    st = record(trace, 0, 0.0, p.cost, p.cost, 0, p.collapsed, err);
-    if (st == BO_OK) {
+    double ray[2];
+    bool go_on = checkpoint_now(&s, 0, true, 0.0, ray);
+    st = record(trace, 0, 0.0, p.cost, p.cost, 0, p.collapsed, ray, err);
+    if (!go_on) {
+        res->stop_reason = BVH_STOP_CANCELLED;
+    } else if (st == BO_OK) {
         st = run_batches(&s, &p, res, trace, err);
     }
     if (st != BO_OK) {
@@ -528,15 +629,28 @@ bo_status bvh_optimize(bvh_tree *tree, const bvh_optimize_config *cfg_in,
     }
     res->batches = p.batch;
     res->seconds = optimizer_time(&s);
+    bool restored = false;
     if (s.collapse) {
         /* The final tree is always costed, so the best-tree choice sees it. */
         double final_collapsed =
             isnan(p.collapsed) ? collapsed_now(&s, p.batch, true) : p.collapsed;
-        restore_best_collapsed(&s, final_collapsed);
+        restored = restore_best_collapsed(&s, final_collapsed);
         res->collapsed_after =
             s.best_collapsed < final_collapsed ? s.best_collapsed : final_collapsed;
     }
+    /* The tree returned gets a checkpoint of its own unless the last batch's was on it;
+     * its values go to the last trace point, which then describes the tree returned. */
+    if (cfg.checkpoint && (restored || p.last_checkpoint != p.batch)) {
+        (void)checkpoint_now(&s, p.batch, true, res->seconds, ray);
+        if (trace) {
+            bvh__trace_set_last_ray_cost(trace, ray);
+        }
+    }
     res->cost_after = bvh_cost_sah(tree, &cfg.cost);
+    if (s.ep) {
+        s.inner_sum = bvh__inner_measure_sum(tree, s.ep);
+        res->measure_after = cost_of(&s);
+    }
     res->wall_seconds = elapsed(&s);
 done:
     if (res->seconds == 0.0) {

@@ -1,5 +1,6 @@
 /* The remove-and-reinsert move of the insertion optimizer, and its branch-and-bound
  * search for the best insertion point. */
+#include "optimize_endpoints_internal.h"
 #include "optimize_internal.h"
 
 #include <math.h>
@@ -120,6 +121,48 @@ static inline double search_own_half_area(search_box y) {
 }
 #endif
 
+/* The search below is written once over the objective's measure, ep: NULL (a constant
+ * at each instantiation, so that the SAH search compiles to exactly the area
+ * arithmetic above, with no test per area) or the SAH-EP grid (m' / 2 in place of the
+ * half area). */
+#if defined(__GNUC__)
+#define SEARCH_INLINE static inline __attribute__((always_inline))
+#else
+#define SEARCH_INLINE static inline
+#endif
+
+/* The union's box, rebuilt from the lanes (the EP count needs its bounds). */
+SEARCH_INLINE aabb search_union_box(search_box y, search_box x) {
+    aabb u;
+#if defined(__SSE2__)
+    float f[8];
+    _mm_storeu_ps(f, _mm_min_ps(y.lo, x.lo));
+    _mm_storeu_ps(f + 4, _mm_max_ps(y.hi, x.hi));
+    /* f = (min0, min1, min2, max0 | min2, max0, max1, max2) */
+    u.min[0] = f[0], u.min[1] = f[1], u.min[2] = f[2];
+    u.max[0] = f[5], u.max[1] = f[6], u.max[2] = f[7];
+#else
+    u = aabb_union(*y.b, *x.b);
+#endif
+    return u;
+}
+
+/* Half measure of y u x. */
+SEARCH_INLINE double search_union_half(search_box y, search_box x, const bvh__ep_grid *ep) {
+    double h = search_union_half_area(y, x);
+    if (!ep) {
+        return h;
+    }
+    aabb u = search_union_box(y, x);
+    return bvh__ep_half_measure(ep, &u, h);
+}
+
+/* Half measure of y, whose box is at yb. */
+SEARCH_INLINE double search_own_half(search_box y, const aabb *yb, const bvh__ep_grid *ep) {
+    double h = search_own_half_area(y);
+    return ep ? bvh__ep_half_measure(ep, yb, h) : h;
+}
+
 uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_heap *heap,
                              double *cost) {
     return bvh__find_insertion_from(tree, x, BVH_NONE, heap, cost);
@@ -128,7 +171,8 @@ uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_he
 /* Induced plus direct cost (half areas) of inserting x next to node y, summed top-down
  * in the order the search sums it, so that a tie with the search's value is exact. The
  * heap's array holds the path meanwhile. */
-static double cost_at(const bvh_tree *tree, const aabb *x, uint32_t y, bvh__search_heap *heap) {
+SEARCH_INLINE double cost_at(const bvh_tree *tree, const aabb *x, uint32_t y,
+                             bvh__search_heap *heap, const bvh__ep_grid *ep) {
     uint32_t n = 0;
     for (uint32_t a = tree->nodes[y].parent; a != BVH_NONE; a = tree->nodes[a].parent) {
         heap->items[n++].node = a;
@@ -136,10 +180,11 @@ static double cost_at(const bvh_tree *tree, const aabb *x, uint32_t y, bvh__sear
     const search_box xb = search_box_load(x);
     double induced = 0.0;
     while (n-- > 0) {
-        search_box b = search_box_load(&tree->nodes[heap->items[n].node].box);
-        induced = (induced + search_union_half_area(b, xb)) - search_own_half_area(b);
+        const aabb *box = &tree->nodes[heap->items[n].node].box;
+        search_box b = search_box_load(box);
+        induced = (induced + search_union_half(b, xb, ep)) - search_own_half(b, box, ep);
     }
-    return induced + search_union_half_area(search_box_load(&tree->nodes[y].box), xb);
+    return induced + search_union_half(search_box_load(&tree->nodes[y].box), xb, ep);
 }
 
 /* The search's state between pops. */
@@ -157,7 +202,7 @@ typedef struct search_state {
  * to its own loop): the hint holds the best value, and a node that ties with it
  * still wins. Returns 0 when nothing left in the queue can win, 2 when the popped
  * node took the best value (the hint's phase is then over), else 1. */
-static inline int search_pop(search_state *st, const bool hint_best) {
+SEARCH_INLINE int search_pop(search_state *st, const bool hint_best, const bvh__ep_grid *ep) {
     bvh__heap_entry e = heap_pop(st->items, &st->n);
     /* SA(x) bounds the direct cost at any node from below, and the induced cost
      * only grows downwards: nothing left in the queue can win. */
@@ -167,7 +212,7 @@ static inline int search_pop(search_state *st, const bool hint_best) {
     }
     const bvh_node *y = &st->nodes[e.node];
     search_box yb = search_box_load(&y->box);
-    double total = e.induced + search_union_half_area(yb, st->xb);
+    double total = e.induced + search_union_half(yb, st->xb, ep);
     int took = 1;
     if (hint_best ? total <= st->best : total < st->best) {
         st->best = total;
@@ -175,7 +220,7 @@ static inline int search_pop(search_state *st, const bool hint_best) {
         took = 2;
     }
     if (!bvh__is_leaf(y)) {
-        double child_induced = total - search_own_half_area(yb);
+        double child_induced = total - search_own_half(yb, &y->box, ep);
         double child_bound = child_induced + st->area_x;
         /* Ties may still win only while the hint holds the best value (took == 2 ends
            that). */
@@ -188,32 +233,43 @@ static inline int search_pop(search_state *st, const bool hint_best) {
     return took;
 }
 
-uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
-                                  bvh__search_heap *heap, double *cost) {
+SEARCH_INLINE uint32_t find_insertion(const bvh_tree *tree, const bvh__ep_grid *ep, const aabb *x,
+                                      uint32_t hint, bvh__search_heap *heap, double *cost) {
     /* The search runs on half areas (every node's box is non-empty here), and reports
      * the growth in full-area units like the rest of the optimizer. */
-    search_state st = {tree->nodes, search_box_load(x), aabb_half_area(x), heap->items, 0,
-                       INFINITY, tree->root};
+    const double half_x = ep ? bvh__ep_half_measure(ep, x, aabb_half_area(x)) : aabb_half_area(x);
+    search_state st = {tree->nodes, search_box_load(x), half_x,    heap->items,
+                       0,           INFINITY,           tree->root};
     /* While the hint holds the best value, a node that ties with it still wins (as the
      * first one found would without a hint): ties are common on flat geometry, and
      * keeping the subtree in place on every tie was measured to cost conference 0.3%. */
     bool hint_best = false;
     if (hint != BVH_NONE) {
-        st.best = cost_at(tree, x, hint, heap);
+        st.best = cost_at(tree, x, hint, heap, ep);
         st.best_node = hint;
         hint_best = true;
     }
     heap_push(st.items, &st.n, 0.0, tree->root);
     int r = 1;
     while (hint_best && st.n && r == 1) {
-        r = search_pop(&st, true);
+        r = search_pop(&st, true, ep);
     }
     while (st.n && r != 0) {
-        r = search_pop(&st, false);
+        r = search_pop(&st, false, ep);
     }
     heap->n = st.n;
     *cost = 2.0 * st.best;
     return st.best_node;
+}
+
+uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
+                                  bvh__search_heap *heap, double *cost) {
+    return find_insertion(tree, NULL, x, hint, heap, cost);
+}
+
+uint32_t bvh__find_insertion_ep_from(const bvh_tree *tree, const bvh__ep_grid *ep, const aabb *x,
+                                     uint32_t hint, bvh__search_heap *heap, double *cost) {
+    return find_insertion(tree, ep, x, hint, heap, cost);
 }
 
 bo_status bvh__mover_init(bvh__mover *mv, uint32_t n_nodes) {
@@ -268,7 +324,7 @@ static double refit_up(bvh_tree *tree, bvh__mover *mv, uint32_t start) {
         if (same_box(&b, &n->box)) {
             break;
         }
-        delta += bvh__box_area(&b) - bvh__box_area(&n->box);
+        delta += bvh__objective_measure(mv->ep, &b) - bvh__objective_measure(mv->ep, &n->box);
         save_box(mv, n, i);
         n->box = b;
     }
@@ -292,9 +348,12 @@ static void replace_child(bvh_tree *tree, uint32_t parent, uint32_t old_child,
 static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_t f,
                              uint32_t hint, uint32_t fixed, uint32_t *y_out) {
     double growth;
-    uint32_t y = fixed != BVH_NONE ? fixed
-                                   : bvh__find_insertion_from(tree, &tree->nodes[x].box, hint,
-                                                              &mv->heap, &growth);
+    const aabb *xb = &tree->nodes[x].box;
+    uint32_t y = fixed;
+    if (y == BVH_NONE) {
+        y = mv->ep ? bvh__find_insertion_ep_from(tree, mv->ep, xb, hint, &mv->heap, &growth)
+                   : bvh__find_insertion_from(tree, xb, hint, &mv->heap, &growth);
+    }
     *y_out = y;
     uint32_t yp = tree->nodes[y].parent;
     save_links(mv, tree, y);
@@ -310,7 +369,7 @@ static double insert_subtree(bvh_tree *tree, bvh__mover *mv, uint32_t x, uint32_
     tree->nodes[x].parent = f;
     save_box(mv, fn, f);
     fn->box = aabb_union(tree->nodes[y].box, tree->nodes[x].box);
-    return bvh__box_area(&fn->box) + refit_up(tree, mv, yp);
+    return bvh__objective_measure(mv->ep, &fn->box) + refit_up(tree, mv, yp);
 }
 
 static void undo_move(bvh_tree *tree, bvh__mover *mv, uint32_t old_root) {
@@ -516,12 +575,14 @@ static double move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, move_tar
     save_links(mv, tree, l);
     save_links(mv, tree, r);
     /* Remove: the sibling takes the parent's place; n and p become free. */
-    double delta = -(bvh__node_area(n) + bvh__node_area(pn));
+    double delta =
+        -(bvh__objective_measure(mv->ep, &n->box) + bvh__objective_measure(mv->ep, &pn->box));
     replace_child(tree, g, p, s);
     delta += refit_up(tree, mv, g);
     /* Reinsert the larger child first, each under one of the free nodes. */
     uint32_t x1 = l, x2 = r;
-    if (bvh__node_area(&tree->nodes[r]) > bvh__node_area(&tree->nodes[l])) {
+    if (bvh__objective_measure(mv->ep, &tree->nodes[r].box) >
+        bvh__objective_measure(mv->ep, &tree->nodes[l].box)) {
         x1 = r;
         x2 = l;
     }
@@ -565,14 +626,15 @@ static double move_node(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, move_tar
             bvh__ccost_restore(mv->cc);
         }
         if (mv->settled) {
-            mv->settled[n_idx] = bvh__node_area(&tree->nodes[n_idx]);
+            mv->settled[n_idx] = bvh__objective_measure(mv->ep, &tree->nodes[n_idx].box);
         }
         return 0.0;
     }
     if (mv->settled) {
         /* n and p head other subtrees after a move that gained; after one that changed
          * nothing, n is settled where it is. */
-        mv->settled[n_idx] = better ? -1.0 : bvh__node_area(&tree->nodes[n_idx]);
+        mv->settled[n_idx] =
+            better ? -1.0 : bvh__objective_measure(mv->ep, &tree->nodes[n_idx].box);
         if (better) {
             mv->settled[p] = -1.0;
         }
@@ -602,6 +664,16 @@ double bvh__move_node_to(bvh_tree *tree, bvh__mover *mv, uint32_t n_idx, uint32_
                          uint32_t y2, bool *applied, bool *kept) {
     move_targets t = {{y1, y2}, {BVH_NONE, BVH_NONE}, false, false};
     return move_node(tree, mv, n_idx, &t, applied, kept);
+}
+
+double bvh__inner_measure_sum(const bvh_tree *tree, const bvh__ep_grid *ep) {
+    double s = 0.0;
+    for (uint32_t i = 0; i < tree->n_nodes; ++i) {
+        if (!bvh__is_leaf(&tree->nodes[i])) {
+            s += bvh__objective_measure(ep, &tree->nodes[i].box);
+        }
+    }
+    return s;
 }
 
 double bvh__inner_area_sum(const bvh_tree *tree) {

@@ -49,6 +49,10 @@ static inline double bvh__node_area(const bvh_node *n) {
     return bvh__box_area(&n->box);
 }
 
+/* The end-point grid of the SAH-EP objective (optimize_endpoints_internal.h). Where a
+ * pointer to one is NULL, the SAH objective runs, on areas. */
+typedef struct bvh__ep_grid bvh__ep_grid;
+
 /* Min-heap entry of the reinsertion search. */
 typedef struct bvh__heap_entry {
     double induced;
@@ -73,6 +77,11 @@ uint32_t bvh__find_insertion(const bvh_tree *tree, const aabb *x, bvh__search_he
  * A good hint (the place a subtree was just taken from) prunes most of the queue. */
 uint32_t bvh__find_insertion_from(const bvh_tree *tree, const aabb *x, uint32_t hint,
                                   bvh__search_heap *heap, double *cost);
+/* bvh__find_insertion_from with the SAH-EP measure m' of ep in place of the area (m'
+ * grows with the box, so the bounds hold and the result is as exact); *cost in m'
+ * units. A separate instantiation, so the SAH search pays nothing for it. */
+uint32_t bvh__find_insertion_ep_from(const bvh_tree *tree, const bvh__ep_grid *ep, const aabb *x,
+                                     uint32_t hint, bvh__search_heap *heap, double *cost);
 
 /* One link record of the undo log. */
 typedef struct bvh__link_save {
@@ -166,6 +175,9 @@ typedef struct bvh__mover {
      * NULL: not kept. */
     double *settled;
     bvh__dirty_set *dirty; /* NULL: no measure-based selection to keep up to date */
+    /* SAH_EP: every area above (the changes returned, the settled marks, which child
+     * goes first, the searches) is the measure m' of this grid. NULL: areas. */
+    const bvh__ep_grid *ep;
 } bvh__mover;
 
 /* Zeroes *mv and gives it a search heap for a tree of n_nodes nodes and a full box log;
@@ -204,8 +216,9 @@ typedef struct bvh__batch_stats {
     double delta;    /* summed area change of the kept moves */
 } bvh__batch_stats;
 
-bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **out,
-                          bo_error *err);
+/* ep: the objective's grid for the threads' searches (NULL: SAH), borrowed. */
+bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, const bvh__ep_grid *ep,
+                          bvh__par **out, bo_error *err);
 void bvh__par_destroy(bvh__par *par);
 /* Runs the moves of batch[0, n) on tree with mv (the run's mover) and adds to *stats.
  * Returns false when stop() (may be NULL) returned true at one of the checks between
@@ -216,6 +229,8 @@ bool bvh__par_run_batch(bvh__par *par, bvh_tree *tree, bvh__mover *mv, const uin
 
 /* Sum of the areas of all inner nodes. */
 double bvh__inner_area_sum(const bvh_tree *tree);
+/* The same with the measure m' of ep (NULL: bvh__inner_area_sum), in the same order. */
+double bvh__inner_measure_sum(const bvh_tree *tree, const bvh__ep_grid *ep);
 
 /* The selection step: fills out[0..k) with the batch's node ids. scratch holds room for
  * 2 * tree->n_nodes doubles/ids. Returns the number chosen. */
@@ -249,6 +264,9 @@ typedef struct bvh__selector {
     /* The nodes' areas by id, for the next recomputation of every kept measure only
      * (then cleared: they go out of date as nodes move). NULL: computed. */
     const double *node_area;
+    /* SAH_EP: the measures rank by m' of this grid instead of the area (node_area and
+     * settled then hold m' too). NULL: areas. */
+    const bvh__ep_grid *ep;
 } bvh__selector;
 
 uint32_t bvh__select_batch(const bvh_tree *tree, bvh__selector *sel, bvh_select_measure m,
@@ -263,5 +281,9 @@ bool bvh__select_check_kept(const bvh_tree *tree, const bvh__selector *sel,
 /* The combined measure of inner node n: M_sum * M_min * M_area, with the divisions
  * floored relative to SA(n). Exposed for tests. */
 double bvh__measure_combined(const bvh_tree *tree, uint32_t n_idx);
+
+/* Sets the last trace point's ray costs (the checkpoint of the tree returned); no-op
+ * on an empty trace. */
+void bvh__trace_set_last_ray_cost(bvh_trace *trace, const double value[2]);
 
 #endif

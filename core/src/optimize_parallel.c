@@ -17,6 +17,7 @@
  * still conflict in the last round are redone sequentially on the current tree
  * (bvh__move_node, a fresh search). Which moves conflict depends only on the
  * proposals and the order, so every round is as deterministic as the first. */
+#include "optimize_endpoints_internal.h"
 #include "optimize_internal.h"
 
 #include <pthread.h>
@@ -109,8 +110,8 @@ static void *worker_main(void *arg) {
     }
 }
 
-bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **out,
-                          bo_error *err) {
+bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, const bvh__ep_grid *ep,
+                          bvh__par **out, bo_error *err) {
     *out = NULL;
     n_threads = n_threads < 1 ? 1 : n_threads;
     if (n_threads > PAR_MAX_THREADS) {
@@ -140,6 +141,7 @@ bo_status bvh__par_create(const bvh_tree *tree, uint32_t n_threads, bvh__par **o
         w->par = par;
         w->tree = *tree;
         st = bvh__mover_init(&w->mv, nn);
+        w->mv.ep = ep; /* the probes search by the run's objective */
         if (st == BO_OK && t > 0) {
             w->tree.nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
             st = w->tree.nodes ? BO_OK : BO_ERR_NOMEM;
@@ -361,7 +363,7 @@ static bool run_round(bvh__par *par, bvh_tree *tree, bvh__mover *mv, const uint3
             /* bvh__move_node's "changed nothing", without doing it. */
             applied = true;
             if (mv->settled) {
-                mv->settled[n_idx] = bvh__node_area(&tree->nodes[n_idx]);
+                mv->settled[n_idx] = bvh__objective_measure(mv->ep, &tree->nodes[n_idx].box);
             }
             if (mv->dirty) {
                 bvh__dirty_add_path(mv->dirty, tree, n_idx);

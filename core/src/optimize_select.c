@@ -1,4 +1,5 @@
 /* Choosing the batch of inefficient nodes for the insertion optimizer. */
+#include "optimize_endpoints_internal.h"
 #include "optimize_internal.h"
 
 #include <stdlib.h>
@@ -25,18 +26,19 @@ static inline double measure_combined_areas(double an, double al, double ar) {
     return m_sum * m_min * an;
 }
 
-/* The combined measure of inner node n, whose area an the caller has. */
-static inline double measure_combined_with(const bvh_tree *tree, const bvh_node *n, double an) {
+/* The combined measure of inner node n, whose area (m' with ep) an the caller has. */
+static inline double measure_combined_with(const bvh_tree *tree, const bvh_node *n, double an,
+                                           const bvh__ep_grid *ep) {
     if (!(an > 0.0)) {
         return 0.0;
     }
-    return measure_combined_areas(an, bvh__node_area(&tree->nodes[n->child[0]]),
-                                  bvh__node_area(&tree->nodes[n->child[1]]));
+    return measure_combined_areas(an, bvh__objective_measure(ep, &tree->nodes[n->child[0]].box),
+                                  bvh__objective_measure(ep, &tree->nodes[n->child[1]].box));
 }
 
 double bvh__measure_combined(const bvh_tree *tree, uint32_t n_idx) {
     const bvh_node *n = &tree->nodes[n_idx];
-    return measure_combined_with(tree, n, bvh__node_area(n));
+    return measure_combined_with(tree, n, bvh__node_area(n), NULL);
 }
 
 static bool is_candidate(const bvh_tree *tree, uint32_t id) {
@@ -127,11 +129,11 @@ static double measure_of(const bvh_tree *tree, const bvh__selector *sel, bvh_sel
     }
     /* One area serves the settled test and the measure. */
     const bvh_node *n = &tree->nodes[id];
-    double an = bvh__node_area(n);
+    double an = bvh__objective_measure(sel->ep, &n->box);
     if (sel->settled && sel->settled[id] == an) {
         return -1.0;
     }
-    return m == BVH_SELECT_AREA ? an : measure_combined_with(tree, n, an);
+    return m == BVH_SELECT_AREA ? an : measure_combined_with(tree, n, an, sel->ep);
 }
 
 /* Lists the nodes whose kept measure is at least floor (>= 0) as candidates; returns
@@ -399,9 +401,9 @@ uint32_t bvh__select_batch(const bvh_tree *tree, bvh__selector *sel, bvh_select_
         return k;
     }
     for (uint32_t i = 0; i < n_cand; ++i) {
-        uint32_t id = sel->cand[i];
-        sel->measure[i] = m == BVH_SELECT_AREA ? bvh__node_area(&tree->nodes[id])
-                                               : bvh__measure_combined(tree, id);
+        const bvh_node *n = &tree->nodes[sel->cand[i]];
+        double an = bvh__objective_measure(sel->ep, &n->box);
+        sel->measure[i] = m == BVH_SELECT_AREA ? an : measure_combined_with(tree, n, an, sel->ep);
     }
     select_top(sel->measure, sel->cand, n_cand, k);
     sort_top(sel->measure, sel->cand, k);

@@ -389,6 +389,10 @@ fail:
     return st;
 }
 
+const ray_bvh *render_scene_ray_bvh(const render_scene *rs) {
+    return rs->camera_bvh;
+}
+
 void render_scene_destroy(render_scene *rs) {
     if (rs == NULL) {
         return;

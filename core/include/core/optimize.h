@@ -9,7 +9,8 @@
  * per leaf (as the builders make them); run bvh_collapse afterwards.
  *
  * The cost the optimizer tracks is the SAH cost of the tree as it stands (one
- * primitive per leaf), with the configured constants. */
+ * primitive per leaf), with the configured constants; with BVH_OBJECTIVE_SAH_EP it is
+ * that cost with the end-point measure m in place of the area ratio (bvh_objective). */
 #ifndef CORE_OPTIMIZE_H
 #define CORE_OPTIMIZE_H
 
@@ -31,6 +32,29 @@ typedef enum bvh_select_measure {
     BVH_SELECT_RANDOM,   /* uniformly random inner nodes */
 } bvh_select_measure;
 
+/* What the moves minimise. SAH: the summed inner-node area (rays from far away).
+ * SAH_EP: the SAH with the measure of a box blended with the share of the job's ray end
+ * points inside it, after the end-point overlap of Aila, Karras and Laine (HPG 2013):
+ *   m(B) = (1 - w) * SA(B) / SA(root) + w * E(B) / E_total,
+ * E(B) the summed weight of the end points in B (counted on a grid, rounded outwards so
+ * that m grows with the box: the search's bounds need that), E_total that of the points
+ * in the root's box (points outside every box, such as lights away from the geometry,
+ * would only scale w down, so they are left out). Rays that start or end on surfaces
+ * (shadow rays, primary rays) visit the boxes around their end points whatever their
+ * area; the SAH does not see them. */
+typedef enum bvh_objective {
+    BVH_OBJECTIVE_SAH,    /* today's behaviour, bit for bit */
+    BVH_OBJECTIVE_SAH_EP, /* needs end_points */
+} bvh_objective;
+
+/* The job's ray end points (hit points, light positions), borrowed for the call. */
+typedef struct bvh_end_points {
+    const float *xyz;    /* 3 floats a point; finite */
+    const float *weight; /* n weights, finite and >= 0 (kept to 20 bits relative to the
+                            largest); NULL = 1 each */
+    uint32_t n;
+} bvh_end_points;
+
 typedef enum bvh_stop_reason {
     BVH_STOP_CONVERGED,    /* no new best cost for converge_batches batches */
     BVH_STOP_TARGET_COST,  /* cost <= target_cost (the collapsed cost when tracked) */
@@ -48,6 +72,15 @@ typedef bool (*bvh_progress_fn)(void *user, uint32_t batch, double seconds, doub
 
 /* A monotonic clock in seconds; lets tests drive the time limit deterministically. */
 typedef double (*bvh_clock_fn)(void *user);
+
+/* A checkpoint of the run: called with the tree as it stands (valid, one primitive per
+ * leaf; read it, do not keep it) to measure it in a way the optimizer does not know, e.g.
+ * the cost of a sample of a job's own rays. It writes two numbers into value (NaN for
+ * none), which the trace point of that batch keeps as ray_cost_primary and
+ * ray_cost_shadow. Returning false stops the run (BVH_STOP_CANCELLED). Its time is left
+ * out of the trace's seconds (it counts against time_limit). */
+typedef bool (*bvh_checkpoint_fn)(void *user, const bvh_tree *tree, uint32_t batch, double seconds,
+                                  double value[2]);
 
 typedef struct bvh_optimize_config {
     bvh_select_measure select;
@@ -113,9 +146,32 @@ typedef struct bvh_optimize_config {
      * sequential algorithm runs, unchanged. */
     bool parallel;
     uint32_t threads; /* 0 or 1: one thread; at most 64 */
+    /* Checkpoints (NULL = none): before the first batch, after batches 1, 2, 3, 4, 6,
+     * 8, 16, 32, ... (a schedule of batch counts, so that runs do not depend on timing,
+     * about log-spaced in time as batches take about equal time: 10 on a run of 64
+     * batches, 13 on 512), and on the tree returned, after the last batch (its trace
+     * point is the last one). */
+    bvh_checkpoint_fn checkpoint;
+    void *checkpoint_user;
+    /* The objective (see bvh_objective). With SAH_EP, m takes the area's place in the
+     * reinsertion search, the move acceptance and the node selection; moves are judged
+     * by the summed inner-node measure (accept_collapsed is ignored; track_collapsed
+     * still samples the SAH collapsed cost for the trace, but the tree returned is the
+     * last one, whose summed measure is the lowest: moves never raise it); the trace's
+     * cost, the progress callback and target_cost are on the SAH-EP cost (result's
+     * measure_*). BVH_OBJECTIVE_SAH */
+    bvh_objective objective;
+    /* Needed (n >= 1) for SAH_EP, else BO_ERR_INVALID_ARG; borrowed for the call. */
+    const bvh_end_points *end_points;
+    /* w of m(B), in [0, 1]. 0.1 */
+    double end_point_share;
 } bvh_optimize_config;
 
 void bvh_optimize_config_defaults(bvh_optimize_config *cfg);
+
+/* "sah", "sah-ep"; parse returns false for an unknown name. */
+const char *bvh_objective_name(bvh_objective o);
+bool bvh_objective_parse(const char *name, bvh_objective *out);
 
 /* "combined", "area", "random"; parse returns false for an unknown name. */
 const char *bvh_select_measure_name(bvh_select_measure m);
@@ -135,6 +191,9 @@ typedef struct bvh_trace_point {
     uint32_t nodes_moved; /* moves kept in this batch */
     double collapsed_cost; /* cost after a leaf collapse: 0 unless track_collapsed, NaN
                               where it was not sampled */
+    /* The checkpoint's two values (bvh_checkpoint_fn); NaN at other batches. */
+    double ray_cost_primary;
+    double ray_cost_shadow;
 } bvh_trace_point;
 
 /* A growing list of trace points, owned by the caller. */
@@ -148,8 +207,9 @@ const bvh_trace_point *bvh_trace_points(const bvh_trace *trace);
 /* Appends a point (used by the optimizer; exposed for tests and tools). */
 bo_status bvh_trace_append(bvh_trace *trace, const bvh_trace_point *p, bo_error *err);
 /* Picks at most max_points of the trace's points into out (capacity max_points):
- * the first and the last, and the points where the cost changed most in between, in
- * order. Returns the number written. max_points >= 2. */
+ * the first and the last, the checkpoints (points with a ray cost; as many as fit, the
+ * earliest first), and the points where the cost changed most in between, in order.
+ * Returns the number written. max_points >= 2. */
 uint32_t bvh_trace_decimate(const bvh_trace *trace, uint32_t max_points, bvh_trace_point *out);
 
 typedef struct bvh_optimize_result {
@@ -168,6 +228,11 @@ typedef struct bvh_optimize_result {
     bool parallel;           /* the batch-parallel algorithm ran */
     uint32_t threads;        /* threads it used (1 for the sequential one) */
     uint64_t moves_redone;   /* parallel: searches done again after a conflict */
+    /* SAH_EP: the SAH-EP cost, C_T * (sum of m over inner nodes) + C_I * (sum of m over
+     * leaves), before and after (the SAH's formula with m in place of SA / SA(root));
+     * 0 for the SAH objective or when there was nothing to do. */
+    double measure_before;
+    double measure_after;
 } bvh_optimize_result;
 
 /* Optimizes tree in place. cfg NULL means defaults; result and trace may be NULL.

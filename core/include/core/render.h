@@ -130,6 +130,10 @@ bo_status render_scene_create(const scene *s, const mesh *world, const bvh_tree 
 /* NULL-safe. */
 void render_scene_destroy(render_scene *rs);
 
+/* The flattened tree the scene's camera and shadow rays are traced through (borrowed for
+ * the scene's lifetime; its keys, when it has some, affect only keyed queries). */
+const ray_bvh *render_scene_ray_bvh(const render_scene *rs);
+
 /* Renders cfg->width x cfg->height pixels into rgb (3 floats a pixel, row-major, row 0
  * at the top). cfg NULL means defaults. stats (NULL allowed) gets the ray counts and
  * trace_seconds (the counts are added; trace_seconds is set). Fails with

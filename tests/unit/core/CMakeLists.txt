@@ -1,4 +1,4 @@
-foreach(t aabb mesh build build_binned cost degenerate scene)
+foreach(t aabb mesh build build_binned cost degenerate scene optimize_checkpoint)
     bo_add_test(test_core_${t} SOURCES test_${t}.c LIBS bvhopt_core LABELS unit TIMEOUT 120)
 endforeach()
 
@@ -6,6 +6,16 @@ endforeach()
 # exhaustive one, through core's private header.
 bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS unit threads TIMEOUT 300)
 target_include_directories(test_core_optimize PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+
+# The ray sample's prices on 1, 2 and 3 threads (the TSan stage runs it).
+bo_add_test(test_core_ray_sample SOURCES test_ray_sample.c LIBS bvhopt_core LABELS unit threads
+    TIMEOUT 120)
+
+# White-box: the SAH-EP objective's end-point grid against brute force, through core's
+# private headers.
+bo_add_test(test_core_optimize_endpoints SOURCES test_optimize_endpoints.c LIBS bvhopt_core
+    LABELS unit threads TIMEOUT 300)
+target_include_directories(test_core_optimize_endpoints PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # White-box: the raycaster test builds a deep caterpillar tree through the private header.
 # Every case at five widths and instruction sets: about 8 minutes under ThreadSanitizer.

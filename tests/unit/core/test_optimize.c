@@ -7,17 +7,7 @@
 #include "core/optimize.h"
 #include "optimize_internal.h"
 #include "soup.h"
-
-static bvh_tree *build(const mesh *m, bvh_builder b) {
-    bvh_build_config cfg;
-    bvh_build_config_defaults(&cfg);
-    cfg.builder = b;
-    bvh_tree *t = NULL;
-    bo_error err;
-    bo_error_clear(&err);
-    CHECK_OK(bvh_build_mesh(m, &cfg, &t, &err), &err);
-    return t;
-}
+#include "test_tree.h"
 
 static bvh_optimize_config test_config(void) {
     bvh_optimize_config c;
@@ -30,7 +20,7 @@ static void test_validates_every_batch_all_measures(void) {
     for (int sel = 0; sel < 3; ++sel) {
         for (int b = 0; b < 3; ++b) {
             mesh *m = soup_random(3000, 100 + (uint64_t)(sel * 3 + b), 50.0, 3.0);
-            bvh_tree *t = build(m, (bvh_builder)b);
+            bvh_tree *t = test_build_tree(m, (bvh_builder)b);
             double before = bvh_cost_sah(t, NULL);
             bvh_optimize_config c = test_config();
             c.select = (bvh_select_measure)sel;
@@ -58,7 +48,7 @@ static void test_validates_every_batch_all_measures(void) {
 
 static void test_stop_batch_limit(void) {
     mesh *m = soup_random(2000, 1, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_optimize_config c = test_config();
     c.max_batches = 7;
     c.converge_batches = 0;
@@ -86,7 +76,7 @@ static void test_stop_batch_limit(void) {
 
 static void test_stop_target_cost(void) {
     mesh *m = soup_random(2000, 2, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     double before = bvh_cost_sah(t, NULL);
     bvh_optimize_config c = test_config();
     c.target_cost = 0.97 * before;
@@ -122,7 +112,7 @@ static double step_clock(void *user) {
 
 static void test_stop_time_limit(void) {
     mesh *m = soup_random(5000, 3, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_optimize_config c = test_config();
     c.validate_each_batch = false;
     c.converge_batches = 0;
@@ -149,7 +139,7 @@ static void test_stop_time_limit(void) {
 
 static void test_stop_converged_and_switch(void) {
     mesh *m = soup_random(1500, 4, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
     bvh_optimize_config c = test_config();
     c.random_after = 0;
     c.converge_batches = 3;
@@ -197,7 +187,7 @@ static bool cancel_cb(void *user, uint32_t batch, double seconds, double cost) {
 
 static void test_cancel_by_callback(void) {
     mesh *m = soup_random(2000, 5, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_optimize_config c = test_config();
     cancel_state cs = {0, 4, 0.0};
     c.progress = cancel_cb;
@@ -218,7 +208,8 @@ static void test_cancel_by_callback(void) {
 static void test_seeded_runs_identical(void) {
     mesh *m = soup_random(2500, 6, 50.0, 3.0);
     for (int sel = 0; sel < 3; ++sel) {
-        bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+        bvh_tree *a = test_build_tree(m, BVH_BUILDER_MEDIAN),
+                 *b = test_build_tree(m, BVH_BUILDER_MEDIAN);
         bvh_optimize_config c = test_config();
         c.select = (bvh_select_measure)sel;
         c.max_batches = 30;
@@ -239,7 +230,8 @@ static void test_seeded_runs_identical(void) {
         bvh_destroy(b);
     }
     /* A different seed gives a different random run. */
-    bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *a = test_build_tree(m, BVH_BUILDER_MEDIAN),
+             *b = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_optimize_config c = test_config();
     c.select = BVH_SELECT_RANDOM;
     c.max_batches = 10;
@@ -269,7 +261,7 @@ static void test_search_matches_exhaustive(void) {
     for (int trial = 0; trial < 200; ++trial) {
         uint32_t n = 2 + (uint32_t)(bo_test_rand01(&s) * 60);
         mesh *m = soup_random(n, 500 + (uint64_t)trial, 10.0, 2.0);
-        bvh_tree *t = build(m, (bvh_builder)(trial % 3));
+        bvh_tree *t = test_build_tree(m, (bvh_builder)(trial % 3));
         bvh__search_heap heap;
         heap.items = malloc(sizeof(bvh__heap_entry) * bvh_n_nodes(t));
         heap.cap = bvh_n_nodes(t);
@@ -329,7 +321,7 @@ static void test_measure_combined(void) {
 
 static void optimize_and_check(const char *what, mesh *m) {
     for (int b = 0; b < 3; ++b) {
-        bvh_tree *t = build(m, (bvh_builder)b);
+        bvh_tree *t = test_build_tree(m, (bvh_builder)b);
         if (!t) {
             continue;
         }
@@ -369,7 +361,7 @@ static void test_degenerate_scenes(void) {
     uint32_t idx[30] = {0};
     mesh *pt = NULL;
     CHECK_OK(mesh_create(pos, 1, idx, 10, &pt, NULL), (bo_error *)NULL);
-    bvh_tree *t = build(pt, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(pt, BVH_BUILDER_SWEEP);
     bvh_optimize_result r;
     CHECK_OK(bvh_optimize(t, NULL, &r, NULL, NULL), (bo_error *)NULL);
     CHECK_EQ(r.stop_reason, BVH_STOP_NOTHING_TO_DO);
@@ -379,7 +371,7 @@ static void test_degenerate_scenes(void) {
 
 static void test_rejects_collapsed_tree(void) {
     mesh *m = soup_random(500, 15, 10.0, 1.0);
-    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
     bo_error err;
     bo_error_clear(&err);
     CHECK_OK(bvh_collapse(t, NULL, &err), &err);
@@ -389,7 +381,7 @@ static void test_rejects_collapsed_tree(void) {
     bvh_optimize_config c;
     bvh_optimize_config_defaults(&c);
     c.batch_fraction = 0.0;
-    bvh_tree *t2 = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t2 = test_build_tree(m, BVH_BUILDER_SWEEP);
     CHECK_EQ(bvh_optimize(t2, &c, NULL, NULL, &err), BO_ERR_INVALID_ARG);
     bvh_destroy(t2);
     bvh_destroy(t);
@@ -492,7 +484,7 @@ static void closest_hit_tree(const bvh_tree *t, const mesh *m, const double o[3]
 
 static void test_rays_match_brute_force(void) {
     mesh *m = soup_random(4000, 16, 20.0, 2.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_optimize_config c = test_config();
     c.max_batches = 80;
     CHECK_OK(bvh_optimize(t, &c, NULL, NULL, NULL), (bo_error *)NULL);
@@ -549,7 +541,7 @@ static void test_rays_match_brute_force(void) {
 
 static void test_collapsed_tracking(void) {
     mesh *m = soup_random(3000, 17, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_collapse_config cc;
     bvh_collapse_config_defaults(&cc);
     double collapsed0;
@@ -579,7 +571,7 @@ static void test_collapsed_tracking(void) {
 
 static void test_collapsed_sampling_schedule(void) {
     mesh *m = soup_random(3000, 18, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
     bvh_collapse_config cc;
     bvh_collapse_config_defaults(&cc);
     bvh_optimize_config c = test_config();
@@ -618,7 +610,7 @@ static void test_collapsed_sampling_schedule(void) {
  * compares the kept plan with one from scratch), never rises, and the returned tree is
  * the last one, whose collapse gives exactly the reported cost. */
 static void accept_collapsed_check(const char *what, mesh *m, bvh_builder b) {
-    bvh_tree *t = build(m, b);
+    bvh_tree *t = test_build_tree(m, b);
     bvh_collapse_config cc;
     bvh_collapse_config_defaults(&cc);
     bvh_optimize_config c = test_config();
@@ -670,7 +662,7 @@ static void test_accept_collapsed(void) {
     bvh_collapse_config_defaults(&cc);
     double after[2];
     for (int a = 0; a < 2; ++a) {
-        bvh_tree *t = build(m, BVH_BUILDER_MEDIAN);
+        bvh_tree *t = test_build_tree(m, BVH_BUILDER_MEDIAN);
         bvh_optimize_config c = test_config();
         c.track_collapsed = &cc;
         c.accept_collapsed = a == 1;
@@ -692,7 +684,7 @@ static void test_search_from_hint_exact(void) {
         uint32_t n = 2 + (uint32_t)(bo_test_rand01(&s) * 60);
         mesh *m = trial % 4 == 3 ? soup_grid(6, 0.5, 0.0) : soup_random(n, 900 + (uint64_t)trial,
                                                                           10.0, 2.0);
-        bvh_tree *t = build(m, (bvh_builder)(trial % 3));
+        bvh_tree *t = test_build_tree(m, (bvh_builder)(trial % 3));
         bvh__search_heap heap;
         heap.items = malloc(sizeof(bvh__heap_entry) * bvh_n_nodes(t));
         heap.cap = bvh_n_nodes(t);
@@ -720,7 +712,7 @@ static void test_search_from_hint_exact(void) {
 /* Random batches drawn by node id: distinct candidates, the same for the same seed. */
 static void test_random_batch_by_id(void) {
     mesh *m = soup_random(4000, 31, 50.0, 3.0);
-    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
     uint32_t nn = bvh_n_nodes(t);
     bvh__selector sel = {0};
     sel.measure = malloc(sizeof(double) * nn);
@@ -761,7 +753,8 @@ static void test_skip_settled_and_random_below(void) {
     for (int i = 0; i < 3; ++i) {
         double after[2];
         for (int skip = 0; skip < 2; ++skip) {
-            bvh_tree *t = build(soups[i], i == 2 ? BVH_BUILDER_MEDIAN : BVH_BUILDER_SWEEP);
+            bvh_tree *t =
+                test_build_tree(soups[i], i == 2 ? BVH_BUILDER_MEDIAN : BVH_BUILDER_SWEEP);
             bvh_optimize_config c = test_config();
             c.track_collapsed = &cc;
             c.skip_settled = skip == 1;
@@ -783,7 +776,7 @@ static void test_skip_settled_and_random_below(void) {
         }
         uint32_t sw[2];
         for (int rb = 0; rb < 2; ++rb) {
-            bvh_tree *t = build(soups[i], BVH_BUILDER_MEDIAN);
+            bvh_tree *t = test_build_tree(soups[i], BVH_BUILDER_MEDIAN);
             bvh_optimize_config c = test_config();
             c.track_collapsed = &cc;
             c.random_below = rb ? 0.05 : 0.0;
@@ -798,7 +791,7 @@ static void test_skip_settled_and_random_below(void) {
     }
     bvh_optimize_config c = test_config();
     mesh *m = soup_random(100, 43, 10.0, 2.0);
-    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
     c.random_below = NAN;
     CHECK_EQ(bvh_optimize(t, &c, NULL, NULL, NULL), BO_ERR_INVALID_ARG);
     c.random_below = -0.5;
@@ -812,7 +805,7 @@ static void test_trace_decimate(void) {
     CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
     for (uint32_t i = 0; i <= 5000; ++i) {
         double c = 100.0 + 50.0 * exp(-(double)i / 300.0);
-        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0};
+        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0, NAN, NAN};
         CHECK_OK(bvh_trace_append(tr, &p, NULL), (bo_error *)NULL);
     }
     bvh_trace_point out[300];
@@ -833,7 +826,7 @@ static void test_undo_restores_nodes(void) {
     for (int b = 0; b < 3; ++b) {
         for (int small_log = 0; small_log < 2; ++small_log) {
             mesh *m = soup_random(2000, 61 + (uint64_t)b, 50.0, 3.0);
-            bvh_tree *t = build(m, (bvh_builder)b);
+            bvh_tree *t = test_build_tree(m, (bvh_builder)b);
             uint32_t nn = bvh_n_nodes(t);
             bvh_node *before = malloc(sizeof(bvh_node) * nn);
             bvh__mover mv;
@@ -871,7 +864,7 @@ static void test_undo_restores_nodes(void) {
 static void test_kept_selection_matches_fresh(void) {
     for (int b = 0; b < 3; ++b) {
         mesh *m = soup_random(3000, 71 + (uint64_t)b, 50.0, 3.0);
-        bvh_tree *t = build(m, (bvh_builder)b);
+        bvh_tree *t = test_build_tree(m, (bvh_builder)b);
         uint32_t nn = bvh_n_nodes(t);
         double *settled = malloc(sizeof(double) * nn);
         for (uint32_t i = 0; i < nn; ++i) {
@@ -949,7 +942,7 @@ static void test_kept_selection_matches_fresh(void) {
 /* Runs the parallel mode on a copy of `src` with n_threads; returns the tree. */
 static bvh_tree *run_parallel(const mesh *m, bvh_builder b, bvh_optimize_config c,
                               uint32_t n_threads, bvh_optimize_result *r, bvh_trace *tr) {
-    bvh_tree *t = build(m, b);
+    bvh_tree *t = test_build_tree(m, b);
     c.parallel = n_threads < 2; /* threads >= 2 alone turns it on */
     c.threads = n_threads;
     bo_error err;
@@ -1034,7 +1027,8 @@ static void test_parallel_off_by_default(void) {
     CHECK(!c.parallel);
     CHECK_EQ(c.threads, 0);
     mesh *m = soup_random(2500, 9, 50.0, 3.0);
-    bvh_tree *a = build(m, BVH_BUILDER_MEDIAN), *b = build(m, BVH_BUILDER_MEDIAN);
+    bvh_tree *a = test_build_tree(m, BVH_BUILDER_MEDIAN),
+             *b = test_build_tree(m, BVH_BUILDER_MEDIAN);
     c = test_config();
     c.max_batches = 20;
     bvh_optimize_result ra, rb;
@@ -1060,7 +1054,7 @@ static void test_parallel_off_by_default(void) {
 static void test_probe_then_apply_matches_move(void) {
     for (int b = 0; b < 3; ++b) {
         mesh *m = soup_random(1500, 81 + (uint64_t)b, 50.0, 3.0);
-        bvh_tree *t = build(m, (bvh_builder)b), *u = build(m, (bvh_builder)b);
+        bvh_tree *t = test_build_tree(m, (bvh_builder)b), *u = test_build_tree(m, (bvh_builder)b);
         uint32_t nn = bvh_n_nodes(t);
         bvh_node *before = malloc(sizeof(bvh_node) * nn);
         bvh__mover mv[2];

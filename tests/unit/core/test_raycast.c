@@ -3,29 +3,19 @@
  * an independent double-precision Moller-Trumbore; watertightness on closed meshes;
  * any-hit against closest-hit; batches identical for any thread count; deep trees. */
 #include "bvh_internal.h"
-#include "raycast_internal.h"
 #include "caterpillar.h"
 #include "check.h"
 #include "core/build.h"
 #include "core/collapse.h"
 #include "core/optimize.h"
 #include "core/raycast.h"
+#include "raycast_internal.h"
 #include "soup.h"
+#include "test_tree.h"
 
 #include <float.h>
 
 /* ---- helpers ---------------------------------------------------------------------- */
-
-static bvh_tree *build(const mesh *m, bvh_builder b) {
-    bvh_build_config cfg;
-    bvh_build_config_defaults(&cfg);
-    cfg.builder = b;
-    bvh_tree *t = NULL;
-    bo_error err;
-    bo_error_clear(&err);
-    CHECK_OK(bvh_build_mesh(m, &cfg, &t, &err), &err);
-    return t;
-}
 
 /* The trees every scene is checked on: each builder, optimized, collapsed. */
 #define N_TREES 6
@@ -36,7 +26,7 @@ static bvh_tree *make_tree(const mesh *m, int which) {
     static const bvh_builder builders[N_TREES] = {BVH_BUILDER_SWEEP,  BVH_BUILDER_MEDIAN,
                                                   BVH_BUILDER_BINNED, BVH_BUILDER_SWEEP,
                                                   BVH_BUILDER_MEDIAN, BVH_BUILDER_MEDIAN};
-    bvh_tree *t = build(m, builders[which]);
+    bvh_tree *t = test_build_tree(m, builders[which]);
     if (!t) {
         return NULL;
     }
@@ -810,7 +800,7 @@ static void test_node_counts(void) {
  * flattened until memory runs out. */
 static void test_cyclic_tree(void) {
     mesh *m = soup_random(64, 91, 20.0, 2.0);
-    bvh_tree *t = build(m, BVH_BUILDER_SWEEP);
+    bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
     /* The root's second child, an inner node, gets the root as its own second child. */
     uint32_t c = t->nodes[t->root].child[1];
     CHECK(!bvh__is_leaf(&t->nodes[c]));
