@@ -49,6 +49,7 @@ add_library(bvhopt_jobs STATIC
     src/pov_generate.c
     src/pov_write.c
     src/render_run.c
+    src/ray_judge.c
     src/job_spec.c
     src/job_pipeline.c
     src/job_report.c

@@ -191,7 +191,7 @@ paths:
            `<scenes dir>/a_flat_mesh2_shadows.pov`). The JSON body is capped at 64 KiB.
         2. One-shot: the body is a scene (`text/x-povray`, `application/x-tar`,
            `application/gzip`) and the settings are query parameters named like the JobSpec
-           leaves: `width, height, threads, intersect, builder, bins, ct, ci, optimize, select, batch,
+           leaves: `width, height, threads, intersect, builder, bins, ct, ci, optimize, select, objective, batch,
            converge, seed, collapse, max_leaf, time_limit, max_batches, target_cost,
            wall_seconds, reference, priority` (booleans `true|false`). The scene is stored
            (as POST /v1/scenes would) and the job queued on it.
@@ -383,7 +383,11 @@ paths:
             traced as POV-Ray does), a tie (coplanar faces at the same depth) or
             unexplained, with counts, positions, class images and the 20 worst pixels'
             rays. `verdict` (and the report's top-level `verdict`) counts only the
-            unexplained pixels.
+            unexplained pixels. `rays` gives, for the initial and the optimized tree, the
+            SAH cost, the sampled ray cost (a sample of the job's own camera and shadow
+            rays priced on the renderer's tree: `primary`, `shadow`, `total`) and the render
+            time of the tree traced; `tree_used` (`initial` or `optimized`: the one the
+            sample prices lower) and `tree_used_reason` say which was traced and why.
           content:
             application/json:
               schema: {type: object}
@@ -697,6 +701,10 @@ components:
             ci: {type: number, exclusiveMinimum: 0, maximum: 1000000, default: 2}
             optimize: {type: boolean, default: true}
             select: {type: string, enum: [combined, area, random], default: combined}
+            objective: {type: string, enum: [rays, sah, sah-ep], default: rays,
+                        description: "what the optimizer aims at: rays keeps the checkpoint
+                          the job's ray sample prices lowest; sah the lowest SAH cost; sah-ep
+                          mixes the SAH with where the sampled rays end"}
             batch: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01}
             converge: {type: integer, minimum: 0, maximum: 1000000, default: 20}
             seed: {type: integer, minimum: 0, maximum: 9007199254740992, default: 1}

@@ -50,7 +50,7 @@ static int compare_doubles(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
-static double median(const double *values, uint32_t n, double *scratch) {
+double job__build_median(const double *values, uint32_t n, double *scratch) {
     memcpy(scratch, values, sizeof(double) * n);
     qsort(scratch, n, sizeof(double), compare_doubles);
     return n % 2 ? scratch[n / 2] : 0.5 * (scratch[n / 2 - 1] + scratch[n / 2]);
@@ -100,7 +100,7 @@ bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, b
         }
         res->n_builds = i + 1;
     }
-    res->build_seconds = median(res->build_seconds_all, n, scratch);
+    res->build_seconds = job__build_median(res->build_seconds_all, n, scratch);
     if (!spec->collapse) { /* else the collapsed tree, the one traced, is checked */
         st = job__build_validate(res, "building", err);
     }
@@ -109,15 +109,19 @@ done:
     return st;
 }
 
+static void collapse_config(const job__build_spec *spec, bvh_collapse_config *cfg) {
+    bvh_collapse_config_defaults(cfg);
+    cfg->max_leaf_size = spec->max_leaf_size;
+    cfg->cost = spec->cost;
+}
+
 bo_status job__build_collapse(const job__build_spec *spec, job__build_result *res, bo_error *err) {
     res->collapse_seconds = 0.0;
     if (!spec->collapse) {
         return BO_OK;
     }
     bvh_collapse_config cfg;
-    bvh_collapse_config_defaults(&cfg);
-    cfg.max_leaf_size = spec->max_leaf_size;
-    cfg.cost = spec->cost;
+    collapse_config(spec, &cfg);
     double t0 = job__build_now_seconds();
     bo_status st = bvh_collapse(res->tree, &cfg, err);
     res->collapse_seconds = job__build_now_seconds() - t0;
@@ -126,6 +130,19 @@ bo_status job__build_collapse(const job__build_spec *spec, job__build_result *re
         return st;
     }
     return job__build_validate(res, "building and the leaf collapse", err);
+}
+
+bo_status job__build_collapse_tree(const job__build_spec *spec, bvh_tree *tree, bo_error *err) {
+    if (!spec->collapse) {
+        return BO_OK;
+    }
+    bvh_collapse_config cfg;
+    collapse_config(spec, &cfg);
+    bo_status st = bvh_collapse(tree, &cfg, err);
+    if (st != BO_OK) {
+        bo_error_prefix(err, "%s: leaf collapse: ", spec->path);
+    }
+    return st;
 }
 
 void job__build_measure(const job__build_spec *spec, job__build_result *res) {

@@ -65,12 +65,17 @@ bo_status job__build_tree(const job__build_spec *spec, job__build_result *res, b
  * is a bug, hence BO_ERR_INTERNAL "the tree after <after> fails bvh_validate: ...". */
 bo_status job__build_validate(job__build_result *res, const char *after, bo_error *err);
 
+/* The median of values[0, n) (n >= 1), sorted in scratch (n entries). */
+double job__build_median(const double *values, uint32_t n, double *scratch);
+
 /* Seconds on CLOCK_MONOTONIC, for the stage timings. */
 double job__build_now_seconds(void);
 
 /* Stage 3: when spec->collapse, SAH-collapses res->tree (cap spec->max_leaf_size, costs
  * spec->cost) and validates it again; otherwise does nothing. */
 bo_status job__build_collapse(const job__build_spec *spec, job__build_result *res, bo_error *err);
+/* The same collapse on another tree (a kept copy), untimed and not validated. */
+bo_status job__build_collapse_tree(const job__build_spec *spec, bvh_tree *tree, bo_error *err);
 
 /* Stage 4: fills res->stats and res->sah_cost (with spec->cost). */
 void job__build_measure(const job__build_spec *spec, job__build_result *res);

@@ -15,6 +15,7 @@
 #include "jobs/img.h"
 #include "optimize_run.h"
 #include "povray_ref.h"
+#include "ray_judge.h"
 #include "render_run.h"
 #include "scene_load.h"
 
@@ -40,15 +41,29 @@ typedef struct render_options {
     bool inspect;            /* --inspect X,Y */
     uint32_t inspect_x, inspect_y;
     render_config rc;
+    job_objective objective; /* --objective; default JOB_OBJECTIVE_DEFAULT */
+    uint32_t sample_stride;  /* --sample-stride; 8 */
+    uint32_t render_repeat;  /* --render-repeat: renders of each tree; the median time. 0
+                                (default): 3 when optimizing, else 1 */
 } render_options;
+
+/* Ranks the trees the sample prices and traces the cheaper one: the job's own rays. */
+#define JOB_OBJECTIVE_DEFAULT JOB_OBJECTIVE_RAYS
 
 typedef struct render_outcome {
     scene *s;
     job__build_result res;
     job__optimize_run run;
-    bvh_tree *initial; /* the unoptimized tree, when optimizing */
+    bvh_tree *initial; /* the unoptimized tree, when optimizing (in the leaf policy) */
     float *img, *img_initial;
     render_stats stats, stats_initial;
+    /* Median trace seconds of the render_repeat renders of each tree. */
+    double render_median, render_median_initial;
+    job__ray_judge *judge;
+    ray_sample_cost ray_cost, ray_cost_initial;
+    double sah_initial;   /* the initial tree's SAH cost in the leaf policy */
+    bool used_initial;    /* the initial tree priced lower: its image is the output */
+    bool took_checkpoint; /* objective rays: an earlier checkpoint was kept */
     bool identical;
     double parse_seconds, write_seconds, reference_seconds, compare_seconds;
     bool compared;
@@ -64,6 +79,9 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
     job__build_spec_defaults(&o->spec);
     bvh_optimize_config_defaults(&o->opt_cfg);
     render_config_defaults(&o->rc);
+    o->objective = JOB_OBJECTIVE_DEFAULT;
+    o->sample_stride = 8;
+    o->render_repeat = 0;
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     o->rc.n_threads = ncpu > 0 ? (uint32_t)(ncpu < 1024 ? ncpu : 1024) : 1;
     for (int i = 1; i < argc; ++i) {
@@ -132,6 +150,26 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
             o->inspect = true;
             o->inspect_x = x;
             o->inspect_y = y;
+        } else if (job__cli_option(argc, argv, &i, "--objective", &v)) {
+            if (!v || !job_objective_parse(v, &o->objective)) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --objective must be sah, sah-ep or rays, got '%s'",
+                                     v ? v : "");
+            }
+        } else if (job__cli_option(argc, argv, &i, "--sample-stride", &v)) {
+            if (!v || !job__cli_parse_u32(v, 1, 4096, &o->sample_stride)) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --sample-stride must be an integer in 1..4096, got "
+                                         "'%s'",
+                                     v ? v : "");
+            }
+        } else if (job__cli_option(argc, argv, &i, "--render-repeat", &v)) {
+            if (!v || !job__cli_parse_u32(v, 1, 100, &o->render_repeat)) {
+                return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                                     CMD ": --render-repeat must be an integer in 1..100, got "
+                                         "'%s'",
+                                     v ? v : "");
+            }
         } else if (job__cli_option(argc, argv, &i, "--report", &v)) {
             if (!v || !*v) {
                 return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": --report needs a file name");
@@ -150,6 +188,12 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
          * cent of it, and the image does not depend on the tree (core/render.h). So
          * --bins alone is accepted here too. */
         o->spec.build.builder = BVH_BUILDER_BINNED;
+    }
+    /* One render of each tree puts the first one 7.6% behind on an unchanged tree (median
+     * of 7 runs, bench/results/render_timing.md); three in ABBA order take that out of
+     * the median. */
+    if (o->render_repeat == 0) {
+        o->render_repeat = o->optimize ? 3 : 1;
     }
     /* The build runs on the render's threads (the tree is the same for any count). */
     o->spec.build.n_threads = o->rc.n_threads < 64 ? o->rc.n_threads : 64;
@@ -194,8 +238,9 @@ static void next_to(const char *path, const char *name, char *dst, size_t size) 
 }
 
 static bo_status render_tree(const render_options *o, render_outcome *out, const bvh_tree *tree,
-                             float **img, render_stats *stats, bo_error *err) {
-    return job__render_tree(out->s, out->res.mesh, tree, &o->rc, img, stats, err);
+                             const job__render_price *price, float **img, render_stats *stats,
+                             bo_error *err) {
+    return job__render_tree(out->s, out->res.mesh, tree, &o->rc, price, img, stats, err);
 }
 
 static bo_status compare_reference(const render_options *o, render_outcome *out, bo_error *err) {
@@ -244,6 +289,81 @@ static bo_status inspect_pixel(const render_options *o, render_outcome *out, bo_
     return st;
 }
 
+/* The sample of the job's rays, from the built tree: prices every tree after it. */
+static bo_status make_judge(const render_options *o, render_outcome *out, bo_error *err) {
+    job__ray_judge_spec js = {o->rc.width,           o->rc.height, o->sample_stride,
+                              o->rc.n_threads,       o->spec.cost, o->spec.collapse,
+                              o->spec.max_leaf_size, o->objective};
+    return job__ray_judge_create(out->s, out->res.mesh, out->res.tree, &js, &out->judge, err);
+}
+
+/* Optimizes out->res.tree, a copy of the built tree kept as out->initial; the hook
+ * prices each checkpoint; with the rays objective the cheapest checkpoint is kept. */
+static bo_status optimize(const render_options *o, render_outcome *out, bo_error *err) {
+    bo_status st = bvh_clone(out->res.tree, &out->initial, err);
+    if (st != BO_OK) {
+        return st;
+    }
+    out->run.cfg = o->opt_cfg;
+    job__ray_judge_attach(out->judge, &out->run.cfg);
+    st = job__optimize_tree(&o->spec, &out->res, &out->run, err);
+    if (st == BO_OK) {
+        st = job__ray_judge_checkpoint_status(out->judge, err);
+    }
+    if (st == BO_OK && job__ray_judge_take_best(out->judge, &out->res.tree)) {
+        out->took_checkpoint = true;
+        st = job__build_validate(&out->res, "the ray-cost checkpoint", err);
+    }
+    if (st == BO_OK) {
+        st = job__build_collapse_tree(&o->spec, out->initial, err);
+    }
+    if (st == BO_OK) {
+        out->sah_initial = bvh_cost_sah(out->initial, &o->spec.cost);
+        /* The checkpoints priced the built tree and the tree kept, in the leaf policy. */
+        st = job__ray_judge_prices(out->judge, &out->ray_cost_initial, &out->ray_cost, err);
+    }
+    return st;
+}
+
+/* Renders the optimized tree and, when optimizing, the initial one, render_repeat
+ * times each, in the order initial, optimized, optimized, initial, ... (so that
+ * neither tree always goes first, and a busy spell of the machine falls on both); the
+ * last render of each is kept with its counts, the times are the medians. */
+static bo_status render_trees(const render_options *o, render_outcome *out, bo_error *err) {
+    double t_opt[100], t_init[100], scratch[100];
+    bo_status st = BO_OK;
+    for (uint32_t r = 0; r < o->render_repeat && st == BO_OK; ++r) {
+        for (int k = 0; k < 2 && st == BO_OK; ++k) {
+            bool initial = (k == 0) == (r % 2 == 0);
+            if (initial && o->optimize) {
+                free(out->img_initial);
+                out->img_initial = NULL;
+                memset(&out->stats_initial, 0, sizeof out->stats_initial);
+                st = render_tree(o, out, out->initial, NULL, &out->img_initial, &out->stats_initial,
+                                 err);
+                t_init[r] = out->stats_initial.trace_seconds;
+            } else if (!initial) {
+                free(out->img);
+                out->img = NULL;
+                memset(&out->stats, 0, sizeof out->stats);
+                /* Without optimizing, the first render prices the one tree on its own
+                 * flattened copy. */
+                job__render_price price = {job__ray_judge_sample(out->judge),
+                                           job__ray_judge_cost(out->judge), &out->ray_cost};
+                st = render_tree(o, out, out->res.tree, !o->optimize && r == 0 ? &price : NULL,
+                                 &out->img, &out->stats, err);
+                t_opt[r] = out->stats.trace_seconds;
+            }
+        }
+    }
+    if (st == BO_OK) {
+        out->render_median = job__build_median(t_opt, o->render_repeat, scratch);
+        out->render_median_initial =
+            o->optimize ? job__build_median(t_init, o->render_repeat, scratch) : 0.0;
+    }
+    return st;
+}
+
 static bo_status run_pipeline(const render_options *o, render_outcome *out, img_preload **preload,
                               bo_error *err) {
     double t0 = job__build_now_seconds();
@@ -267,13 +387,14 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         spec.build.n_threads = 1;
     }
     st = job__build_tree(&spec, &out->res, err);
+    /* The sample's threads, like the optimizer's and the renderer's, start after the
+     * load. */
+    finish_preload(preload);
+    if (st == BO_OK) {
+        st = make_judge(o, out, err);
+    }
     if (st == BO_OK && o->optimize) {
-        st = bvh_clone(out->res.tree, &out->initial, err);
-        finish_preload(preload);
-        if (st == BO_OK) {
-            out->run.cfg = o->opt_cfg;
-            st = job__optimize_tree(&o->spec, &out->res, &out->run, err);
-        }
+        st = optimize(o, out, err);
     }
     if (st == BO_OK) {
         st = job__build_collapse(&o->spec, &out->res, err);
@@ -281,28 +402,28 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
     if (st != BO_OK) {
         return st;
     }
-    finish_preload(preload);
     if (o->optimize) {
         job__optimize_measure(&o->spec, &out->res, &out->run);
-        st = render_tree(o, out, out->initial, &out->img_initial, &out->stats_initial, err);
-        if (st != BO_OK) {
-            return st;
-        }
     } else {
         job__build_measure(&o->spec, &out->res);
     }
-    st = render_tree(o, out, out->res.tree, &out->img, &out->stats, err);
+    /* Without optimizing, the render prices the one tree (render_trees). */
+    st = render_trees(o, out, err);
     if (st != BO_OK) {
         return st;
     }
     if (o->optimize) {
         size_t n = (size_t)o->rc.width * o->rc.height * 3 * sizeof(float);
         out->identical = memcmp(out->img, out->img_initial, n) == 0;
+        /* Never slower: the tree the sample prices lower is the one a job traces; ties
+         * go to the optimized tree. The images are the same either way. */
+        out->used_initial = out->ray_cost_initial.total < out->ray_cost.total;
     }
     t0 = job__build_now_seconds();
     with_extension(o->out_path, ".png", out->png_path, sizeof out->png_path);
-    st = img_write_exr_png(o->out_path, out->png_path, out->img, o->rc.width, o->rc.height,
-                           err);
+    st = img_write_exr_png(o->out_path, out->png_path,
+                           out->used_initial ? out->img_initial : out->img, o->rc.width,
+                           o->rc.height, err);
     out->write_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK && o->reference != NULL) {
         st = compare_reference(o, out, err);
@@ -321,17 +442,27 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
     if (!o->optimize) {
         return json_string("skipped");
     }
-    double a = out->stats_initial.trace_seconds, b = out->stats.trace_seconds;
+    double a = out->render_median_initial, b = out->render_median;
+    double used = out->used_initial ? a : b;
     json_t *j = json_object();
     bool ok = j != NULL;
+    ok = ok && put(j, "objective", json_string(job_objective_name(o->objective)));
     ok = ok && put(j, "sah_cost_before", json_real(out->run.sah_cost_before));
     ok = ok && put(j, "sah_cost_after", json_real(out->run.sah_cost_after));
     ok = ok && put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
     ok = ok && put(j, "optimize_seconds", json_real(out->run.result.seconds));
     ok = ok && put(j, "batches", json_integer(out->run.result.batches));
+    ok =
+        ok && put(j, "stop_reason", json_string(bvh_stop_reason_name(out->run.result.stop_reason)));
+    ok = ok && put(j, "kept_checkpoint", json_boolean(out->took_checkpoint));
+    ok = ok && put(j, "render_repeat", json_integer(o->render_repeat));
     ok = ok && put(j, "render_seconds_initial", json_real(a));
     ok = ok && put(j, "render_seconds_optimized", json_real(b));
+    /* The optimized tree against the initial one, and what the job gained with the tree
+     * it traced. */
     ok = ok && put(j, "render_time_improvement_pct", json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
+    ok = ok && put(j, "render_time_improvement_used_pct",
+                   json_real(a > 0 ? 100.0 * (a - used) / a : 0.0));
     ok = ok && put(j, "identical", json_boolean(out->identical));
     ok = ok && put(j, "rays_initial", job__render_stats_json(&out->stats_initial));
     if (!ok) {
@@ -339,6 +470,54 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
         return NULL;
     }
     return j;
+}
+
+/* One tree of "trees": its SAH cost, the sample's price and its render time. */
+static json_t *tree_entry(double sah, const ray_sample_cost *c, double render_seconds) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "sah_cost", json_real(sah));
+    ok = ok && put(j, "ray_cost", job__ray_cost_json(c));
+    ok = ok && put(j, "render_seconds", json_real(render_seconds));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+/* {"initial": {...}|null, "optimized": {...}|null, "used": ...}: without optimizing
+ * the one tree is "initial". */
+static json_t *trees_json(const render_options *o, const render_outcome *out) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    if (o->optimize) {
+        ok = ok &&
+             put(j, "initial",
+                 tree_entry(out->sah_initial, &out->ray_cost_initial, out->render_median_initial));
+        ok = ok &&
+             put(j, "optimized", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
+    } else {
+        ok = ok &&
+             put(j, "initial", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
+        ok = ok && put(j, "optimized", json_null());
+    }
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+static const char *tree_used_reason(const render_options *o, const render_outcome *out, char *buf,
+                                    size_t size) {
+    if (!o->optimize) {
+        snprintf(buf, size, "not optimized: the built tree");
+    } else {
+        snprintf(buf, size, "sampled ray cost %.6g (optimized) %s %.6g (initial)",
+                 out->ray_cost.total, out->used_initial ? ">" : "<=", out->ray_cost_initial.total);
+    }
+    return buf;
 }
 
 static json_t *report_json(const render_options *o, const render_outcome *out) {
@@ -352,7 +531,9 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     ok = ok && put(tm, "collapse", json_real(out->res.collapse_seconds));
     ok = ok && put(tm, "validate", json_real(out->res.validate_seconds));
     ok = ok && put(tm, "prepare", json_real(out->stats.prepare_seconds));
-    ok = ok && put(tm, "render", json_real(out->stats.trace_seconds));
+    ok = ok && put(tm, "render", json_real(out->render_median));
+    ok = ok && put(tm, "ray_sample",
+                   json_real(out->judge ? job__ray_judge_sample_seconds(out->judge) : 0.0));
     ok = ok && put(tm, "write", json_real(out->write_seconds));
     ok = ok && put(tm, "reference", json_real(out->reference_seconds));
     ok = ok && put(tm, "compare", json_real(out->compare_seconds));
@@ -380,6 +561,12 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     tree = NULL;
     ok = ok && put(j, "rays", job__render_stats_json(&out->stats));
     ok = ok && put(j, "optimize", optimize_json(o, out));
+    char why[200];
+    ok = ok && put(j, "trees", trees_json(o, out));
+    ok = ok && put(j, "tree_used",
+                   json_string(out->used_initial || !o->optimize ? "initial" : "optimized"));
+    ok = ok && put(j, "tree_used_reason", json_string(tree_used_reason(o, out, why, sizeof why)));
+    ok = ok && put(j, "ray_sample", out->judge ? job__ray_judge_json(out->judge) : json_null());
     ok = ok && put(j, "comparison", out->compared ? job__compare_json(&out->cmp, &out->ex,
                                                                       out->ref_path, out->diff_path)
                                                   : json_null());
@@ -428,8 +615,13 @@ static void print_summary(const job_cli_io *io, const render_options *o,
     if (o->optimize) {
         job__cli_print_optimize_summary(io, &o->spec, &out->run);
         job__cli_print(io, "render:     initial tree %.4f s, optimized %.4f s, images %s\n",
-                       out->stats_initial.trace_seconds, s->trace_seconds,
+                       out->render_median_initial, out->render_median,
                        out->identical ? "identical" : "DIFFERENT");
+        job__cli_print(io,
+                       "rays:       sampled cost initial %.4g, optimized %.4g (primary %.4g, "
+                       "shadow %.4g): traced the %s tree\n",
+                       out->ray_cost_initial.total, out->ray_cost.total, out->ray_cost.primary,
+                       out->ray_cost.shadow, out->used_initial ? "initial" : "optimized");
     }
     if (out->compared) {
         const job__compare_result *c = &out->cmp;
@@ -509,6 +701,7 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     free(out->img);
     free(out->img_initial);
     bvh_destroy(out->initial);
+    job__ray_judge_destroy(out->judge);
     job__optimize_run_release(&out->run);
     job__build_result_release(&out->res);
     scene_destroy(out->s);

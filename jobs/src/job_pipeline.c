@@ -339,6 +339,39 @@ static bool on_batch(void *user, uint32_t batch, double seconds, double cost) {
     return !canceled(ps) && !past_deadline(ps);
 }
 
+/* The sample of the job's rays, from the built tree (once per job). */
+static bo_status make_judge(pipe_state *ps, bo_error *err) {
+    if (ps->judge != NULL) {
+        return BO_OK;
+    }
+    job__ray_judge_spec js = {ps->rc.width,       ps->rc.height,      8,
+                              ps->rc.n_threads,   ps->spec->cost,     ps->spec->collapse,
+                              ps->spec->max_leaf, ps->spec->objective};
+    return job__ray_judge_create(ps->s, ps->build.mesh, ps->build.tree, &js, &ps->judge, err);
+}
+
+/* bvh_optimize with the judge's checkpoints, on a tree whose copy is kept as the
+ * initial one; with the rays objective the cheapest checkpoint becomes the tree. */
+static bo_status optimize_judged(pipe_state *ps, bo_error *err) {
+    bo_status st = make_judge(ps, err);
+    if (st == BO_OK) {
+        st = bvh_clone(ps->build.tree, &ps->initial, err);
+    }
+    if (st != BO_OK) {
+        return st;
+    }
+    job__ray_judge_attach(ps->judge, &ps->opt.cfg);
+    st = job__optimize_tree(&ps->bspec, &ps->build, &ps->opt, err);
+    if (st == BO_OK) {
+        st = job__ray_judge_checkpoint_status(ps->judge, err);
+    }
+    if (st == BO_OK && job__ray_judge_take_best(ps->judge, &ps->build.tree)) {
+        ps->kept_checkpoint = true;
+        st = job__build_validate(&ps->build, "the ray-cost checkpoint", err);
+    }
+    return st;
+}
+
 static bo_status do_optimize(pipe_state *ps, bo_error *err) {
     const job_spec *sp = ps->spec;
     char why[200];
@@ -369,11 +402,13 @@ static bo_status do_optimize(pipe_state *ps, bo_error *err) {
     }
     cfg->progress = on_batch;
     cfg->progress_user = ps;
-    bo_status st = job__optimize_tree(&ps->bspec, &ps->build, &ps->opt, err);
+    bo_status st = optimize_judged(ps, err);
     if (st == BO_OK) {
         phase_run(ps, PHASE_OPTIMIZING, t0);
-        (void)snprintf(ps->phases[PHASE_OPTIMIZING].reason, sizeof why, "stopped by %s",
-                       bvh_stop_reason_name(ps->opt.result.stop_reason));
+        (void)snprintf(
+            ps->phases[PHASE_OPTIMIZING].reason, sizeof why, "stopped by %s; objective %s%s",
+            bvh_stop_reason_name(ps->opt.result.stop_reason), job_objective_name(sp->objective),
+            ps->kept_checkpoint ? ", an earlier checkpoint kept" : "");
     }
     return st;
 }
@@ -387,8 +422,18 @@ static bo_status do_collapse(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_COLLAPSING);
     bo_status st = job__build_collapse(&ps->bspec, &ps->build, err);
+    if (st == BO_OK && ps->initial != NULL) {
+        /* The built tree kept for the choice of tree is rendered in the same policy. */
+        st = job__build_collapse_tree(&ps->bspec, ps->initial, err);
+    }
     if (st == BO_OK) {
-        job__build_measure(&ps->bspec, &ps->build);
+        /* With the rays objective the tree kept can be an earlier checkpoint: the
+         * optimizer's "after" is the kept tree's cost. */
+        if (ps->opt.trace != NULL) {
+            job__optimize_measure(&ps->bspec, &ps->build, &ps->opt);
+        } else {
+            job__build_measure(&ps->bspec, &ps->build);
+        }
         phase_run(ps, PHASE_COLLAPSING, t0);
     }
     return st;
@@ -401,13 +446,47 @@ static bool render_should_stop(void *user) {
     return canceled(ps) || past_deadline(ps);
 }
 
+/* Never slower: prices both trees on the sample and returns the one to trace (ties go
+ * to the optimized tree). Without optimizing, the one tree is priced for the report. */
+static bo_status choose_tree(pipe_state *ps, const bvh_tree **tree, bo_error *err) {
+    *tree = ps->build.tree;
+    bo_status st = make_judge(ps, err);
+    if (st != BO_OK || ps->initial == NULL) {
+        return st; /* one tree: priced as it renders */
+    }
+    /* After optimizing, the checkpoints priced both trees already: the first is the built
+     * tree and the last the one kept, each in the leaf policy. */
+    ps->sah_initial = bvh_cost_sah(ps->initial, &ps->spec->cost);
+    st = job__ray_judge_prices(ps->judge, &ps->ray_initial, &ps->ray_optimized, err);
+    ps->priced_optimized = st == BO_OK;
+    ps->used_initial = st == BO_OK && ps->ray_initial.total < ps->ray_optimized.total;
+    *tree = ps->used_initial ? ps->initial : ps->build.tree;
+    return st;
+}
+
+/* The tree the image was traced with. */
+static const bvh_tree *traced_tree(const pipe_state *ps) {
+    return ps->used_initial ? ps->initial : ps->build.tree;
+}
+
 static bo_status do_render(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_RENDERING);
     ps->rc.cancel = render_should_stop;
     ps->rc.cancel_user = ps;
-    bo_status st = job__render_tree(ps->s, ps->build.mesh, ps->build.tree, &ps->rc, &ps->img,
-                                    &ps->rstats, err);
+    const bvh_tree *tree = NULL;
+    bo_status st = choose_tree(ps, &tree, err);
+    /* Without optimizing, the one tree is priced on the render's own flattened copy. */
+    job__render_price price = {NULL, NULL, &ps->ray_optimized};
+    if (st == BO_OK && ps->initial == NULL) {
+        price.sample = job__ray_judge_sample(ps->judge);
+        price.cost = job__ray_judge_cost(ps->judge);
+    }
+    if (st == BO_OK) {
+        st = job__render_tree(ps->s, ps->build.mesh, tree, &ps->rc,
+                              price.sample != NULL ? &price : NULL, &ps->img, &ps->rstats, err);
+        ps->priced_optimized = ps->priced_optimized || (st == BO_OK && price.sample != NULL);
+    }
     if (st == BO_OK) {
         phase_run(ps, PHASE_RENDERING, t0);
         ps->res->render_seconds = ps->rstats.trace_seconds;
@@ -481,7 +560,7 @@ static bo_status do_compare(pipe_state *ps, bo_error *err) {
     out_path(ps, "reference.exr", ref, sizeof ref);
     (void)snprintf(tmp, sizeof tmp, "%s/diff.tmp.exr", ps->in->out_dir);
     out_path(ps, "diff.exr", path, sizeof path);
-    job__render_input in = {ps->s, ps->build.mesh, ps->build.tree, &ps->rc};
+    job__render_input in = {ps->s, ps->build.mesh, traced_tree(ps), &ps->rc};
     bo_status st = job__compare_reference_file(&in, ps->img, ref, tmp, ps->in->out_dir, &ps->cmp,
                                                &ps->ex, err);
     if (st == BO_OK) {
@@ -589,6 +668,8 @@ static void pipe_init(pipe_state *ps, const job_pipeline_input *in, const job_pi
 }
 
 static void pipe_release(pipe_state *ps) {
+    job__ray_judge_destroy(ps->judge);
+    bvh_destroy(ps->initial);
     job__explain_release(&ps->ex);
     free(ps->img);
     job__optimize_run_release(&ps->opt);

@@ -9,6 +9,7 @@
 #include "core/render.h"
 #include "jobs/job_pipeline.h"
 #include "optimize_run.h"
+#include "ray_judge.h"
 
 #include <jansson.h>
 
@@ -56,6 +57,16 @@ typedef struct pipe_state {
     double cost_before_one_per_leaf;
     double best_sample;   /* lowest cost seen by the sample hook */
     double last_progress; /* when the phase hook was last called from the optimizer */
+
+    /* The job's own rays judge the trees (ray_judge.h): the sample, the built tree kept
+     * (in the leaf policy) when optimizing, both trees' prices, and which was traced. */
+    job__ray_judge *judge;
+    bvh_tree *initial;
+    double sah_initial;
+    ray_sample_cost ray_initial, ray_optimized;
+    bool priced_optimized;
+    bool used_initial;
+    bool kept_checkpoint; /* objective rays: an earlier checkpoint became the tree */
 
     render_config rc;
     render_stats rstats;

@@ -84,7 +84,8 @@ static json_t *bvh_json(const pipe_state *ps) {
     return j;
 }
 
-/* [[seconds, batch, cost, best_cost, collapsed_cost|null], ...] */
+/* [[seconds, batch, cost, best_cost, collapsed_cost|null, ray_cost_primary|null,
+ *   ray_cost_shadow|null], ...]: the ray costs at the checkpoints (ray_judge.h). */
 static json_t *series_json(const pipe_state *ps, uint32_t max_points) {
     json_t *a = json_array();
     if (a == NULL || ps->opt.trace == NULL) {
@@ -99,9 +100,10 @@ static json_t *series_json(const pipe_state *ps, uint32_t max_points) {
     bool ok = true;
     for (uint32_t i = 0; ok && i < n; ++i) {
         const bvh_trace_point *p = &pts[i];
-        json_t *row = json_pack("[f,I,f,f,o]", p->seconds, (json_int_t)p->batch, p->cost,
-                                p->best_cost, ps->spec->collapse ? num(p->collapsed_cost)
-                                                                 : json_null());
+        json_t *row =
+            json_pack("[f,I,f,f,o,o,o]", p->seconds, (json_int_t)p->batch, p->cost, p->best_cost,
+                      ps->spec->collapse ? num(p->collapsed_cost) : json_null(),
+                      num(p->ray_cost_primary), num(p->ray_cost_shadow));
         ok = row != NULL && json_array_append_new(a, row) == 0;
     }
     free(pts);
@@ -120,6 +122,7 @@ static json_t *optimizer_json(const pipe_state *ps) {
     json_t *j = json_object();
     bool ok = j != NULL;
     ok = ok && put(j, "select", json_string(bvh_select_measure_name(ps->spec->select)));
+    ok = ok && put(j, "objective", json_string(job_objective_name(ps->spec->objective)));
     ok = ok && put(j, "stop_reason", json_string(bvh_stop_reason_name(r->stop_reason)));
     ok = ok && put(j, "batches", json_integer(r->batches));
     ok = ok && put(j, "seconds", json_real(r->seconds));
@@ -128,9 +131,69 @@ static json_t *optimizer_json(const pipe_state *ps) {
     ok = ok && put(j, "moves_kept", json_integer((json_int_t)r->moves_kept));
     ok = ok && put(j, "sah_cost_before", num(ps->opt.sah_cost_before));
     ok = ok && put(j, "sah_cost_after", num(ps->opt.sah_cost_after));
-    ok = ok && put(j, "series_columns", json_pack("[s,s,s,s,s]", "seconds", "batch", "cost",
-                                                  "best_cost", "collapsed_cost"));
+    ok = ok && put(j, "series_columns",
+                   json_pack("[s,s,s,s,s,s,s]", "seconds", "batch", "cost", "best_cost",
+                             "collapsed_cost", "ray_cost_primary", "ray_cost_shadow"));
     ok = ok && put(j, "series", series_json(ps, 300));
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+/* One tree of "rays.trees": SAH cost, sampled ray cost and, when it was the one
+ * rendered, its render time (a job renders one tree: the other's is null). */
+static json_t *ray_tree_json(double sah, const ray_sample_cost *c, bool rendered,
+                             double render_seconds) {
+    json_t *j = json_object();
+    bool ok = j != NULL;
+    ok = ok && put(j, "sah_cost", num(sah));
+    ok = ok && put(j, "ray_cost", job__ray_cost_json(c));
+    ok = ok && put(j, "render_seconds", rendered ? json_real(render_seconds) : json_null());
+    if (!ok) {
+        json_decref(j);
+        return NULL;
+    }
+    return j;
+}
+
+/* What the job's own rays say of the trees, and which one was traced. */
+static json_t *rays_json(const pipe_state *ps) {
+    if (ps->judge == NULL || !ps->priced_optimized) {
+        return json_null();
+    }
+    bool opt = ps->initial != NULL;
+    double t = ps->rstats.trace_seconds;
+    json_t *trees = json_object(), *j = json_object();
+    bool ok = j != NULL && trees != NULL;
+    if (opt) {
+        ok = ok && put(trees, "initial",
+                       ray_tree_json(ps->sah_initial, &ps->ray_initial, ps->used_initial, t));
+        ok = ok && put(trees, "optimized",
+                       ray_tree_json(ps->build.sah_cost, &ps->ray_optimized, !ps->used_initial, t));
+    } else {
+        ok = ok &&
+             put(trees, "initial", ray_tree_json(ps->build.sah_cost, &ps->ray_optimized, true, t));
+        ok = ok && put(trees, "optimized", json_null());
+    }
+    ok = ok && put(j, "sample", job__ray_judge_json(ps->judge));
+    ok = ok && put(j, "trees", trees);
+    trees = NULL;
+    const char *used = opt && !ps->used_initial ? "optimized" : "initial";
+    char why[200];
+    if (!opt) {
+        (void)snprintf(why, sizeof why, "not optimized: the built tree");
+    } else {
+        (void)snprintf(why, sizeof why,
+                       "sampled ray cost %.6g (optimized) %s %.6g (initial) per sampled pixel",
+                       ps->ray_optimized.total,
+                       ps->used_initial ? ">" : "<=", ps->ray_initial.total);
+    }
+    ok = ok && put(j, "tree_used", json_string(used));
+    ok = ok && put(j, "tree_used_reason", json_string(why));
+    ok = ok && put(j, "kept_checkpoint", json_boolean(ps->kept_checkpoint));
+    json_decref(trees);
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -218,6 +281,7 @@ json_t *job__pipe_report(const pipe_state *ps) {
     ok = ok && put(j, "bvh", bvh_json(ps));
     ok = ok && put(j, "optimizer", optimizer_json(ps));
     ok = ok && put(j, "render", render_json(ps));
+    ok = ok && put(j, "rays", rays_json(ps));
     bool cmp = ps->phases[PHASE_COMPARING].state == PHASE_RUN;
     ok = ok && put(j, "comparison", cmp ? job__compare_json(&ps->cmp, &ps->ex, "reference.exr",
                                                             "diff.exr")
@@ -242,8 +306,9 @@ json_t *job__pipe_convergence(const pipe_state *ps, uint32_t max_points) {
     ok = ok && put(j, "ci", json_real(ps->spec->cost.ci));
     ok = ok && put(j, "leaf_policy",
                    json_string(job__build_leaf_policy_text(&ps->bspec, policy, sizeof policy)));
-    ok = ok && put(j, "columns", json_pack("[s,s,s,s,s]", "seconds", "batch", "cost",
-                                           "best_cost", "collapsed_cost"));
+    ok = ok && put(j, "columns",
+                   json_pack("[s,s,s,s,s,s,s]", "seconds", "batch", "cost", "best_cost",
+                             "collapsed_cost", "ray_cost_primary", "ray_cost_shadow"));
     ok = ok && put(j, "points", series_json(ps, max_points));
     if (!ok) {
         json_decref(j);

@@ -20,6 +20,7 @@ typedef enum field_kind {
     F_SELECT,    /* combined, area, random */
     F_REFERENCE, /* povray, none */
     F_INTERSECT, /* watertight, povray */
+    F_OBJECTIVE, /* sah, sah-ep, rays */
 } field_kind;
 
 typedef struct field {
@@ -47,6 +48,7 @@ static const field fields[] = {
     {"bvh", "ci", F_DOUBLE, OFF(cost.ci), 0, 1e6, true},
     {"bvh", "optimize", F_BOOL, OFF(optimize), 0, 0, false},
     {"bvh", "select", F_SELECT, OFF(select), 0, 0, false},
+    {"bvh", "objective", F_OBJECTIVE, OFF(objective), 0, 0, false},
     {"bvh", "batch", F_DOUBLE, OFF(batch_fraction), 0, 1, true},
     {"bvh", "converge", F_U32, OFF(converge), 0, 1000000, false},
     {"bvh", "seed", F_U64, OFF(seed), 0, 9007199254740992.0, false},
@@ -75,6 +77,7 @@ void job_spec_defaults(job_spec *spec) {
     bvh_optimize_config_defaults(&opt);
     spec->optimize = true;
     spec->select = opt.select;
+    spec->objective = JOB_OBJECTIVE_RAYS;
     spec->batch_fraction = opt.batch_fraction;
     spec->converge = opt.converge_batches;
     spec->seed = opt.seed;
@@ -87,6 +90,22 @@ void job_spec_defaults(job_spec *spec) {
     spec->width = 640;
     spec->height = 480;
     spec->priority = 50;
+}
+
+static const char *const objective_names[] = {"sah", "sah-ep", "rays"};
+
+const char *job_objective_name(job_objective o) {
+    return (unsigned)o < 3u ? objective_names[o] : "?";
+}
+
+bool job_objective_parse(const char *name, job_objective *out) {
+    for (unsigned i = 0; name != NULL && i < 3u; ++i) {
+        if (strcmp(name, objective_names[i]) == 0) {
+            *out = (job_objective)i;
+            return true;
+        }
+    }
+    return false;
 }
 
 bool job_spec_scene_is_id(const char *scene) {
@@ -200,6 +219,14 @@ static bo_status set_text(job_spec *spec, const field *f, const char *s, bo_erro
         memcpy(p, &m, sizeof m);
         return BO_OK;
     }
+    case F_OBJECTIVE: {
+        job_objective o;
+        if (!job_objective_parse(s, &o)) {
+            return bad(f, err, "one of sah, sah-ep, rays", s);
+        }
+        memcpy(p, &o, sizeof o);
+        return BO_OK;
+    }
     case F_REFERENCE:
         if (strcmp(s, "povray") != 0 && strcmp(s, "none") != 0) {
             return bad(f, err, "povray or none", s);
@@ -217,7 +244,7 @@ static bo_status set_text(job_spec *spec, const field *f, const char *s, bo_erro
 
 static bool is_text_kind(field_kind k) {
     return k == F_SCENE || k == F_BUILDER || k == F_SELECT || k == F_REFERENCE ||
-           k == F_INTERSECT;
+           k == F_INTERSECT || k == F_OBJECTIVE;
 }
 
 static const field *find_field(const char *group, const char *name) {
@@ -379,6 +406,8 @@ static json_t *field_json(const job_spec *spec, const field *f) {
         return json_string(bvh_builder_name(spec->builder));
     case F_SELECT:
         return json_string(bvh_select_measure_name(spec->select));
+    case F_OBJECTIVE:
+        return json_string(job_objective_name(spec->objective));
     case F_REFERENCE:
         return json_string(spec->reference_povray ? "povray" : "none");
     case F_INTERSECT:

@@ -6,16 +6,26 @@
 
 #include "compare.h"
 #include "compare_explain.h"
+#include "core/ray_sample.h"
 #include "core/render.h"
 #include "core/scene.h"
 
 #include <jansson.h>
 
+/* Optional pricing of the rendered tree on a ray sample (core/ray_sample.h), done on the
+ * render's own flattened tree between the preparation and the render, so it costs no
+ * second flattening and falls in neither timing. */
+typedef struct job__render_price {
+    const ray_sample *sample;
+    const bvh_cost_params *cost;
+    ray_sample_cost *out;
+} job__render_price;
+
 /* Renders `tree` over `world` (scene_flatten of s) into *img (malloc'd, width x height
- * x 3 floats; the caller frees it, also on failure). */
+ * x 3 floats; the caller frees it, also on failure). price NULL: no pricing. */
 bo_status job__render_tree(const scene *s, const mesh *world, const bvh_tree *tree,
-                           const render_config *rc, float **img /* out */,
-                           render_stats *stats /* out */, bo_error *err);
+                           const render_config *rc, const job__render_price *price,
+                           float **img /* out */, render_stats *stats /* out */, bo_error *err);
 
 /* Reads ref_path, checks its size against in->rc's, compares img (rendered from in)
  * with it into *out and writes the difference image to diff_path (EXR, written in place:

@@ -9,13 +9,14 @@
  *   {"scene": "<64 hex scene id> | <bundled scene name>",
  *    "render": {"width": 640, "height": 480, "threads": 0, "intersect": "watertight"},
  *    "bvh": {"builder": "sweep", "bins": 32, "ct": 3, "ci": 2, "optimize": true,
- *            "select": "combined", "batch": 0.01, "converge": 20, "seed": 1,
+ *            "select": "combined", "objective": "rays", "batch": 0.01, "converge": 20,
+ *            "seed": 1,
  *            "collapse": true, "max_leaf": 8},
  *    "limits": {"time_limit": 10, "max_batches": 0, "target_cost": 0, "wall_seconds": 600},
  *    "reference": "povray" | "none",
  *    "priority": 50}
  * Query form: the same leaves by their own names (width, height, threads, intersect, builder, bins,
- * ct, ci, optimize, select, batch, converge, seed, collapse, max_leaf, time_limit,
+ * ct, ci, optimize, select, objective, batch, converge, seed, collapse, max_leaf, time_limit,
  * max_batches, target_cost, wall_seconds, reference, priority, scene). */
 #ifndef JOBS_JOB_SPEC_H
 #define JOBS_JOB_SPEC_H
@@ -35,6 +36,22 @@ extern "C" {
 
 #define JOB_SPEC_SCENE_SIZE 80
 
+/* What the optimizer aims at (jobs/src/ray_judge.h prices the trees on a sample of the
+ * job's own rays). SAH: the SAH's moves, the tree of lowest SAH cost kept. SAH_EP: the
+ * SAH mixed with where the sampled rays end (core's BVH_OBJECTIVE_SAH_EP). RAYS: the
+ * SAH's moves, and the tree kept is the optimizer checkpoint (the start included) whose
+ * sampled ray cost is lowest. Whatever the objective, the job traces whichever of the
+ * built and the optimized tree the sample prices lower. */
+typedef enum job_objective {
+    JOB_OBJECTIVE_SAH,
+    JOB_OBJECTIVE_SAH_EP,
+    JOB_OBJECTIVE_RAYS,
+} job_objective;
+
+/* "sah", "sah-ep", "rays"; parse returns false for another name. */
+const char *job_objective_name(job_objective o);
+bool job_objective_parse(const char *name, job_objective *out);
+
 typedef struct job_spec {
     char scene[JOB_SPEC_SCENE_SIZE]; /* scene id (64 lowercase hex) or bundled name */
     /* bvh */
@@ -43,6 +60,7 @@ typedef struct job_spec {
     bvh_cost_params cost;
     bool optimize; /* true */
     bvh_select_measure select;
+    job_objective objective; /* rays */
     double batch_fraction; /* (0, 1]; 0.01 */
     uint32_t converge;     /* batches without a new best; 20; 0 = off */
     uint64_t seed;         /* 1 */

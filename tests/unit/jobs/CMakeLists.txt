@@ -138,3 +138,9 @@ bo_add_test(test_job_pipeline SOURCES test_job_pipeline.c LIBS bvhopt_jobs PkgCo
     LABELS integration needs_povray threads TIMEOUT 180)
 target_compile_definitions(test_job_pipeline PRIVATE _POSIX_C_SOURCE=200809L)
 target_include_directories(test_job_pipeline PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+# The job's own rays in a job: both trees priced, the cheaper traced, checkpoints in the
+# convergence series, one image for every objective.
+bo_add_test(test_job_rays SOURCES test_job_rays.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
+    LABELS integration TIMEOUT 180)
+target_compile_definitions(test_job_rays PRIVATE _POSIX_C_SOURCE=200809L)
+target_include_directories(test_job_rays PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)

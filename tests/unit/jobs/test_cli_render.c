@@ -241,6 +241,77 @@ static void test_usage(void) {
     remove(bad);
     const char *bad_inspect[] = {"render", scene, "-o", out, "--inspect", "1,x", NULL};
     expect_failure(bad_inspect, 2, "--inspect needs X,Y");
+    const char *bad_obj[] = {"render", scene, "-o", out, "--objective", "fast", NULL};
+    expect_failure(bad_obj, 2, "--objective must be sah, sah-ep or rays, got 'fast'");
+    const char *bad_rep[] = {"render", scene, "-o", out, "--render-repeat", "0", NULL};
+    expect_failure(bad_rep, 2, "--render-repeat must be an integer in 1..100");
+    const char *bad_stride[] = {"render", scene, "-o", out, "--sample-stride", "x", NULL};
+    expect_failure(bad_stride, 2, "--sample-stride must be an integer in 1..4096");
+}
+
+/* The trees in the report: each objective prices both trees on the sample, traces the
+ * cheaper one (tree_used), renders both --render-repeat times, and gives the same
+ * image; the rays objective never keeps a tree priced above the start. */
+static void test_trees_report(void) {
+    const char *scene = BO_SOURCE_DIR "/scenes/files/c_two_lights_transforms.pov";
+    char out[600], rep[600];
+    snprintf(out, sizeof out, "%s/trees.exr", tmp_dir);
+    snprintf(rep, sizeof rep, "%s/trees.json", tmp_dir);
+    static const char *const objectives[] = {"sah", "rays", "sah-ep"};
+    for (int k = 0; k < 3; ++k) {
+        const char *args[] = {"render",
+                              scene,
+                              "-o",
+                              out,
+                              "--width",
+                              "160",
+                              "--height",
+                              "120",
+                              "--max-batches",
+                              "40",
+                              "--collapse",
+                              "--objective",
+                              objectives[k],
+                              "--render-repeat",
+                              "3",
+                              "--report",
+                              rep,
+                              NULL};
+        run_ok(args);
+        json_t *j = load_report(rep);
+        CHECK(j != NULL);
+        if (j == NULL) {
+            continue;
+        }
+        json_t *opt = json_object_get(j, "optimize");
+        CHECK(json_is_true(json_object_get(opt, "identical")));
+        CHECK_STR_EQ(get_str(opt, "objective"), objectives[k]);
+        CHECK_EQ(get_int(opt, "render_repeat"), 3);
+        json_t *trees = json_object_get(j, "trees");
+        json_t *ti = json_object_get(trees, "initial"), *to = json_object_get(trees, "optimized");
+        CHECK(json_is_object(ti) && json_is_object(to));
+        double ci = get_num(json_object_get(ti, "ray_cost"), "total");
+        double co = get_num(json_object_get(to, "ray_cost"), "total");
+        CHECK_DBL_GT(ci, 0.0);
+        CHECK_DBL_GT(get_num(json_object_get(ti, "ray_cost"), "shadow"), 0.0);
+        CHECK_DBL_GT(get_num(ti, "render_seconds"), 0.0);
+        CHECK_DBL_GT(get_num(to, "render_seconds"), 0.0);
+        CHECK_DBL_EQ(get_num(to, "sah_cost"), get_num(opt, "sah_cost_after"));
+        CHECK_STR_EQ(get_str(j, "tree_used"), ci < co ? "initial" : "optimized");
+        if (k == 1) {
+            CHECK_DBL_LE(co, ci);
+        }
+        /* 160 x 120, every 8th pixel: 20 x 15 camera rays; checkpoints 0-4, 6, 8, 16, 32
+         * and the last (40). */
+        json_t *smp = json_object_get(j, "ray_sample");
+        CHECK_EQ(get_int(smp, "primary_rays"), 300);
+        CHECK_EQ(get_int(smp, "checkpoints"), 10);
+        json_decref(j);
+    }
+    remove(out);
+    snprintf(out, sizeof out, "%s/trees.png", tmp_dir);
+    remove(out);
+    remove(rep);
 }
 
 int main(int argc, char **argv) {
@@ -249,6 +320,7 @@ int main(int argc, char **argv) {
             return 1;
         }
         test_usage();
+        test_trees_report();
         cli_run_teardown();
         return bo_test_failures ? 1 : 0;
     }
