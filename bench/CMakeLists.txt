@@ -17,7 +17,7 @@ else()
 endif()
 if(_bo_embree)
     add_executable(raycast_bench raycast/raycast_bench.c raycast/bench_rays.c
-        raycast/bench_embree.c)
+        raycast/bench_embree.c raycast/bench_judge.c raycast/raycast_bench_json.c)
     target_link_libraries(raycast_bench PRIVATE bvhopt_scenes bvhopt_core ${_bo_embree}
         Threads::Threads bo_warnings)
     # A second's smoke test of raycast_bench and of bench/raycaster.py's tables on the

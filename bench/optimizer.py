@@ -14,7 +14,17 @@ a new best, converged after 20; with --collapse every move is judged by the coll
 cost, see bench/results/optimizer_settings.md) and a time limit (--time-limit,
 default 60 s).
 
-Usage: python3 bench/optimizer.py [--time-limit S] [--only NAME[,NAME...]]"""
+The render-time column comes from bench/results/objectives.json (the --objectives run
+below, objective sah) when that file has the row, else from bench/results/raycaster.json.
+
+--objectives [sah,rays,sah-ep] runs the other mode instead (bench/optimizer_objectives.py):
+every scene, both starts, each objective through raycast_bench with its ray sample,
+writing bench/results/objectives.md and .json and the objectives plots.
+
+Usage: python3 bench/optimizer.py [--time-limit S] [--only NAME[,NAME...]]
+       python3 bench/optimizer.py --objectives [LIST] [--optimize-seconds S]
+                                  [--cap NAME=S,...] [--only ...] [--build DIR]
+       python3 bench/optimizer.py --objectives --from-json"""
 import argparse
 import csv
 import os
@@ -28,9 +38,57 @@ STARTS = ["median", "sweep"]
 
 
 def render_improvements():
-    """Render-time improvement % of the optimized over the sweep-SAH tree, per scene,
-    from bench/results/raycaster.json (bench/raycaster.py: the same primary and shadow
-    rays through both trees, 2 threads, medians of 5), when that file exists."""
+    """Render-time improvement % of the optimized over the start tree, per (scene,
+    start): from bench/results/objectives.json (objective sah, 8-wide, 2 threads,
+    medians of 5) where it has the row, else from bench/results/raycaster.json
+    (bench/raycaster.py: the same primary and shadow rays through both trees, 2 threads,
+    medians of the runs, the first node width), when those files exist."""
+    out = raycaster_improvements()
+    path = os.path.join(RESULTS, "objectives.json")
+    if os.path.isfile(path):
+        import json
+        with open(path) as f:
+            for r in json.load(f)["rows"]:
+                if r["objective"] == "sah":
+                    out[(r["scene"], r["start"])] = r["improvement_pct"]
+    return out
+
+
+def job_improvements():
+    """What a job gains, per (scene, start): objective rays (the default) and the tree
+    the sample chose, from bench/results/objectives.json: (median %, paired %)."""
+    path = os.path.join(RESULTS, "objectives.json")
+    out = {}
+    if os.path.isfile(path):
+        import json
+        with open(path) as f:
+            for r in json.load(f)["rows"]:
+                if r["objective"] == "rays":
+                    paired = r["paired_improvement_pct"] if r["tree_used"] == "optimized" else 0.0
+                    out[(r["scene"], r["start"])] = (r["improvement_used_pct"], paired)
+    return out
+
+
+def job_cells(jobs, key):
+    if key not in jobs:
+        return "", ""
+    return f"{jobs[key][0]:.1f}", f"{jobs[key][1]:.1f}"
+
+
+def render_source():
+    """Which files render_improvements read, for the table's text."""
+    have_obj = os.path.isfile(os.path.join(RESULTS, "objectives.json"))
+    have_rc = os.path.isfile(os.path.join(RESULTS, "raycaster.json"))
+    if have_obj:
+        return ("bench/results/objectives.json (`python3 bench/optimizer.py --objectives`, "
+                "objective sah: 8-wide nodes, single rays, 2 threads, medians of 5; its "
+                "optimizer run has its own time limit, see objectives.md)"
+                + (", else bench/results/raycaster.json" if have_rc else ""))
+    return ("bench/results/raycaster.json (`python3 bench/raycaster.py --only all`; its "
+            "optimizer run may stop at another point than this table's)")
+
+
+def raycaster_improvements():
     path = os.path.join(RESULTS, "raycaster.json")
     if not os.path.isfile(path):
         return {}
@@ -113,10 +171,24 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--only", default="")
+    ap.add_argument("--objectives", nargs="?", const="sah,rays,sah-ep", default=None,
+                    help="the objectives mode (default list: sah,rays,sah-ep)")
+    ap.add_argument("--optimize-seconds", type=float, default=10.0,
+                    help="--objectives: the optimizer's time limit per run")
+    ap.add_argument("--cap", default="",
+                    help="--objectives: per-scene time limits, NAME=S[,NAME=S...]")
+    ap.add_argument("--build", default=None,
+                    help="--objectives: the Release build folder (default build/release)")
+    ap.add_argument("--from-json", action="store_true",
+                    help="--objectives: rewrite objectives.md and its plots from "
+                         "objectives.json without running anything")
     ap.add_argument("--from-csv", action="store_true",
                     help="rewrite optimizer.md from optimizer.csv (and raycaster.json) "
                          "without running anything; plots are left as they are")
     args = ap.parse_args()
+    if args.objectives is not None:
+        import optimizer_objectives
+        return optimizer_objectives.run(args)
     if args.from_csv:
         return rewrite_from_csv(args)
     shared = shared_dir()
@@ -131,6 +203,7 @@ def main():
     only = set(filter(None, args.only.split(",")))
     rows = []
     render = render_improvements()
+    jobs = job_improvements()
     for path in scenes(shared):
         name = scene_name(path)
         if only and name not in only:
@@ -152,6 +225,7 @@ def main():
                 "render_improvement_pct": (f"{render[(name, start)]:.1f}"
                                            if (name, start) in render else ""),
             }
+            row["job_improvement_pct"], row["job_paired_pct"] = job_cells(jobs, (name, start))
             rows.append(row)
             plot_path = os.path.join(work, f"{name}_{start}.plot.csv")
             write_plot_data(tr, plot_path)
@@ -179,9 +253,11 @@ def rewrite_from_csv(args):
         r["triangles"] = int(r["triangles"])
         r["batches"] = int(r["batches"])
     render = render_improvements()
+    jobs = job_improvements()
     for r in rows:
         key = (r["scene"], r["start"])
         r["render_improvement_pct"] = f"{render[key]:.1f}" if key in render else ""
+        r["job_improvement_pct"], r["job_paired_pct"] = job_cells(jobs, key)
     with open(os.path.join(RESULTS, "optimizer.md")) as f:
         old_machine = next((l[len("Machine: "):].strip().rstrip(".") for l in f
                             if l.startswith("Machine: ")), "unknown")
@@ -209,18 +285,21 @@ def write_md(rows, args, machine_text):
                 "Render-time improvement: how much faster the optimized tree traces the same "
                 "1024x768 primary rays plus one shadow ray per hit than the tree it started "
                 "from (the sweep-SAH or the spatial-median tree of the row; 2 threads, "
-                "medians of the runs), from bench/results/raycaster.json "
-                "(`python3 bench/raycaster.py --only all`; its optimizer run may stop at "
-                "another point than this table's); empty for a scene that file does not "
-                "cover.\n\n")
+                f"medians of the runs), from {render_source()}; empty for a row those files "
+                "do not cover. Job: what a job gets with the default objective (rays: the "
+                "checkpoint the job's ray sample prices lowest) and the tree the sample "
+                "chose (never-slower rule), from the same objectives.json; the median of "
+                "the frame times and the median of the per-run paired ratios.\n\n")
         f.write("| scene | triangles | start | C before | C after | reduction % | build s | "
-                "optimize s | batches | stop | 90% at s | 99% at s | render-time improvement % |\n"
-                "|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n")
+                "optimize s | batches | stop | 90% at s | 99% at s | render-time improvement % | "
+                "job: render-time improvement % | job: paired % |\n"
+                "|---|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n")
         for r in rows:
             f.write(f"| {r['scene']} | {r['triangles']} | {r['start']} | {r['cost_before']:.2f} | "
                     f"{r['cost_after']:.2f} | {r['reduction_pct']:.1f} | {r['build_s']:.3f} | "
                     f"{r['optimize_s']:.2f} | {r['batches']} | {r['stop']} | {r['t90_s']:.3f} | "
-                    f"{r['t99_s']:.3f} | {r['render_improvement_pct']} |\n")
+                    f"{r['t99_s']:.3f} | {r['render_improvement_pct']} | "
+                    f"{r.get('job_improvement_pct', '')} | {r.get('job_paired_pct', '')} |\n")
         f.write("\nPlots (collapsed cost, both starts): ")
         f.write(", ".join(f"[{n}](plots/{n}_batches.png) / [s](plots/{n}_seconds.png)"
                           for n in sorted({r['scene'] for r in rows})))

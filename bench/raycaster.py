@@ -7,8 +7,10 @@ bench/results (or --out DIR).
 Per scene: our BVH (full-sweep SAH, leaf collapse to at most 8 triangles) as built and
 after the insertion optimizer (--optimize-seconds, default 60, then the same collapse),
 both flattened at every node width of --widths (default 4,8; a width the raycaster
-rejects is skipped with a message); the "job tree" is the faster of the two for that
-scene (with the width it runs fastest at). Embree 3 at build quality medium and high
+rejects is skipped with a message); the optimizer runs with a job's default objective
+(--objective rays: the checkpoint the job's ray sample prices lowest), and the "job
+tree" is the one a job traces: of the two, the one the ray sample prices lower
+(raycast_bench's tree_used), at the renderer's width (8 when measured). Embree 3 at build quality medium and high
 (--embree-quality), each with rtcIntersect1/rtcOccluded1 and with rtcIntersect8/
 rtcOccluded8 under a coherent intersect context (RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
 on groups of 8 rays: one row of an 8x8 tile (8x1) and a 4x2 block of it, both by
@@ -75,7 +77,7 @@ def build_bench(arg, no_build=False):
 def run_scene(exe, path, args, extra=(), optimize_seconds=None):
     argv = [exe, path, "--runs", str(args.runs), "--threads", args.threads,
             "--optimize-seconds", str(args.optimize_seconds if optimize_seconds is None
-                                      else optimize_seconds)] + list(extra)
+                                      else optimize_seconds), "--objective", "rays"] + list(extra)
     print("bench/raycaster.py: " + " ".join(argv), flush=True)
     p = subprocess.run(argv, stdout=subprocess.PIPE, text=True)
     if p.returncode != 0:
@@ -115,17 +117,12 @@ def ours(tree, w):
 
 
 def job_tree(r):
-    """The tree a job would render with: of the sweep and the optimized tree (at every
-    width measured), the one with the shorter frame at the largest thread count.
-    Returns (method, tree, width)."""
-    th = max(threads_of(r))
-    best = None
-    for w in r["node_widths"]:
-        for tree in ("sweep", "optimized"):
-            ms = frame_ms(r, ours(tree, w), th)
-            if ms is not None and (best is None or ms < best[0]):
-                best = (ms, tree, w)
-    return ours(best[1], best[2]), best[1], best[2]
+    """The tree a job renders with: the renderer's width (8 when measured, else the widest)
+    and, of the sweep and the optimized tree, the one the job's ray sample prices lower
+    (raycast_bench's tree_used: the never-slower rule). Returns (method, tree, width)."""
+    w = 8 if 8 in r["node_widths"] else max(r["node_widths"])
+    tree = "sweep" if r.get("tree_used") == "start" else "optimized"
+    return ours(tree, w), tree, w
 
 
 def job_tree_packets(r):
@@ -193,9 +190,10 @@ def write_md(results, args, skipped, out_dir, build="build/release"):
          + ", ".join(f"{w}-wide" for w in widths) + " nodes (double-precision watertight "
          "triangle test); \"optimized\" is the same tree after the insertion optimizer (at "
          f"most {args.optimize_seconds:g} s, collapsed-cost tracking, then the same "
-         "collapse). **Job tree**: the faster of the sweep and the optimized tree for that "
-         "scene (shorter primary + shadow frame at the largest thread count; over every "
-         "width measured), the tree a job would render with; the ratios use it.", ""]
+         "collapse; objective rays, a job's default: the tree kept is the optimizer checkpoint "
+         "the job's ray sample prices lowest). **Job tree**: the tree a job traces, the one "
+         "of the two the ray sample prices lower (raycast_bench's tree_used), at width 8; "
+         "the ratios use it.", ""]
     for w, msg in skipped_w:
         L += [f"Node width {w}: skipped, `ray_bvh_create` rejects it in this build "
               f"({msg}).", ""]
@@ -282,7 +280,8 @@ def write_md(results, args, skipped, out_dir, build="build/release"):
     # Sweep against optimized
     L += ["", "## Sweep SAH tree against the optimized tree (same rays, ours)", "",
           "Frame = primary + shadow traversal time of one frame (from the median Mrays/s); "
-          "improvement = time(sweep) / time(optimized) - 1; job tree = the faster.", "",
+          "improvement = time(sweep) / time(optimized) - 1; job tree = the one the ray sample "
+          "prices lower, at width 8.", "",
           "| scene | width | threads | SAH cost sweep | SAH cost optimized | optimize s | "
           "frame ms sweep | frame ms optimized | improvement % | job tree |",
           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]

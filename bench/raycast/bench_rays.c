@@ -10,18 +10,32 @@ static void normalize(double v[3]) {
     }
 }
 
-void bench_primary_rays(const aabb *bounds, uint32_t w, uint32_t h, ray *rays) {
-    double c[3], d[3] = {1.0, -0.1, 0.15}, up[3] = {0.0, 1.0, 0.0};
+void bench_camera_basis(const aabb *bounds, uint32_t w, uint32_t h, bench_camera *cam) {
+    double up[3] = {0.0, 1.0, 0.0};
+    double *c = cam->org, *d = cam->dir, *u = cam->u, *v = cam->v;
     for (int k = 0; k < 3; ++k) {
         c[k] = 0.5 * (double)bounds->min[k] + 0.5 * (double)bounds->max[k];
     }
+    d[0] = 1.0;
+    d[1] = -0.1;
+    d[2] = 0.15;
     normalize(d);
-    double u[3] = {d[1] * up[2] - d[2] * up[1], d[2] * up[0] - d[0] * up[2],
-                   d[0] * up[1] - d[1] * up[0]};
+    u[0] = d[1] * up[2] - d[2] * up[1];
+    u[1] = d[2] * up[0] - d[0] * up[2];
+    u[2] = d[0] * up[1] - d[1] * up[0];
     normalize(u);
-    double v[3] = {u[1] * d[2] - u[2] * d[1], u[2] * d[0] - u[0] * d[2], u[0] * d[1] - u[1] * d[0]};
-    double tx = tan(0.5 * 70.0 * 3.14159265358979323846 / 180.0);
-    double ty = tx * (double)h / (double)w;
+    v[0] = u[1] * d[2] - u[2] * d[1];
+    v[1] = u[2] * d[0] - u[0] * d[2];
+    v[2] = u[0] * d[1] - u[1] * d[0];
+    cam->tx = tan(0.5 * 70.0 * 3.14159265358979323846 / 180.0);
+    cam->ty = cam->tx * (double)h / (double)w;
+}
+
+void bench_primary_rays(const aabb *bounds, uint32_t w, uint32_t h, ray *rays) {
+    bench_camera cam;
+    bench_camera_basis(bounds, w, h, &cam);
+    const double *c = cam.org, *d = cam.dir, *u = cam.u, *v = cam.v;
+    double tx = cam.tx, ty = cam.ty;
     size_t n = 0;
     for (uint32_t ty0 = 0; ty0 < h; ty0 += 8) {
         for (uint32_t tx0 = 0; tx0 < w; tx0 += 8) {
@@ -80,4 +94,9 @@ size_t bench_shadow_rays(const ray *primary, const ray_hit *hits, size_t n, cons
         r->tmax = (float)(dist - 1e-3);
     }
     return m;
+}
+
+size_t bench_pixel_index(uint32_t w, uint32_t i, uint32_t j) {
+    size_t tile = (size_t)(j / 8) * (w / 8) + i / 8;
+    return tile * 64 + (size_t)(j % 8) * 8 + i % 8;
 }

@@ -14,6 +14,20 @@
  * top to bottom, tiles left to right, pixels row by row inside a tile), so that eight
  * consecutive rays are one row of a tile: the order a tiled renderer traces, and what
  * Embree's 8-wide packets get. Fills rays[w*h] (w and h multiples of 8). */
+/* The camera's frame: origin (the box centre), unit view direction, unit right (u) and
+ * up (v) axes, and the half-extents of the image plane at distance 1 (tan of half the
+ * field of view across, tx * h / w down). Pixel (i, j) looks along
+ * dir + (2 (i + 0.5) / w - 1) tx u + (1 - 2 (j + 0.5) / h) ty v. */
+typedef struct bench_camera {
+    double org[3], dir[3], u[3], v[3];
+    double tx, ty;
+} bench_camera;
+
+void bench_camera_basis(const aabb *bounds, uint32_t w, uint32_t h, bench_camera *cam);
+
+/* The index of pixel (i, j) in bench_primary_rays' tile order. */
+size_t bench_pixel_index(uint32_t w, uint32_t i, uint32_t j);
+
 void bench_primary_rays(const aabb *bounds, uint32_t w, uint32_t h, ray *rays);
 
 /* The light: box centre + (0.1, 0.3, 0.05) * extent. */

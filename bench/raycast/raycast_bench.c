@@ -10,14 +10,24 @@
  *                      [--embree-context coherent|incoherent] [--embree-group 8x1|4x2|both]
  *                      [--widths 4,8] [--node-width W] [--no-embree] [--cpu-clock]
  *                      [--start median|sweep|binned] [--isa auto|sse2|avx2|avx512]
+ *                      [--objective sah|sah-ep|rays] [--sample-stride 8]
  * The packet calls take 8 consecutive rays, one row of an 8x8 tile (8x1), or a 4x2 pixel
  * block of the tile (4x2; shadow rays keep the primary rays' order, so there the block
  * holds the shadow rays of 8 neighbouring hits only while every primary ray hits); both
  * adds the 4x2 methods ("embree_Q_8_4x2") next to the 8x1 ones.
  * A width that ray_bvh_create rejects with BO_ERR_INVALID_ARG (e.g. 8 before the 8-wide
  * layout exists) is skipped with a message on stderr and listed in "widths_skipped".
- * The JSON keys say "sweep" for the start tree whatever --start is; "start" names it. */
+ * The JSON keys say "sweep" for the start tree whatever --start is; "start" names it.
+ * --objective picks what the optimizer minimises (bench_judge.h: sah, the default, as
+ * before; sah-ep; rays). Whatever the objective, a ray sample of every --sample-stride-th
+ * pixel of the bench's own rays prices every checkpoint of the run and both trees; the
+ * JSON reports it (objective, sample, start_tree, optimized_tree, tree_used, checkpoints,
+ * trace) and what the sample chose, "tree_used". The measured methods keep tracing the
+ * start and the optimized tree. */
+#include "raycast_bench.h"
+
 #include "bench_embree.h"
+#include "bench_judge.h"
 #include "bench_rays.h"
 #include "core/build.h"
 #include "core/collapse.h"
@@ -32,25 +42,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-#define MAX_RUNS    15
-#define MAX_THREADS 8
-#define MAX_WIDTHS  4
-#define MAX_METHODS (4 * MAX_WIDTHS + 6)
-
-typedef struct opts {
-    const char *path;
-    uint32_t width, height, runs;
-    uint32_t threads[MAX_THREADS], n_threads;
-    double optimize_seconds;
-    int embree_medium, embree_high; /* --embree-quality: which scenes to build */
-    int embree_coherent;            /* BENCH_EMBREE_COHERENT for the packet calls */
-    int embree_groups;              /* 1: 8x1, 2: 4x2, 3: both */
-    int no_embree;                  /* --no-embree: ours only */
-    uint32_t widths[MAX_WIDTHS], n_widths; /* --widths / --node-width */
-    bvh_builder start; /* --start: the tree the optimizer starts from (default sweep) */
-    ray_isa isa;       /* --isa: the cap on the 8-wide kernels' instruction set */
-} opts;
 
 /* --cpu-clock: time by process CPU time (clock()), for A/B runs on a busy machine with
  * one thread; wall-clock time otherwise. */
@@ -98,6 +89,8 @@ static int parse_args(int argc, char **argv, opts *o) {
     o->embree_coherent = BENCH_EMBREE_COHERENT;
     o->embree_groups = 1;
     o->start = BVH_BUILDER_SWEEP;
+    o->objective = BENCH_OBJECTIVE_SAH;
+    o->sample_stride = 8;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (a[0] != '-') {
@@ -135,6 +128,17 @@ static int parse_args(int argc, char **argv, opts *o) {
         } else if (strcmp(a, "--start") == 0) {
             if (!bvh_builder_parse(v, &o->start)) {
                 fprintf(stderr, "raycast_bench: --start must be median, sweep or binned\n");
+                return -1;
+            }
+        } else if (strcmp(a, "--objective") == 0) {
+            if (!bench_objective_parse(v, &o->objective)) {
+                fprintf(stderr, "raycast_bench: --objective must be sah, sah-ep or rays\n");
+                return -1;
+            }
+        } else if (strcmp(a, "--sample-stride") == 0) {
+            o->sample_stride = (uint32_t)strtoul(v, NULL, 10);
+            if (o->sample_stride == 0) {
+                fprintf(stderr, "raycast_bench: --sample-stride must be at least 1\n");
                 return -1;
             }
         } else if (strcmp(a, "--embree-quality") == 0) {
@@ -195,7 +199,8 @@ static int parse_args(int argc, char **argv, opts *o) {
                         "[--threads 1,2] [--runs 1..15] [--optimize-seconds S] [--widths 4,8] "
                         "[--embree-quality medium|high|both] [--embree-context "
                         "coherent|incoherent] [--embree-group 8x1|4x2|both] [--no-embree] "
-                        "[--start median|sweep|binned]\n");
+                        "[--start median|sweep|binned] [--objective sah|sah-ep|rays] "
+                        "[--sample-stride N]\n");
         return -1;
     }
     return 0;
@@ -211,17 +216,6 @@ static double median(double *v, uint32_t n) {
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-/* Our trees, and each flattened at every accepted width: rb[w][0] sweep, rb[w][1]
- * optimized, for widths[w]. */
-typedef struct trees {
-    bvh_tree *sweep, *opt;
-    uint32_t widths[MAX_WIDTHS], n_widths;
-    ray_bvh *rb[MAX_WIDTHS][2];
-    uint32_t skipped[MAX_WIDTHS], n_skipped;
-    char skip_msg[MAX_WIDTHS][BO_ERROR_MESSAGE_MAX];
-    double build_s, optimize_s, cost_sweep, cost_opt;
-} trees;
-
 static int make_trees(const mesh *m, const opts *o, trees *t) {
     bo_error err;
     bo_error_clear(&err);
@@ -236,22 +230,55 @@ static int make_trees(const mesh *m, const opts *o, trees *t) {
     if (bvh_clone(t->sweep, &t->opt, &err) != BO_OK) {
         goto fail;
     }
-    bvh_collapse_config cc;
-    bvh_collapse_config_defaults(&cc);
+    bvh_collapse_config *cc = &t->cc;
+    bvh_collapse_config_defaults(cc);
+    uint32_t sample_threads = 1;
+    for (uint32_t i = 0; i < o->n_threads; ++i) {
+        sample_threads = o->threads[i] > sample_threads ? o->threads[i] : sample_threads;
+    }
+    if (bench_judge_create(m, t->sweep, o->objective, o->width, o->height, o->sample_stride,
+                           sample_threads, cc, &t->judge, &err) != BO_OK ||
+        bvh_trace_create(&t->trace, &err) != BO_OK) {
+        goto fail;
+    }
     bvh_optimize_config oc;
     bvh_optimize_config_defaults(&oc);
-    oc.track_collapsed = &cc;
+    oc.track_collapsed = cc;
     oc.time_limit = o->optimize_seconds;
+    bench_judge_attach(t->judge, &oc);
     t0 = now();
-    if (o->optimize_seconds > 0.0 && bvh_optimize(t->opt, &oc, NULL, NULL, &err) != BO_OK) {
-        goto fail;
+    if (o->optimize_seconds > 0.0) {
+        if (bvh_optimize(t->opt, &oc, &t->ores, t->trace, &err) != BO_OK) {
+            goto fail;
+        }
+        const bo_error *ck_err;
+        if (bench_judge_checkpoint_status(t->judge, &ck_err) != BO_OK) {
+            fprintf(stderr, "raycast_bench: checkpoint: %s\n", ck_err->message);
+            return -1;
+        }
+        t->rep.res = &t->ores;
+        t->rep.trace = t->trace;
     }
     t->optimize_s = now() - t0;
-    if (bvh_collapse(t->sweep, &cc, &err) != BO_OK || bvh_collapse(t->opt, &cc, &err) != BO_OK) {
+    /* rays: the optimized tree is the cheapest checkpoint, already collapsed. */
+    bvh_tree *kept = bench_judge_take_best(t->judge, &t->rep.kept_batch);
+    t->rep.have_kept = kept != NULL;
+    if (kept) {
+        bvh_destroy(t->opt);
+        t->opt = kept;
+    }
+    if (bvh_collapse(t->sweep, cc, &err) != BO_OK ||
+        (!kept && bvh_collapse(t->opt, cc, &err) != BO_OK)) {
         goto fail;
     }
-    t->cost_sweep = bvh_cost_sah(t->sweep, &cc.cost);
-    t->cost_opt = bvh_cost_sah(t->opt, &cc.cost);
+    t->cost_sweep = bvh_cost_sah(t->sweep, &cc->cost);
+    t->cost_opt = bvh_cost_sah(t->opt, &cc->cost);
+    t->rep.sah_start = t->cost_sweep;
+    t->rep.sah_opt = t->cost_opt;
+    if (bench_judge_price(t->judge, t->sweep, &t->rep.start, &err) != BO_OK ||
+        bench_judge_price(t->judge, t->opt, &t->rep.opt, &err) != BO_OK) {
+        goto fail;
+    }
     for (uint32_t w = 0; w < o->n_widths; ++w) {
         ray_bvh_config rc;
         ray_bvh_config_defaults(&rc);
@@ -290,16 +317,6 @@ fail:
     fprintf(stderr, "raycast_bench: %s\n", err.message);
     return -1;
 }
-
-/* One method: ours (a tree at a width) or Embree (a build quality, 1 or 8 rays a call). */
-typedef struct method {
-    char name[32];
-    int embree;       /* 0: ours */
-    uint32_t w, tree; /* ours: trees.rb[w][tree] */
-    int pkt;          /* ours: traced in packets of 8 (core/raycast_packet.h) */
-    int high, packet; /* Embree: scene, 1 or 8 */
-    int flags;        /* Embree packets: BENCH_EMBREE_* */
-} method;
 
 static uint32_t make_methods(const opts *o, const trees *t, method *ms) {
     uint32_t n = 0;
@@ -371,14 +388,6 @@ static double trace(const method *m, const trees *t, bench_embree *const e[2],
     return now() - t0;
 }
 
-typedef struct agreement {
-    size_t hit_mismatch; /* against ours_sweep at the first width: hit/miss differs */
-    size_t prim_mismatch;
-    size_t t_mismatch; /* both hit the same triangle, |dt| > 1e-4 t */
-    size_t occ_mismatch;
-    size_t bitwise_diff; /* hit records not bit-identical */
-} agreement;
-
 static void compare(const ray_hit *ref, const ray_hit *h, size_t n, const uint8_t *oref,
                     const uint8_t *o, size_t ns, agreement *a) {
     for (size_t i = 0; i < n; ++i) {
@@ -397,104 +406,6 @@ static void compare(const ray_hit *ref, const ray_hit *h, size_t n, const uint8_
     for (size_t i = 0; i < ns; ++i) {
         a->occ_mismatch += oref[i] != o[i];
     }
-}
-
-typedef struct results {
-    size_t n_primary, n_shadow, n_hits;
-    double mrays[MAX_METHODS][MAX_THREADS][2];
-    agreement agree[MAX_METHODS];
-    ray_counters cnt[MAX_WIDTHS][2][2]; /* [width][tree][primary, shadow] */
-    double embree_build_s[2];
-} results;
-
-static double per_ray(uint64_t v, size_t n) {
-    return (double)v / (double)(n ? n : 1);
-}
-
-static void print_json(const opts *o, const mesh *m, const trees *t, const method *ms,
-                       uint32_t n_methods, const results *r) {
-    printf("{\"mesh\": \"%s\", \"triangles\": %u, \"width\": %u, \"height\": %u, "
-           "\"runs\": %u,\n",
-           o->path, mesh_n_triangles(m), o->width, o->height, o->runs);
-    printf(" \"node_widths\": [");
-    for (uint32_t w = 0; w < t->n_widths; ++w) {
-        printf("%s%u", w ? ", " : "", t->widths[w]);
-    }
-    printf("], \"node_isas\": [");
-    static const char *const isa_names[] = {"auto", "sse2", "avx2", "avx512"};
-    for (uint32_t w = 0; w < t->n_widths; ++w) {
-        ray_bvh_info info;
-        ray_bvh_get_info(t->rb[w][0], &info);
-        printf("%s\"%s\"", w ? ", " : "", isa_names[info.isa]);
-    }
-    printf("], \"widths_skipped\": [");
-    for (uint32_t w = 0; w < t->n_skipped; ++w) {
-        printf("%s{\"width\": %u, \"message\": \"", w ? ", " : "", t->skipped[w]);
-        for (const char *c = t->skip_msg[w]; *c; ++c) {
-            if (*c == '"' || *c == '\\') {
-                putchar('\\');
-            }
-            putchar((unsigned char)*c >= 0x20 ? *c : ' ');
-        }
-        printf("\"}");
-    }
-    printf("], \"start\": \"%s\",\n", bvh_builder_name(o->start));
-    printf(" \"primary_rays\": %zu, \"primary_hits\": %zu, \"shadow_rays\": %zu,\n", r->n_primary,
-           r->n_hits, r->n_shadow);
-    printf(" \"build_seconds\": %.4f, \"optimize_seconds\": %.3f, \"sah_sweep\": %.4f, "
-           "\"sah_optimized\": %.4f,\n",
-           t->build_s, t->optimize_s, t->cost_sweep, t->cost_opt);
-    printf(" \"embree\": {\"qualities\": [");
-    int first = 1;
-    for (int high = 0; high < 2 && !o->no_embree; ++high) {
-        if (high ? o->embree_high : o->embree_medium) {
-            printf("%s\"%s\"", first ? "" : ", ", high ? "high" : "medium");
-            first = 0;
-        }
-    }
-    printf("], \"build_seconds\": {\"medium\": %.4f, \"high\": %.4f}, \"packet_context\": "
-           "\"%s\", \"packet_group\": \"%s\"},\n",
-           r->embree_build_s[0], r->embree_build_s[1],
-           o->embree_coherent ? "coherent" : "incoherent",
-           o->embree_groups == 3 ? "both" : o->embree_groups == 2 ? "4x2" : "8x1");
-    printf(" \"trees\": {");
-    for (uint32_t w = 0; w < t->n_widths; ++w) {
-        for (uint32_t k = 0; k < 2; ++k) {
-            ray_bvh_info info;
-            ray_bvh_get_info(t->rb[w][k], &info);
-            const ray_counters *c = r->cnt[w][k];
-            printf("%s\n  \"%s_w%u\": {\"width\": %u, \"nodes\": %u, \"leaves\": %u, "
-                   "\"depth\": %u, \"bytes\": %zu, \"primary_node_visits\": %.2f, "
-                   "\"primary_tri_tests\": %.2f, \"shadow_node_visits\": %.2f, "
-                   "\"shadow_tri_tests\": %.2f}",
-                   w || k ? "," : "", k ? "optimized" : "sweep", t->widths[w], info.width,
-                   info.n_nodes, info.n_leaves, info.depth, info.bytes,
-                   per_ray(c[0].node_visits, r->n_primary), per_ray(c[0].tri_tests, r->n_primary),
-                   per_ray(c[1].node_visits, r->n_shadow), per_ray(c[1].tri_tests, r->n_shadow));
-        }
-    }
-    printf("},\n \"methods\": [");
-    for (uint32_t i = 0; i < n_methods; ++i) {
-        printf("%s\"%s\"", i ? ", " : "", ms[i].name);
-    }
-    printf("],\n \"mrays\": {");
-    for (uint32_t i = 0; i < n_methods; ++i) {
-        printf("%s\n  \"%s\": {", i ? "," : "", ms[i].name);
-        for (uint32_t ti = 0; ti < o->n_threads; ++ti) {
-            printf("%s\"%u\": {\"primary\": %.3f, \"shadow\": %.3f}", ti ? ", " : "",
-                   o->threads[ti], r->mrays[i][ti][0], r->mrays[i][ti][1]);
-        }
-        printf("}");
-    }
-    printf("},\n \"agreement\": {\"reference\": \"%s\"", ms[0].name);
-    for (uint32_t i = 1; i < n_methods; ++i) {
-        const agreement *a = &r->agree[i];
-        printf(",\n  \"%s\": {\"hit_mismatch\": %zu, \"prim_mismatch\": %zu, \"t_mismatch\": %zu, "
-               "\"occluded_mismatch\": %zu, \"bitwise_diffs\": %zu}",
-               ms[i].name, a->hit_mismatch, a->prim_mismatch, a->t_mismatch, a->occ_mismatch,
-               a->bitwise_diff);
-    }
-    printf("}}\n");
 }
 
 int main(int argc, char **argv) {
@@ -556,6 +467,7 @@ int main(int argc, char **argv) {
     size_t ns = bench_shadow_rays(primary, ref, n, light, shadow);
     res.n_shadow = ns;
     ray_bvh_occluded_batch(t.rb[0][0], shadow, ns, &one, oref, NULL, &res.cnt[0][0][1], NULL);
+    bench_judge_count_ref(t.judge, primary, ref, light, &t.rep.ref_hits, &t.rep.ref_shadow);
     for (uint32_t w = 0; w < t.n_widths; ++w) {
         for (uint32_t k = w ? 0 : 1; k < 2; ++k) {
             ray_bvh_intersect_batch(t.rb[w][k], primary, n, &one, hits, NULL, &res.cnt[w][k][0],
@@ -582,6 +494,7 @@ int main(int argc, char **argv) {
             }
         }
     }
+    memcpy(res.run_s, secs, sizeof secs);
     for (uint32_t i = 0; i < n_methods; ++i) {
         for (uint32_t ti = 0; ti < o.n_threads; ++ti) {
             res.mrays[i][ti][0] = (double)n / median(secs[i][ti][0], o.runs) * 1e-6;
@@ -590,7 +503,7 @@ int main(int argc, char **argv) {
                     o.threads[ti], res.mrays[i][ti][0], res.mrays[i][ti][1]);
         }
     }
-    print_json(&o, m, &t, ms, n_methods, &res);
+    raycast_bench_print_json(&o, m, &t, ms, n_methods, &res);
     rc = 0;
 done:
     bench_embree_destroy(e[0]);
@@ -601,6 +514,8 @@ done:
     }
     bvh_destroy(t.sweep);
     bvh_destroy(t.opt);
+    bench_judge_destroy(t.judge);
+    bvh_trace_destroy(t.trace);
     free(primary);
     free(shadow);
     free(ref);

@@ -2,7 +2,9 @@
 """Smoke test of raycast_bench and bench/raycaster.py's tables (ctest bench_raycast_smoke):
 runs raycast_bench on the bundled bunny (64x48 rays, one run, every node width it is
 given), checks its JSON (our trees and widths agree bit for bit, Embree at both build
-qualities with both packet groupings finds the same hits up to a few ties), then writes
+qualities with both packet groupings finds the same hits up to a few ties), checks the ray
+sample's keys for each --objective (sah, rays, sah-ep: the sample against the bench's own
+hits, both trees and every checkpoint priced, tree_used, the kept checkpoint), then writes
 raycaster.md from it into a temporary folder.
 
 Usage: smoke_test.py RAYCAST_BENCH SOURCE_DIR"""
@@ -11,6 +13,52 @@ import os
 import subprocess
 import sys
 import tempfile
+
+
+def check_sample(r, objective):
+    """The ray sample's keys: the sample matches the bench's own hits at its pixels, both
+    trees are priced, every checkpoint is, and tree_used follows the prices."""
+    assert r["objective"] == objective, r["objective"]
+    s = r["sample"]
+    stride = s["stride"]
+    assert s["primary_rays"] == (64 // stride) * (48 // stride), s
+    assert 0 < s["hits"] <= s["primary_rays"] and s["shadow_rays"] <= s["hits"], s
+    # Same camera: the hits agree up to rays grazing an edge (none expected here).
+    assert abs(s["hits"] - s["bench_hits"]) <= max(1, s["primary_rays"] // 100), s
+    assert s["bench_shadow_rays"] <= s["bench_hits"] and s["seconds"] >= 0, s
+    for key in ("start_tree", "optimized_tree"):
+        t = r[key]
+        assert t["sah"] > 0 and t["ray_cost"]["primary"] > 0, (key, t)
+        c = t["ray_cost"]
+        assert c["total"] >= c["primary"], (key, c)
+    assert abs(r["start_tree"]["sah"] - r["sah_sweep"]) < 1e-3, r["start_tree"]
+    assert abs(r["optimized_tree"]["sah"] - r["sah_optimized"]) < 1e-3, r["optimized_tree"]
+    st, ot = r["start_tree"]["ray_cost"]["total"], r["optimized_tree"]["ray_cost"]["total"]
+    assert r["tree_used"] == ("start" if st < ot else "optimized"), (r["tree_used"], st, ot)
+    cks = r["checkpoints"]
+    assert cks and cks[0]["batch"] == 0, cks
+    assert abs(cks[0]["ray_cost_total"] - st) < 1e-3 * st, (cks[0], st)
+    assert all(a["batch"] <= b["batch"] for a, b in zip(cks, cks[1:])), cks
+    for c in cks:
+        assert c["sah_collapsed"] > 0 and c["ray_cost_total"] > 0 and c["seconds"] >= 0, c
+        for k in ("batch", "trace_cost", "trace_collapsed_cost", "ray_cost_primary",
+                  "ray_cost_shadow"):
+            assert k in c, (k, c)
+    # The last checkpoint is on the tree the optimizer returned.
+    assert r["optimizer"] and cks[-1]["batch"] == r["optimizer"]["batches"], (cks[-1], r["optimizer"])
+    assert r["trace"] and r["trace"][0][0] == 0, r["trace"][:2]
+    assert r["checkpoint_seconds"] >= 0, r["checkpoint_seconds"]
+    if objective == "rays":  # the cheapest checkpoint is the tree kept
+        best = min(c["ray_cost_total"] for c in cks)
+        assert r["kept_checkpoint"] is not None, r["kept_checkpoint"]
+        assert abs(ot - best) < 1e-3 * best, (ot, best)
+        assert r["tree_used"] == "optimized", r["tree_used"]
+    else:
+        assert r["kept_checkpoint"] is None, r["kept_checkpoint"]
+        assert abs(cks[-1]["ray_cost_total"] - ot) < 1e-3 * ot, (cks[-1], ot)
+    for m in r["methods"]:
+        assert len(r["run_seconds"][m][str(max(int(t) for t in r["mrays"][m]))]["primary"]) \
+            == r["runs"], m
 
 
 def main():
@@ -47,6 +95,16 @@ def main():
         else:  # Embree's test is not watertight: a few ties on shared edges may differ
             bad = e["hit_mismatch"] + e["prim_mismatch"] + e["t_mismatch"] + e["occluded_mismatch"]
             assert bad <= n // 100, (m, e)
+    check_sample(r, "sah")
+    # The other objectives, ours only: the sample, the checkpoints and the kept tree.
+    for objective in ("rays", "sah-ep"):
+        p = subprocess.run([exe, mesh, "--width", "64", "--height", "48", "--runs", "1",
+                            "--threads", "2", "--optimize-seconds", "0.2", "--widths", "8",
+                            "--no-embree", "--objective", objective, "--sample-stride", "4"],
+                           capture_output=True, text=True)
+        if p.returncode != 0:
+            sys.exit(f"raycast_bench --objective {objective} failed ({p.returncode}):\n{p.stderr}")
+        check_sample(json.loads(p.stdout), objective)
     # The tables, as bench/raycaster.py writes them.
     sys.path.insert(0, os.path.join(src, "bench"))
     import raycaster  # noqa: E402
