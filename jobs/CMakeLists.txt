@@ -9,57 +9,71 @@ pkg_check_modules(BO_JANSSON REQUIRED IMPORTED_TARGET GLOBAL jansson)
 # pkg-config, not OIIO's CMake config: Debian 12's names /usr/include/opencv4, which exists
 # only with libopencv-dev installed.
 pkg_check_modules(BO_OIIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
-add_library(bvhopt_imageio MODULE src/img_oiio.cpp)
+add_library(bvhopt_imageio MODULE images/img_oiio.cpp)
 set_target_properties(bvhopt_imageio PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
     CXX_EXTENSIONS OFF PREFIX "lib" OUTPUT_NAME bvhopt_imageio
     LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
-target_include_directories(bvhopt_imageio PRIVATE src ${CMAKE_SOURCE_DIR}/core/include)
+target_include_directories(bvhopt_imageio PRIVATE images ${CMAKE_SOURCE_DIR}/core/include)
 target_link_libraries(bvhopt_imageio PRIVATE PkgConfig::BO_OIIO bo_warnings)
 
 add_library(bvhopt_jobs STATIC
-    src/build_run.c
-    src/cli.c
-    src/cli_build.c
-    src/cli_check.c
-    src/cli_convert.c
-    src/cli_generate.c
-    src/cli_json.c
-    src/cli_main.c
-    src/cli_optimize.c
-    src/cli_render.c
-    src/cli_inspect.c
-    src/compare.c
-    src/compare_explain.c
-    src/compare_explain_json.c
-    src/file_atomic.c
-    src/img.c
-    src/mesh_weld.c
-    src/optimize_run.c
-    src/pov_convert.c
-    src/pov_gen_contact.c
-    src/pov_gen_coplanarcolor.c
-    src/pov_gen_deepunion.c
-    src/pov_gen_distant.c
-    src/pov_gen_mesh.c
-    src/pov_gen_nearlight.c
-    src/pov_gen_random.c
-    src/pov_gen_scaledclose.c
-    src/pov_gen_sharedvert.c
-    src/pov_gen_smoothnormals.c
-    src/pov_generate.c
-    src/pov_write.c
-    src/render_run.c
-    src/ray_judge.c
-    src/job_spec.c
-    src/job_pipeline.c
-    src/job_report.c
-    src/povray_ref.c
-    src/scene_load.c
-    src/trace_file.c
+    # cli/: the bvhopt command line: one file per command
+    cli/cli.c
+    cli/cli_build.c
+    cli/cli_check.c
+    cli/cli_convert.c
+    cli/cli_generate.c
+    cli/cli_inspect.c
+    cli/cli_json.c
+    cli/cli_main.c
+    cli/cli_optimize.c
+    cli/cli_render.c
+    # pipeline/: one job from spec to report: build, optimize, judge, render
+    pipeline/build_run.c
+    pipeline/job_pipeline.c
+    pipeline/job_report.c
+    pipeline/job_spec.c
+    pipeline/optimize_run.c
+    pipeline/ray_judge.c
+    pipeline/render_run.c
+    pipeline/scene_load.c
+    pipeline/trace_file.c
+    # images/: images: OpenImageIO through a loaded module, comparisons
+    images/compare.c
+    images/compare_explain.c
+    images/compare_explain_json.c
+    images/img.c
+    # povray/: POV-Ray: reference renders, mesh conversion and .pov writing
+    povray/mesh_weld.c
+    povray/pov_convert.c
+    povray/pov_write.c
+    povray/povray_ref.c
+    # generate/: generated adversarial test scenes
+    generate/pov_gen_contact.c
+    generate/pov_gen_coplanarcolor.c
+    generate/pov_gen_deepunion.c
+    generate/pov_gen_distant.c
+    generate/pov_gen_mesh.c
+    generate/pov_gen_nearlight.c
+    generate/pov_gen_random.c
+    generate/pov_gen_scaledclose.c
+    generate/pov_gen_sharedvert.c
+    generate/pov_gen_smoothnormals.c
+    generate/pov_generate.c
+    # files/: atomic file writes
+    files/file_atomic.c
 )
 set_target_properties(bvhopt_jobs PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF)
-target_include_directories(bvhopt_jobs PUBLIC include PRIVATE src)
+# Each folder holds one part; their private headers are found by name across parts.
+set(BO_JOBS_PRIVATE_DIRS
+    ${CMAKE_CURRENT_SOURCE_DIR}/batch ${CMAKE_CURRENT_SOURCE_DIR}/cli
+    ${CMAKE_CURRENT_SOURCE_DIR}/files ${CMAKE_CURRENT_SOURCE_DIR}/generate
+    ${CMAKE_CURRENT_SOURCE_DIR}/images ${CMAKE_CURRENT_SOURCE_DIR}/pipeline
+    ${CMAKE_CURRENT_SOURCE_DIR}/povray ${CMAKE_CURRENT_SOURCE_DIR}/store
+    ${CMAKE_CURRENT_SOURCE_DIR}/store/sqlite ${CMAKE_CURRENT_SOURCE_DIR}/upload
+    CACHE INTERNAL "private header folders of bvhopt_jobs (unit tests of its parts)")
+target_include_directories(bvhopt_jobs PUBLIC include PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 target_compile_definitions(bvhopt_jobs PRIVATE
     _POSIX_C_SOURCE=200809L
     BO_VERSION="${PROJECT_VERSION}"
@@ -80,9 +94,9 @@ set_target_properties(bvhopt PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_E
 target_link_libraries(bvhopt PRIVATE bvhopt_jobs bo_warnings)
 
 # The durable job store (SQLite).
-include(store.cmake)
+include(store/store.cmake)
 
 # Uploaded scenes (scene_store.h, libarchive) and SHA-256.
-include(upload.cmake)
+include(upload/upload.cmake)
 # Nightly batches: `bvhopt batch` and the verdicts against a baseline.
-include(batch.cmake)
+include(batch/batch.cmake)

@@ -43,7 +43,7 @@ if [ -n "$hits" ]; then
 fi
 # The only C++ file is the OpenImageIO shim.
 hits=$(find core scenes jobs service -name '*.cpp' -o -name '*.cc' -o -name '*.cxx' 2>/dev/null |
-    grep -v '^jobs/src/img_oiio.cpp$')
+    grep -v '^jobs/images/img_oiio.cpp$')
 if [ -n "$hits" ]; then
     echo "C++ outside the OpenImageIO shim:"
     echo "$hits"

@@ -1,5 +1,5 @@
 #!/bin/sh
-# bvhopt must not link OpenImageIO: it is loaded on the first image call (jobs/src/img.c),
+# bvhopt must not link OpenImageIO: it is loaded on the first image call (jobs/images/img.c),
 # because its ~260 shared libraries cost 0.5 s of start-up for every run.
 set -u
 exe=${1:?usage: check_no_oiio_link.sh BVHOPT}

@@ -1,5 +1,5 @@
 /* Image files through OpenImageIO, behind a plain C interface (the only C++ in the tree
- * is its implementation, jobs/src/img_oiio.cpp). Pixels are float, row-major, row 0 at
+ * is its implementation, jobs/images/img_oiio.cpp). Pixels are float, row-major, row 0 at
  * the top, `channels` interleaved per pixel. Every function catches every exception:
  * failures come back as BO_ERR_IO (or BO_ERR_NOMEM) with the path and OIIO's text. */
 #ifndef JOBS_IMG_H

@@ -36,7 +36,7 @@ extern "C" {
 
 #define JOB_SPEC_SCENE_SIZE 80
 
-/* What the optimizer aims at (jobs/src/ray_judge.h prices the trees on a sample of the
+/* What the optimizer aims at (jobs/pipeline/ray_judge.h prices the trees on a sample of the
  * job's own rays). SAH: the SAH's moves, the tree of lowest SAH cost kept. SAH_EP: the
  * SAH mixed with where the sampled rays end (core's BVH_OBJECTIVE_SAH_EP). RAYS: the
  * SAH's moves, and the tree kept is the optimizer checkpoint (the start included) whose

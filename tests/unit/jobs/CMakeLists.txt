@@ -21,7 +21,7 @@ add_dependencies(test_jobs_cli_convert_povray bvhopt)
 
 # The section 9 image metric and the half rounding: white-box, on synthetic images.
 bo_add_test(test_jobs_compare SOURCES test_compare.c LIBS bvhopt_jobs LABELS unit TIMEOUT 60)
-target_include_directories(test_jobs_compare PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_include_directories(test_jobs_compare PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 
 # bvhopt render against POV-Ray references rendered during the run (section 9 metric),
 # thread counts 1 and 2 and the optimized tree giving the same image. One executable,
@@ -104,14 +104,14 @@ endforeach()
 # povray the other cases run and the test ends skipped.
 bo_add_test(test_jobs_povray_ref SOURCES test_povray_ref.c LIBS bvhopt_jobs
     LABELS integration needs_povray TIMEOUT 60)
-target_include_directories(test_jobs_povray_ref PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_include_directories(test_jobs_povray_ref PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 target_compile_definitions(test_jobs_povray_ref PRIVATE _POSIX_C_SOURCE=200809L)
 # POV-Ray never outlives its run: cancel and timeout kill its whole process group, exec
 # failures are reported, the pid file is written and removed, the child starts clean, and
 # it dies with a crashed parent. Stand-in shell scripts: no povray needed. White-box.
 bo_add_test(test_jobs_povray_cancel SOURCES test_povray_cancel.c LIBS bvhopt_jobs
     LABELS integration TIMEOUT 60)
-target_include_directories(test_jobs_povray_cancel PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_include_directories(test_jobs_povray_cancel PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 target_compile_definitions(test_jobs_povray_cancel PRIVATE _POSIX_C_SOURCE=200809L)
 
 # The durable job store (SQLite, WAL): state machine, claim order, two-connection claims,
@@ -137,10 +137,10 @@ bo_add_test(test_job_spec SOURCES test_job_spec.c LIBS bvhopt_jobs LABELS unit T
 bo_add_test(test_job_pipeline SOURCES test_job_pipeline.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
     LABELS integration needs_povray threads TIMEOUT 180)
 target_compile_definitions(test_job_pipeline PRIVATE _POSIX_C_SOURCE=200809L)
-target_include_directories(test_job_pipeline PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_include_directories(test_job_pipeline PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 # The job's own rays in a job: both trees priced, the cheaper traced, checkpoints in the
 # convergence series, one image for every objective.
 bo_add_test(test_job_rays SOURCES test_job_rays.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
     LABELS integration TIMEOUT 180)
 target_compile_definitions(test_job_rays PRIVATE _POSIX_C_SOURCE=200809L)
-target_include_directories(test_job_rays PRIVATE ${CMAKE_SOURCE_DIR}/jobs/src)
+target_include_directories(test_job_rays PRIVATE ${BO_JOBS_PRIVATE_DIRS})

@@ -1,4 +1,4 @@
-/* The image comparison of section 9 (jobs/src/compare.c) and its half rounding, on
+/* The image comparison of section 9 (jobs/images/compare.c) and its half rounding, on
  * synthetic images. White-box: includes the module's private header. */
 #include "check.h"
 #include "compare.h"

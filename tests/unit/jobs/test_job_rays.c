@@ -1,4 +1,4 @@
-/* What the job's own rays say in a job (jobs/src/ray_judge.h): the report prices both
+/* What the job's own rays say in a job (jobs/pipeline/ray_judge.h): the report prices both
  * trees on the sample and traces the cheaper one (the render time is given for the tree
  * traced), the convergence series carries the checkpoints' ray costs, the rays
  * objective never keeps a tree the sample prices above the start, every objective gives

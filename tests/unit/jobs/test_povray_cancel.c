@@ -1,4 +1,4 @@
-/* POV-Ray never outlives its run (jobs/src/povray_ref.c), white-box, with stand-in
+/* POV-Ray never outlives its run (jobs/povray/povray_ref.c), white-box, with stand-in
  * "povray" shell scripts that need no POV-Ray:
  *   1. a cancel kills the whole process group (the script and the sleep it started), the
  *      render fails with BO_ERR_CANCELLED; while it ran, the child led its own group and

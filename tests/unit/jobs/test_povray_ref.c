@@ -1,4 +1,4 @@
-/* POV-Ray as a child process (jobs/src/povray_ref.c), white-box: the parse-error
+/* POV-Ray as a child process (jobs/povray/povray_ref.c), white-box: the parse-error
  * extraction on captured stderr text; a missing program; the timeout (a stand-in program
  * that sleeps is killed); and, with povray installed, an include found in the scene's
  * folder (the working directory) and a parse error reported with its file and line.
