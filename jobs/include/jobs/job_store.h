@@ -1,9 +1,18 @@
-/* job_store: the durable job queue of bvhoptd, over SQLite in WAL mode.
+/* job_store: the durable job queue of bvhoptd, over one of two back ends with the same
+ * semantics: SQLite in WAL mode (the embedded default: one daemon per database file) or
+ * PostgreSQL (one queue shared by several daemons on several machines).
  *
- * One job_store is one SQLite connection: use it from one thread at a time, and open one
- * store per thread (the daemon's HTTP handlers and each worker) on the same file. Every
- * change runs in a short transaction; the claim is one statement, so two connections never
- * claim the same job.
+ * One job_store is one database connection: use it from one thread at a time, and open
+ * one store per thread (the daemon's HTTP handlers and each worker) on the same database.
+ * Every change runs in a short transaction; two connections never claim the same job.
+ *
+ * Leases. A claim is a lease held by the claiming process's owner ("NODE/INSTANCE": the
+ * node name of the options, and an instance id drawn once per process) until
+ * lease_until; heartbeats (job_store_heartbeat, job_store_renew_leases) move it on by
+ * lease_ms. Progress and finish are accepted only from the lease's owner: a process
+ * whose lease expired and whose job another one claimed gets BO_ERR_CONFLICT and must
+ * drop its result, so a job succeeds exactly once. job_store_requeue_expired puts jobs
+ * whose lease ran out back in the queue (attempt + 1), as recovery does after a crash.
  *
  * States (the only ones):
  *   queued            waiting for a worker (after submit, recovery or drain)
@@ -16,10 +25,11 @@
  *
  * Transitions: submit -> queued; claim: queued -> running; cancel: queued -> canceled,
  * running -> cancel_requested (cancel_requested stays, idempotent), terminal -> CONFLICT;
- * finish: running|cancel_requested -> succeeded|failed|canceled; recover (start-up):
- * running -> queued with attempt + 1, or failed/"crash" when attempts are used up,
- * cancel_requested -> canceled; requeue_running (drain): running|cancel_requested ->
- * queued, attempt unchanged. Every change increments `version` (ETags, long-poll).
+ * finish: running|cancel_requested -> succeeded|failed|canceled; recover (start-up) and
+ * requeue_expired (a lease ran out): running -> queued with attempt + 1, or failed/"crash"
+ * when attempts are used up, cancel_requested -> canceled; requeue_running (drain):
+ * running|cancel_requested -> queued, attempt unchanged, for this owner's jobs only.
+ * Every change increments `version` (ETags, long-poll); heartbeats do not.
  *
  * Job ids are JOB_ID_LEN lowercase hex characters from /dev/urandom. Every function taking
  * an id rejects anything else with BO_ERR_INVALID_ARG before touching the database, and
@@ -47,7 +57,11 @@ extern "C" {
 #define JOB_CURSOR_SIZE 48
 /* The schema version this build creates (PRAGMA user_version); older ones are moved
  * forward when opened. */
-#define JOB_STORE_SCHEMA_VERSION 2
+#define JOB_STORE_SCHEMA_VERSION 3
+/* A node name: 1-63 characters of [A-Za-z0-9._-]. */
+#define JOB_OWNER_SIZE 64
+/* How long a claim holds without a heartbeat (bvhoptd --lease-seconds). */
+#define JOB_LEASE_MS_DEFAULT 30000
 
 typedef struct job_store job_store;
 
@@ -78,9 +92,14 @@ typedef struct job_store_options {
      * false: NORMAL, survives a crash of the process but may lose the last commits to a
      * power loss (faster: no fsync per commit). */
     bool sync_full;
+    /* The node name written on claimed jobs (with this process's instance id); "" means
+     * the host name. Daemons sharing a queue need different names (bvhoptd --node). */
+    char node[JOB_OWNER_SIZE];
+    int lease_ms; /* a claim's lease, > 0 */
 } job_store_options;
 
-/* busy_timeout_ms 5000, max_attempts 3, sync_full true. */
+/* busy_timeout_ms 5000, max_attempts 3, sync_full true (SQLite), node "", lease_ms
+ * JOB_LEASE_MS_DEFAULT. */
 void job_store_options_defaults(job_store_options *opts);
 
 /* A job as stored. Strings are owned by the record; NULL where the field is unset. */
@@ -102,6 +121,8 @@ typedef struct job_record {
     int64_t seq;            /* submission order: 1, 2, 3, ... in the order jobs were accepted */
     bool artifacts_expired; /* retention removed its files (the record stays) */
     char *batch_id;         /* the batch it was submitted in, or NULL */
+    char *owner;            /* "NODE/INSTANCE" of the last claim, or NULL: who ran it */
+    int64_t lease_until;    /* while running: when the lease runs out (ms), else 0 */
 } job_record;
 
 /* Frees one record from job_store_get or job_store_claim. NULL-safe. */
@@ -120,13 +141,24 @@ typedef struct job_artifact {
 /* Frees the strings of an artifact from job_store_get_artifact. NULL-safe. */
 void job_artifact_clear(job_artifact *art);
 
-/* Opens (creating if needed) the database at path: WAL journal, synchronous=FULL (a
- * commit is on disk when it returns; NORMAL when !opts->sync_full), busy_timeout, foreign keys on, and the schema
- * created, or migrated forward from an older version in one transaction (BO_ERR_CONFLICT
- * for a schema newer than JOB_STORE_SCHEMA_VERSION). opts NULL means defaults; it is copied.
- * On failure *out is NULL and err names the path and the SQLite error. */
-bo_status job_store_open(const char *path, const job_store_options *opts, job_store **out /* out */,
-                         bo_error *err);
+/* Opens the store at location, creating its schema if needed or migrating an older one
+ * forward in one transaction (BO_ERR_CONFLICT for a schema newer than
+ * JOB_STORE_SCHEMA_VERSION):
+ *   PATH or sqlite:PATH          an SQLite file: WAL journal, synchronous=FULL (a commit
+ *                                is on disk when it returns; NORMAL when !opts->sync_full),
+ *                                busy_timeout, foreign keys on;
+ *   postgresql://... postgres://...  a PostgreSQL database (a libpq connection URI; a
+ *                                Unix socket folder goes in ?host=/path).
+ * opts NULL means defaults; it is copied. On failure *out is NULL and err names the
+ * location (without a password) and the database's error. */
+bo_status job_store_open(const char *location, const job_store_options *opts,
+                         job_store **out /* out */, bo_error *err);
+
+/* "sqlite" or "postgresql". */
+const char *job_store_backend_name(const job_store *store);
+
+/* The owner this connection writes on the jobs it claims ("NODE/INSTANCE"). */
+const char *job_store_owner(const job_store *store);
 
 /* Closes the connection. NULL-safe. */
 void job_store_close(job_store *store);
@@ -148,18 +180,38 @@ bo_status job_store_get(job_store *store, const char *id, job_record **out /* ou
                         bo_error *err);
 
 /* Atomically moves the next queued job (highest priority, then first submitted) to
- * running and returns it in *out (freed with job_record_free).
- * BO_ERR_NOT_FOUND when nothing is queued. */
+ * running under a lease of this connection's owner for opts.lease_ms, and returns it in
+ * *out (freed with job_record_free). BO_ERR_NOT_FOUND when nothing is queued. */
 bo_status job_store_claim(job_store *store, job_record **out /* out */, bo_error *err);
 
+/* Renews the lease on job id for opts.lease_ms and reports its state (running or
+ * cancel_requested) in *state (may be NULL). BO_ERR_CONFLICT when the lease is not ours
+ * any more (it expired and the job was requeued or claimed elsewhere, or the job ended):
+ * the caller stops the job and drops its result. */
+bo_status job_store_heartbeat(job_store *store, const char *id, job_state *state /* out */,
+                              bo_error *err);
+
+/* Renews, in one statement, the lease of every running or cancel_requested job this
+ * owner holds; *n_renewed (may be NULL) counts them. */
+bo_status job_store_renew_leases(job_store *store, size_t *n_renewed /* out */, bo_error *err);
+
+/* Requeues every job whose lease ran out (attempt + 1, or failed/"crash" when attempts
+ * are used up; cancel_requested -> canceled), in one transaction. Safe to call from any
+ * number of daemons at once. Counts as for job_store_recover. */
+bo_status job_store_requeue_expired(job_store *store, size_t *n_requeued /* out */,
+                                    size_t *n_failed /* out */, size_t *n_canceled /* out */,
+                                    bo_error *err);
+
 /* Records the phase (NULL clears it) and progress (0-1) of a running or
- * cancel_requested job; BO_ERR_CONFLICT in any other state. */
+ * cancel_requested job this owner holds, and renews its lease; BO_ERR_CONFLICT in any
+ * other state or when the lease is another owner's. */
 bo_status job_store_set_progress(job_store *store, const char *id, const char *phase,
                                  double progress, bo_error *err);
 
-/* Ends a running or cancel_requested job as final (succeeded, failed or canceled;
- * anything else is BO_ERR_INVALID_ARG) with reason (required for failed, else may be
- * NULL). From any other state: BO_ERR_CONFLICT naming the current state. */
+/* Ends a running or cancel_requested job this owner holds as final (succeeded, failed or
+ * canceled; anything else is BO_ERR_INVALID_ARG) with reason (required for failed, else
+ * may be NULL). From any other state, or when the lease is another owner's:
+ * BO_ERR_CONFLICT naming the current state. */
 bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
                            bo_error *err);
 
@@ -185,16 +237,17 @@ bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_
 bo_status job_store_cancel(job_store *store, const char *id, job_state *out_state /* out */,
                            bo_error *err);
 
-/* Start-up recovery, in one transaction: every running job is requeued with attempt + 1,
- * or failed with reason "crash" when attempt has reached max_attempts; every
- * cancel_requested job becomes canceled. Counts go to the out parameters (each may be
- * NULL). Call it only when no worker of this database is alive. */
+/* Start-up recovery, in one transaction, of the jobs an earlier process of this node left
+ * (their owner starts with "NODE/") and of every job whose lease ran out: a running one
+ * is requeued with attempt + 1, or failed with reason "crash" when attempt has reached
+ * max_attempts; a cancel_requested one becomes canceled. Counts go to the out parameters
+ * (each may be NULL). Call it before this process claims anything. */
 bo_status job_store_recover(job_store *store, size_t *n_requeued /* out */,
                             size_t *n_failed /* out */, size_t *n_canceled /* out */,
                             bo_error *err);
 
-/* Graceful drain: every running or cancel_requested job goes back to queued without
- * counting an attempt (a cancel_requested job becomes canceled). *n_requeued may be NULL. */
+/* Graceful drain: every running job this owner holds goes back to queued without
+ * counting an attempt (a cancel_requested one becomes canceled). *n_requeued may be NULL. */
 bo_status job_store_requeue_running(job_store *store, size_t *n_requeued /* out */, bo_error *err);
 
 /* Lists jobs in submission order (seq), optionally only those in *state (NULL: all), at

@@ -28,7 +28,7 @@ static bo_status batch_job_ids(job_store *store, const char *id, char (*ids)[JOB
         rc = SQLITE_OK;
     }
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "read a batch's jobs");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read a batch's jobs");
     }
     job__store_release(store, st);
     return status;
@@ -61,36 +61,16 @@ static bo_status insert_batch(job_store *store, const char *record_json, const c
             (void)sqlite3_reset(st);
             continue;
         }
-        status = job__store_sql_fail(err, store->db, rc, "insert batch");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "insert batch");
     }
     job__store_release(store, st);
     return status;
 }
 
-bo_status job_store_submit_batch(job_store *store, const char *record_json,
-                                 job_store_batch_job *jobs, size_t n, const char *idempotency_key,
-                                 const char *body_hash, size_t max_queue_depth,
-                                 char batch_id[JOB_ID_SIZE], bool *replayed, bo_error *err) {
-    batch_id[0] = '\0';
-    if (replayed != NULL) {
-        *replayed = false;
-    }
-    if (!record_json || !*record_json || n == 0 || jobs == NULL) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "a batch needs a record and 1 or more jobs");
-    }
-    for (size_t i = 0; i < n; ++i) {
-        jobs[i].id[0] = '\0';
-        if (!jobs[i].spec_json || !*jobs[i].spec_json || jobs[i].priority < JOB_PRIORITY_MIN ||
-            jobs[i].priority > JOB_PRIORITY_MAX) {
-            return bo_error_set(err, BO_ERR_INVALID_ARG,
-                                "batch job %zu: empty spec or priority outside %d-%d", i,
-                                JOB_PRIORITY_MIN, JOB_PRIORITY_MAX);
-        }
-    }
-    if (idempotency_key && (!*idempotency_key || !body_hash || !*body_hash)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "an idempotency key must be non-empty and come with a body hash");
-    }
+bo_status job__sq_submit_batch(job_store *store, const char *record_json,
+                               job_store_batch_job *jobs, size_t n, const char *idempotency_key,
+                               const char *body_hash, size_t max_queue_depth,
+                               char batch_id[JOB_ID_SIZE], bool *replayed, bo_error *err) {
     bo_status st = job__store_begin(store, err);
     bool found = false;
     if (st == BO_OK && idempotency_key) {
@@ -135,7 +115,7 @@ bo_status job_store_submit_batch(job_store *store, const char *record_json,
     return st;
 }
 
-bo_status job_store_get_batch(job_store *store, const char *id, job_batch_record *out,
+bo_status job__sq_get_batch(job_store *store, const char *id, job_batch_record *out,
                               bo_error *err) {
     memset(out, 0, sizeof *out);
     bo_status status = job__store_check_id(id, err);
@@ -148,7 +128,7 @@ bo_status job_store_get_batch(job_store *store, const char *id, job_batch_record
         return status;
     }
     /* One read transaction, so that the row and its jobs are one snapshot. */
-    status = job__store_exec(store->db, "BEGIN", "begin read", err);
+    status = job__store_exec(JOB__SQ(store)->db, "BEGIN", "begin read", err);
     int rc = status == BO_OK ? sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC) : SQLITE_OK;
     if (status == BO_OK && rc == SQLITE_OK) {
         rc = sqlite3_step(st);
@@ -167,7 +147,7 @@ bo_status job_store_get_batch(job_store *store, const char *id, job_batch_record
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "batch %s not found", id);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "read batch");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read batch");
     }
     job__store_release(store, st);
     size_t n = 0;
@@ -182,17 +162,9 @@ bo_status job_store_get_batch(job_store *store, const char *id, job_batch_record
             out->n_jobs = n; /* cannot happen inside the read transaction */
         }
     }
-    (void)job__store_exec(store->db, "COMMIT", "end read", NULL);
+    (void)job__store_exec(JOB__SQ(store)->db, "COMMIT", "end read", NULL);
     if (status != BO_OK) {
         job_batch_record_clear(out);
     }
     return status;
-}
-
-void job_batch_record_clear(job_batch_record *rec) {
-    if (rec != NULL) {
-        free(rec->record_json);
-        free(rec->job_ids);
-        memset(rec, 0, sizeof *rec);
-    }
 }

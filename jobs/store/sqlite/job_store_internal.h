@@ -1,8 +1,8 @@
-/* Private to the job store files (job_store.c, job_store_queue.c). */
+/* Private to the SQLite back end of the job store (the files of jobs/store/sqlite/). */
 #ifndef JOBS_JOB_STORE_INTERNAL_H
 #define JOBS_JOB_STORE_INTERNAL_H
 
-#include "jobs/job_store.h"
+#include "store_backend.h"
 
 #include <sqlite3.h>
 
@@ -17,16 +17,13 @@ typedef struct job__stmt_slot {
     bool busy; /* handed out by job__store_prepare, not yet released */
 } job__stmt_slot;
 
-struct job_store {
+/* The back end's state behind job_store.impl. */
+typedef struct job__sqlite {
     sqlite3 *db;
-    job_store_options opts;
     job__stmt_slot cache[JOB__STMT_CACHE_SIZE];
-};
+} job__sqlite;
 
-/* The columns job__store_read_record expects, in order. */
-#define JOB__RECORD_COLS                                                                           \
-    "id, created_at, updated_at, priority, spec_json, state, reason, attempt, max_attempts, "      \
-    "version, phase, progress, idempotency_key, body_hash, seq, artifacts_expired, batch_id"
+#define JOB__SQ(store) ((job__sqlite *)(store)->impl)
 
 /* The next submission's sequence number, as an SQL expression (inside the inserting
  * transaction, so two inserts never draw the same one: SQLite has one writer at a time). */
@@ -62,18 +59,11 @@ bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **o
  * its bindings cleared (so it holds no read transaction open), any other finalized. */
 void job__store_release(job_store *store, sqlite3_stmt *st);
 
-/* BO_ERR_INVALID_ARG unless job_id_is_valid(id); the message shows the id (truncated). */
-bo_status job__store_check_id(const char *id, bo_error *err);
-
-/* Milliseconds since the Unix epoch. */
-int64_t job__store_now_ms(void);
 
 /* Fills rec (zeroed first) from a row of JOB__RECORD_COLS starting at column 0. On
  * failure rec holds nothing to free. */
 bo_status job__store_read_record(sqlite3_stmt *st, job_record *rec, bo_error *err);
 
-/* JOB_ID_LEN hex characters from /dev/urandom (job and batch ids). */
-bo_status job__store_random_id(char out[JOB_ID_SIZE], bo_error *err);
 
 /* Inside a submit transaction: whether key is stored, by sql (bound ?1 = key, giving
  * one row of id and body hash). *found: out_id is the row's id, and BO_ERR_CONFLICT
@@ -92,8 +82,54 @@ bo_status job__store_insert_job(job_store *store, const char *spec_json, int pri
                                const char *key, const char *hash, const char *batch_id,
                                int64_t batch_pos, char out_id[JOB_ID_SIZE], bo_error *err);
 
-/* Frees the strings of rec and zeroes it. */
-void job__record_clear(job_record *rec);
+
+/* The back end's operations (store_backend.h has their contracts), in the files of this
+ * folder; job_store.c holds the table. */
+extern const job_store_backend job__sqlite_backend;
+void job__sq_close(job_store *store);
+bo_status job__sq_submit(job_store *store, const char *spec_json, int priority, const char *key,
+                         const char *hash, size_t max_depth, char out_id[JOB_ID_SIZE],
+                         bool *replayed, bo_error *err);
+bo_status job__sq_get(job_store *store, const char *id, job_record **out, bo_error *err);
+bo_status job__sq_claim(job_store *store, job_record **out, bo_error *err);
+bo_status job__sq_set_progress(job_store *store, const char *id, const char *phase,
+                               double progress, bo_error *err);
+bo_status job__sq_heartbeat(job_store *store, const char *id, job_state *state, bo_error *err);
+bo_status job__sq_renew_leases(job_store *store, size_t *n_renewed, bo_error *err);
+bo_status job__sq_finish_with_artifacts(job_store *store, const char *id, job_state final,
+                                        const char *reason, const job_artifact_record *arts,
+                                        size_t n_arts, bo_error *err);
+bo_status job__sq_cancel(job_store *store, const char *id, job_state *out_state, bo_error *err);
+bo_status job__sq_recover(job_store *store, bool expired_only, size_t *n_requeued,
+                          size_t *n_failed, size_t *n_canceled, bo_error *err);
+bo_status job__sq_requeue_running(job_store *store, size_t *n_requeued, bo_error *err);
+bo_status job__sq_list(job_store *store, const job_state *state, size_t limit, int64_t after_seq,
+                       job_record **out, size_t *n_out, char next_cursor[JOB_CURSOR_SIZE],
+                       bo_error *err);
+bo_status job__sq_add_artifact(job_store *store, const char *id, const char *name,
+                               const char *path, int64_t bytes, const char *sha256,
+                               bo_error *err);
+bo_status job__sq_list_artifacts(job_store *store, const char *id, job_artifact **out,
+                                 size_t *n_out, bo_error *err);
+bo_status job__sq_count_by_state(job_store *store, uint64_t counts[JOB_STATE_COUNT],
+                                 bo_error *err);
+bo_status job__sq_get_version(job_store *store, const char *id, int64_t *version,
+                              job_state *state, bo_error *err);
+bo_status job__sq_get_artifact(job_store *store, const char *id, const char *name,
+                               job_artifact *out, bo_error *err);
+bo_status job__sq_submit_batch(job_store *store, const char *record_json,
+                               job_store_batch_job *jobs, size_t n, const char *key,
+                               const char *hash, size_t max_depth, char batch_id[JOB_ID_SIZE],
+                               bool *replayed, bo_error *err);
+bo_status job__sq_get_batch(job_store *store, const char *id, job_batch_record *out,
+                            bo_error *err);
+bo_status job__sq_list_expirable(job_store *store, int64_t ended_before, size_t limit,
+                                 job_record **out, size_t *n_out, bo_error *err);
+bo_status job__sq_expire_artifacts(job_store *store, const char *id, job_state *state,
+                                   bo_error *err);
+bo_status job__sq_is_expired(job_store *store, const char *id, bool *expired, bo_error *err);
+bo_status job__sq_scene_in_use(job_store *store, const char *scene, bool *in_use,
+                               bo_error *err);
 
 /* Reads the state of job id into *out: BO_ERR_NOT_FOUND when it is not stored. */
 bo_status job__store_state_of(job_store *store, const char *id, job_state *out, bo_error *err);

@@ -6,13 +6,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-void job_artifact_array_free(job_artifact *arts, size_t n) {
-    for (size_t i = 0; arts != NULL && i < n; ++i) {
-        job_artifact_clear(&arts[i]);
-    }
-    free(arts);
-}
-
 /* One row of SELECT name, path, bytes, sha256, created_at into *a. */
 static bo_status read_artifact(sqlite3_stmt *st, job_artifact *a, bo_error *err) {
     memset(a, 0, sizeof *a);
@@ -32,7 +25,7 @@ static bo_status read_artifact(sqlite3_stmt *st, job_artifact *a, bo_error *err)
     return BO_OK;
 }
 
-bo_status job_store_list_artifacts(job_store *store, const char *id, job_artifact **out,
+bo_status job__sq_list_artifacts(job_store *store, const char *id, job_artifact **out,
                                    size_t *n_out, bo_error *err) {
     *out = NULL;
     *n_out = 0;
@@ -71,7 +64,7 @@ bo_status job_store_list_artifacts(job_store *store, const char *id, job_artifac
         rc = SQLITE_OK;
     }
     if (status == BO_OK && rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "list artifacts");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "list artifacts");
     }
     job__store_release(store, st);
     if (status != BO_OK) {
@@ -83,7 +76,7 @@ bo_status job_store_list_artifacts(job_store *store, const char *id, job_artifac
     return BO_OK;
 }
 
-bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_COUNT],
+bo_status job__sq_count_by_state(job_store *store, uint64_t counts[JOB_STATE_COUNT],
                                    bo_error *err) {
     memset(counts, 0, JOB_STATE_COUNT * sizeof counts[0]);
     sqlite3_stmt *st = NULL;
@@ -101,13 +94,13 @@ bo_status job_store_count_by_state(job_store *store, uint64_t counts[JOB_STATE_C
         }
     }
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "count jobs by state");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "count jobs by state");
     }
     job__store_release(store, st);
     return status;
 }
 
-bo_status job_store_get_version(job_store *store, const char *id, int64_t *version,
+bo_status job__sq_get_version(job_store *store, const char *id, int64_t *version,
                                 job_state *state, bo_error *err) {
     *version = 0;
     *state = JOB_STATE_QUEUED;
@@ -128,7 +121,7 @@ bo_status job_store_get_version(job_store *store, const char *id, int64_t *versi
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "job %s not found", id);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "read job version");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read job version");
     }
     job__store_release(store, st);
     return status;

@@ -11,13 +11,13 @@
 
 #define LIST_LIMIT_MAX 1000
 
-bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
+bo_status job__sq_claim(job_store *store, job_record **out, bo_error *err) {
     *out = NULL;
     sqlite3_stmt *st = NULL;
     bo_status status = job__store_prepare(
         store,
         "UPDATE jobs SET state = 'running', updated_at = ?1, version = version + 1,"
-        " phase = NULL, progress = 0"
+        " phase = NULL, progress = 0, owner = ?2, lease_until = ?1 + ?3"
         " WHERE rowid = (SELECT rowid FROM jobs WHERE state = 'queued'"
         "  ORDER BY priority DESC, seq LIMIT 1)"
         " RETURNING " JOB__RECORD_COLS,
@@ -28,6 +28,8 @@ bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
     job_record *rec = malloc(sizeof *rec);
     bool have = false;
     int rc = rec ? sqlite3_bind_int64(st, 1, job__store_now_ms()) : SQLITE_NOMEM;
+    rc = rc ? rc : sqlite3_bind_text(st, 2, store->owner, -1, SQLITE_STATIC);
+    rc = rc ? rc : sqlite3_bind_int64(st, 3, store->opts.lease_ms);
     if (rc == SQLITE_OK) {
         rc = sqlite3_step(st);
     }
@@ -37,7 +39,7 @@ bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
         rc = sqlite3_step(st); /* run the statement to completion, so it commits here */
     }
     if (status == BO_OK && rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "claim job");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "claim job");
     } else if (status == BO_OK && !have) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "no job is queued");
     }
@@ -53,29 +55,40 @@ bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
     return BO_OK;
 }
 
-/* Binds ?1 = now (when the statement has it), steps to completion and adds the number of
- * changed rows to *n (may be NULL). */
+/* Binds what the statement has of ?1 = now, ?2 = this owner, ?3 = this node's owner
+ * prefix, ?4 = the lease in ms; steps to completion and adds the number of changed rows
+ * to *n (may be NULL). */
 static bo_status exec_count(job_store *store, const char *sql, size_t *n, bo_error *err) {
     sqlite3_stmt *st = NULL;
     bo_status status = job__store_prepare(store, sql, &st, err);
     if (status != BO_OK) {
         return status;
     }
-    int rc = sqlite3_bind_parameter_count(st) >= 1 ? sqlite3_bind_int64(st, 1, job__store_now_ms())
-                                                   : SQLITE_OK;
+    int np = sqlite3_bind_parameter_count(st);
+    int rc = np >= 1 ? sqlite3_bind_int64(st, 1, job__store_now_ms()) : SQLITE_OK;
+    if (rc == SQLITE_OK && np >= 2) {
+        rc = sqlite3_bind_text(st, 2, store->owner, -1, SQLITE_STATIC);
+    }
+    if (rc == SQLITE_OK && np >= 3) {
+        rc = sqlite3_bind_text(st, 3, store->owner_prefix, -1, SQLITE_STATIC);
+    }
+    if (rc == SQLITE_OK && np >= 4) {
+        rc = sqlite3_bind_int64(st, 4, store->opts.lease_ms);
+    }
     if (rc == SQLITE_OK) {
         rc = sqlite3_step(st);
     }
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "update jobs");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "update jobs");
     } else if (n) {
-        *n += (size_t)sqlite3_changes(store->db);
+        *n += (size_t)sqlite3_changes(JOB__SQ(store)->db);
     }
     job__store_release(store, st);
     return status;
 }
 
-/* Binds ?1 = id, ?2 = now, ?3 = text3 (if the statement has it) and steps to completion. */
+/* Binds ?1 = id, ?2 = now, ?3 = text3 and ?4 = this owner (those the statement has) and
+ * steps to completion. */
 static bo_status exec_on_job(job_store *store, const char *sql, const char *id, const char *text3,
                              bo_error *err) {
     sqlite3_stmt *st = NULL;
@@ -88,9 +101,12 @@ static bo_status exec_on_job(job_store *store, const char *sql, const char *id, 
     if (rc == SQLITE_OK && sqlite3_bind_parameter_count(st) >= 3) {
         rc = sqlite3_bind_text(st, 3, text3, -1, SQLITE_STATIC);
     }
+    if (rc == SQLITE_OK && sqlite3_bind_parameter_count(st) >= 4) {
+        rc = sqlite3_bind_text(st, 4, store->owner, -1, SQLITE_STATIC);
+    }
     rc = rc ? rc : sqlite3_step(st);
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "update job");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "update job");
     }
     job__store_release(store, st);
     return status;
@@ -100,21 +116,30 @@ static bool is_active(job_state s) {
     return s == JOB_STATE_RUNNING || s == JOB_STATE_CANCEL_REQUESTED;
 }
 
-bo_status job_store_set_progress(job_store *store, const char *id, const char *phase,
-                                 double progress, bo_error *err) {
-    bo_status status = job__store_check_id(id, err);
+/* BO_ERR_CONFLICT for a job that is not (or no longer) running under this owner's lease,
+ * saying which it is; BO_ERR_NOT_FOUND when it is not stored. */
+static bo_status lease_lost(job_store *store, const char *id, const char *what, bo_error *err) {
+    job_state now;
+    bo_status status = job__store_state_of(store, id, &now, err);
     if (status != BO_OK) {
         return status;
     }
-    if (!(progress >= 0.0 && progress <= 1.0)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "job %s: progress %g is outside 0-1", id,
-                            progress);
+    if (is_active(now)) {
+        return bo_error_set(err, BO_ERR_CONFLICT,
+                            "job %s is %s under another owner's lease (%s is %s): %s", id,
+                            job_state_name(now), "this owner", store->owner, what);
     }
+    return bo_error_set(err, BO_ERR_CONFLICT, "job %s is %s: %s", id, job_state_name(now), what);
+}
+
+bo_status job__sq_set_progress(job_store *store, const char *id, const char *phase,
+                               double progress, bo_error *err) {
+    bo_status status = BO_OK;
     sqlite3_stmt *st = NULL;
     status = job__store_prepare(store,
                                 "UPDATE jobs SET phase = ?2, progress = ?3, updated_at = ?4,"
-                                " version = version + 1 WHERE id = ?1"
-                                " AND state IN ('running', 'cancel_requested')",
+                                " version = version + 1, lease_until = ?4 + ?6 WHERE id = ?1"
+                                " AND state IN ('running', 'cancel_requested') AND owner = ?5",
                                 &st, err);
     if (status != BO_OK) {
         return status;
@@ -123,39 +148,56 @@ bo_status job_store_set_progress(job_store *store, const char *id, const char *p
     rc = rc ? rc : sqlite3_bind_text(st, 2, phase, -1, SQLITE_STATIC);
     rc = rc ? rc : sqlite3_bind_double(st, 3, progress);
     rc = rc ? rc : sqlite3_bind_int64(st, 4, job__store_now_ms());
+    rc = rc ? rc : sqlite3_bind_text(st, 5, store->owner, -1, SQLITE_STATIC);
+    rc = rc ? rc : sqlite3_bind_int64(st, 6, store->opts.lease_ms);
     rc = rc ? rc : sqlite3_step(st);
-    bool changed = rc == SQLITE_DONE && sqlite3_changes(store->db) > 0;
+    bool changed = rc == SQLITE_DONE && sqlite3_changes(JOB__SQ(store)->db) > 0;
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "set progress");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "set progress");
     }
     job__store_release(store, st);
     if (status == BO_OK && !changed) {
-        job_state now;
-        status = job__store_state_of(store, id, &now, err);
-        if (status == BO_OK) {
-            status = bo_error_set(err, BO_ERR_CONFLICT,
-                                  "job %s is %s; progress is recorded only while running", id,
-                                  job_state_name(now));
-        }
+        status = lease_lost(store, id, "progress is recorded only by the lease's owner", err);
     }
     return status;
 }
 
-/* Checks the arguments of a finish: final terminal, a reason for a failure. */
-static bo_status finish_args_ok(const char *id, job_state final, const char *reason,
-                                bo_error *err) {
-    bo_status status = job__store_check_id(id, err);
+bo_status job__sq_heartbeat(job_store *store, const char *id, job_state *state, bo_error *err) {
+    sqlite3_stmt *st = NULL;
+    /* No version change: a heartbeat is not a change anyone waits for. */
+    bo_status status = job__store_prepare(store,
+                                          "UPDATE jobs SET lease_until = ?2 + ?4 WHERE id = ?1"
+                                          " AND state IN ('running', 'cancel_requested')"
+                                          " AND owner = ?3 RETURNING state",
+                                          &st, err);
     if (status != BO_OK) {
         return status;
     }
-    if (!job_state_is_terminal(final)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "job %s: cannot finish as '%s'", id,
-                            job_state_name(final));
+    int rc = sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+    rc = rc ? rc : sqlite3_bind_int64(st, 2, job__store_now_ms());
+    rc = rc ? rc : sqlite3_bind_text(st, 3, store->owner, -1, SQLITE_STATIC);
+    rc = rc ? rc : sqlite3_bind_int64(st, 4, store->opts.lease_ms);
+    rc = rc ? rc : sqlite3_step(st);
+    bool renewed = rc == SQLITE_ROW;
+    if (renewed) {
+        status = job_state_parse((const char *)sqlite3_column_text(st, 0), state, err);
+        rc = sqlite3_step(st);
     }
-    if (final == JOB_STATE_FAILED && (!reason || !*reason)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "job %s: a failure needs a reason", id);
+    if (status == BO_OK && rc != SQLITE_DONE) {
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "heartbeat");
     }
-    return BO_OK;
+    job__store_release(store, st);
+    if (status == BO_OK && !renewed) {
+        status = lease_lost(store, id, "the lease is not ours", err);
+    }
+    return status;
+}
+
+bo_status job__sq_renew_leases(job_store *store, size_t *n_renewed, bo_error *err) {
+    return exec_count(store,
+                      "UPDATE jobs SET lease_until = ?1 + ?4"
+                      " WHERE state IN ('running', 'cancel_requested') AND owner = ?2",
+                      n_renewed, err);
 }
 
 /* The state change of a finish, inside the caller's transaction. */
@@ -163,12 +205,14 @@ static bo_status finish_in_txn(job_store *store, const char *id, job_state final
                                const char *reason, bo_error *err) {
     static const char *const sql[JOB_STATE_COUNT] = {
         [JOB_STATE_SUCCEEDED] = "UPDATE jobs SET state = 'succeeded', reason = ?3,"
-                                " progress = 1, updated_at = ?2, version = version + 1"
-                                " WHERE id = ?1",
-        [JOB_STATE_FAILED] = "UPDATE jobs SET state = 'failed', reason = ?3,"
-                             " updated_at = ?2, version = version + 1 WHERE id = ?1",
+                                " progress = 1, updated_at = ?2, version = version + 1,"
+                                " lease_until = 0 WHERE id = ?1 AND owner = ?4",
+        [JOB_STATE_FAILED] = "UPDATE jobs SET state = 'failed', reason = ?3, updated_at = ?2,"
+                             " version = version + 1, lease_until = 0"
+                             " WHERE id = ?1 AND owner = ?4",
         [JOB_STATE_CANCELED] = "UPDATE jobs SET state = 'canceled', reason = ?3,"
-                               " updated_at = ?2, version = version + 1 WHERE id = ?1",
+                               " updated_at = ?2, version = version + 1, lease_until = 0"
+                               " WHERE id = ?1 AND owner = ?4",
     };
     job_state now = JOB_STATE_QUEUED;
     bo_status status = job__store_state_of(store, id, &now, err);
@@ -181,21 +225,15 @@ static bo_status finish_in_txn(job_store *store, const char *id, job_state final
     if (status == BO_OK) {
         status = exec_on_job(store, sql[final], id, reason, err);
     }
+    if (status == BO_OK && sqlite3_changes(JOB__SQ(store)->db) == 0) {
+        status = lease_lost(store, id, "only the lease's owner can finish it", err);
+    }
     return status;
 }
 
-bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,
-                           bo_error *err) {
-    return job_store_finish_with_artifacts(store, id, final, reason, NULL, 0, err);
-}
-
-bo_status job_store_cancel(job_store *store, const char *id, job_state *out_state, bo_error *err) {
-    bo_status status = job__store_check_id(id, err);
-    if (status != BO_OK) {
-        return status;
-    }
+bo_status job__sq_cancel(job_store *store, const char *id, job_state *out_state, bo_error *err) {
     job_state now = JOB_STATE_QUEUED;
-    status = job__store_begin(store, err);
+    bo_status status = job__store_begin(store, err);
     if (status == BO_OK) {
         status = job__store_state_of(store, id, &now, err);
     }
@@ -241,40 +279,45 @@ static bo_status exec_batch(job_store *store, const char *const *sqls, size_t **
     return status;
 }
 
-bo_status job_store_recover(job_store *store, size_t *n_requeued, size_t *n_failed,
-                            size_t *n_canceled, bo_error *err) {
-    size_t requeued = 0, failed = 0, canceled = 0;
-    const char *const sqls[] = {
-        "UPDATE jobs SET state = 'canceled', updated_at = ?1, version = version + 1"
-        " WHERE state = 'cancel_requested'",
+/* Which running jobs a recovery takes: those whose lease ran out and, at start-up, those
+ * an earlier process of this node held (?3 = "NODE/"). */
+#define ORPHANED     " AND (lease_until < ?1 OR owner IS NULL OR substr(owner, 1, length(?3)) = ?3)"
+#define EXPIRED_ONLY " AND lease_until < ?1"
+
+bo_status job__sq_recover(job_store *store, bool expired_only, size_t *n_requeued,
+                          size_t *n_failed, size_t *n_canceled, bo_error *err) {
+    static const char *const at_start[] = {
+        "UPDATE jobs SET state = 'canceled', updated_at = ?1, version = version + 1,"
+        " lease_until = 0 WHERE state = 'cancel_requested'" ORPHANED,
         "UPDATE jobs SET state = 'failed', reason = 'crash', updated_at = ?1,"
-        " version = version + 1 WHERE state = 'running' AND attempt >= max_attempts",
+        " version = version + 1, lease_until = 0"
+        " WHERE state = 'running' AND attempt >= max_attempts" ORPHANED,
         "UPDATE jobs SET state = 'queued', attempt = attempt + 1, phase = NULL, progress = 0,"
-        " updated_at = ?1, version = version + 1 WHERE state = 'running'",
+        " updated_at = ?1, version = version + 1, owner = NULL, lease_until = 0"
+        " WHERE state = 'running'" ORPHANED,
     };
-    size_t *counts[] = {&canceled, &failed, &requeued};
-    bo_status status = exec_batch(store, sqls, counts, 3, err);
-    if (status == BO_OK) {
-        if (n_requeued) {
-            *n_requeued = requeued;
-        }
-        if (n_failed) {
-            *n_failed = failed;
-        }
-        if (n_canceled) {
-            *n_canceled = canceled;
-        }
-    }
-    return status;
+    static const char *const expired[] = {
+        "UPDATE jobs SET state = 'canceled', updated_at = ?1, version = version + 1,"
+        " lease_until = 0 WHERE state = 'cancel_requested'" EXPIRED_ONLY,
+        "UPDATE jobs SET state = 'failed', reason = 'crash', updated_at = ?1,"
+        " version = version + 1, lease_until = 0"
+        " WHERE state = 'running' AND attempt >= max_attempts" EXPIRED_ONLY,
+        "UPDATE jobs SET state = 'queued', attempt = attempt + 1, phase = NULL, progress = 0,"
+        " updated_at = ?1, version = version + 1, owner = NULL, lease_until = 0"
+        " WHERE state = 'running'" EXPIRED_ONLY,
+    };
+    size_t *counts[] = {n_canceled, n_failed, n_requeued};
+    return exec_batch(store, expired_only ? expired : at_start, counts, 3, err);
 }
 
-bo_status job_store_requeue_running(job_store *store, size_t *n_requeued, bo_error *err) {
+bo_status job__sq_requeue_running(job_store *store, size_t *n_requeued, bo_error *err) {
     size_t requeued = 0;
     const char *const sqls[] = {
-        "UPDATE jobs SET state = 'canceled', updated_at = ?1, version = version + 1"
-        " WHERE state = 'cancel_requested'",
+        "UPDATE jobs SET state = 'canceled', updated_at = ?1, version = version + 1,"
+        " lease_until = 0 WHERE state = 'cancel_requested' AND owner = ?2",
         "UPDATE jobs SET state = 'queued', phase = NULL, progress = 0, updated_at = ?1,"
-        " version = version + 1 WHERE state = 'running'",
+        " version = version + 1, owner = NULL, lease_until = 0"
+        " WHERE state = 'running' AND owner = ?2",
     };
     size_t *counts[] = {NULL, &requeued};
     bo_status status = exec_batch(store, sqls, counts, 2, err);
@@ -284,37 +327,10 @@ bo_status job_store_requeue_running(job_store *store, size_t *n_requeued, bo_err
     return status;
 }
 
-/* Parses "<seq>"; NULL or "" is the start (0). */
-static bo_status parse_cursor(const char *cursor, int64_t *after_seq, bo_error *err) {
-    *after_seq = 0;
-    if (!cursor || !*cursor) {
-        return BO_OK;
-    }
-    char *end = NULL;
-    errno = 0;
-    long long v = cursor[0] >= '0' && cursor[0] <= '9' ? strtoll(cursor, &end, 10) : -1;
-    if (v < 0 || errno != 0 || end == NULL || *end != '\0') {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "malformed list cursor '%.48s' (expected the next_cursor of a page)",
-                            cursor);
-    }
-    *after_seq = v;
-    return BO_OK;
-}
-
-bo_status job_store_list(job_store *store, const job_state *state, size_t limit, const char *cursor,
-                         job_record **out, size_t *n_out, char next_cursor[JOB_CURSOR_SIZE],
-                         bo_error *err) {
-    *out = NULL;
-    *n_out = 0;
-    next_cursor[0] = '\0';
-    if (limit < 1 || limit > LIST_LIMIT_MAX || (state && (unsigned)*state >= JOB_STATE_COUNT)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "list: limit %zu is outside 1-%d, or state %d is unknown", limit,
-                            LIST_LIMIT_MAX, state ? (int)*state : 0);
-    }
-    int64_t after_seq = 0;
-    bo_status status = parse_cursor(cursor, &after_seq, err);
+bo_status job__sq_list(job_store *store, const job_state *state, size_t limit, int64_t after_seq,
+                       job_record **out, size_t *n_out, char next_cursor[JOB_CURSOR_SIZE],
+                       bo_error *err) {
+    bo_status status = BO_OK;
     sqlite3_stmt *st = NULL;
     if (status == BO_OK) {
         status = job__store_prepare(
@@ -351,7 +367,7 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
         ++n;
     }
     if (status == BO_OK && rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "list jobs");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "list jobs");
     }
     job__store_release(store, st);
     if (status != BO_OK) {
@@ -364,31 +380,6 @@ bo_status job_store_list(job_store *store, const job_state *state, size_t limit,
     *out = recs;
     *n_out = n;
     return BO_OK;
-}
-
-static bool artifact_name_ok(const char *name) {
-    size_t n = name ? strlen(name) : 0;
-    if (n == 0 || n > 63 || name[0] == '.') {
-        return false;
-    }
-    for (size_t i = 0; i < n; ++i) {
-        char c = name[i];
-        if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-              c == '.' || c == '_' || c == '-')) {
-            return false;
-        }
-    }
-    return true;
-}
-
-static bool sha256_ok(const char *hex) {
-    size_t n = hex ? strlen(hex) : 0;
-    for (size_t i = 0; i < n; ++i) {
-        if (!((hex[i] >= '0' && hex[i] <= '9') || (hex[i] >= 'a' && hex[i] <= 'f'))) {
-            return false;
-        }
-    }
-    return n == 64;
 }
 
 /* Inserts or replaces the artifact row (inside the caller's transaction). */
@@ -414,34 +405,16 @@ static bo_status artifact_upsert(job_store *store, const char *id, const char *n
     rc = rc ? rc : sqlite3_bind_int64(st, 6, job__store_now_ms());
     rc = rc ? rc : sqlite3_step(st);
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "record artifact");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "record artifact");
     }
     job__store_release(store, st);
     return status;
 }
 
-static bo_status artifact_args_ok(const char *id, const char *name, const char *path, int64_t bytes,
-                                  const char *sha256, bo_error *err) {
-    if (!artifact_name_ok(name) || !path || !*path || bytes < 0 || !sha256_ok(sha256)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "job %s: bad artifact record (name '%.64s', %lld bytes, sha256 "
-                            "'%.70s')",
-                            id, name ? name : "(null)", (long long)bytes,
-                            sha256 ? sha256 : "(null)");
-    }
-    return BO_OK;
-}
-
-bo_status job_store_add_artifact(job_store *store, const char *id, const char *name,
-                                 const char *path, int64_t bytes, const char *sha256,
-                                 bo_error *err) {
-    bo_status status = job__store_check_id(id, err);
-    if (status == BO_OK) {
-        status = artifact_args_ok(id, name, path, bytes, sha256, err);
-    }
-    if (status != BO_OK) {
-        return status;
-    }
+bo_status job__sq_add_artifact(job_store *store, const char *id, const char *name,
+                               const char *path, int64_t bytes, const char *sha256,
+                               bo_error *err) {
+    bo_status status = BO_OK;
     job_state now;
     status = job__store_begin(store, err);
     if (status == BO_OK) {
@@ -465,17 +438,10 @@ bo_status job_store_add_artifact(job_store *store, const char *id, const char *n
     return status;
 }
 
-bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_state final,
-                                          const char *reason, const job_artifact_record *arts,
-                                          size_t n_arts, bo_error *err) {
-    bo_status status = finish_args_ok(id, final, reason, err);
-    for (size_t i = 0; status == BO_OK && i < n_arts; ++i) {
-        const job_artifact_record *a = &arts[i];
-        status = artifact_args_ok(id, a->name, a->path, a->bytes, a->sha256, err);
-    }
-    if (status != BO_OK) {
-        return status;
-    }
+bo_status job__sq_finish_with_artifacts(job_store *store, const char *id, job_state final,
+                                        const char *reason, const job_artifact_record *arts,
+                                        size_t n_arts, bo_error *err) {
+    bo_status status = BO_OK;
     status = job__store_begin(store, err);
     if (status == BO_OK) {
         /* The state check first: nothing is recorded for a job that cannot finish. */
@@ -494,28 +460,13 @@ bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_
     return status;
 }
 
-void job_artifact_clear(job_artifact *art) {
-    if (art) {
-        free(art->path);
-        memset(art, 0, sizeof *art);
-    }
-}
-
-bo_status job_store_get_artifact(job_store *store, const char *id, const char *name,
+bo_status job__sq_get_artifact(job_store *store, const char *id, const char *name,
                                  job_artifact *out, bo_error *err) {
-    memset(out, 0, sizeof *out);
-    bo_status status = job__store_check_id(id, err);
-    if (status == BO_OK && !artifact_name_ok(name)) {
-        status = bo_error_set(err, BO_ERR_INVALID_ARG, "job %s: bad artifact name '%.64s'", id,
-                              name ? name : "(null)");
-    }
     sqlite3_stmt *st = NULL;
-    if (status == BO_OK) {
-        status = job__store_prepare(store,
-                                    "SELECT path, bytes, sha256, created_at FROM artifacts"
-                                    " WHERE job_id = ?1 AND name = ?2",
-                                    &st, err);
-    }
+    bo_status status = job__store_prepare(store,
+                                          "SELECT path, bytes, sha256, created_at FROM artifacts"
+                                          " WHERE job_id = ?1 AND name = ?2",
+                                          &st, err);
     if (status != BO_OK) {
         return status;
     }
@@ -539,7 +490,7 @@ bo_status job_store_get_artifact(job_store *store, const char *id, const char *n
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "job %s has no artifact '%s'", id, name);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "read artifact");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read artifact");
     }
     job__store_release(store, st);
     return status;

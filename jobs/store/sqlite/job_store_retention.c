@@ -8,14 +8,10 @@
 
 #define ENDED "state IN ('succeeded', 'failed', 'canceled')"
 
-bo_status job_store_list_expirable(job_store *store, int64_t ended_before, size_t limit,
+bo_status job__sq_list_expirable(job_store *store, int64_t ended_before, size_t limit,
                                    job_record **out, size_t *n_out, bo_error *err) {
     *out = NULL;
     *n_out = 0;
-    if (limit < 1 || limit > 1000) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "list_expirable: limit %zu is outside 1-1000",
-                            limit);
-    }
     sqlite3_stmt *st = NULL;
     /* jobs_ended indexes exactly these rows, by updated_at. */
     bo_status status = job__store_prepare(
@@ -39,7 +35,7 @@ bo_status job_store_list_expirable(job_store *store, int64_t ended_before, size_
         rc = SQLITE_OK;
     }
     if (status == BO_OK && rc != SQLITE_DONE && rc != SQLITE_OK) {
-        status = job__store_sql_fail(err, store->db, rc, "list expirable jobs");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "list expirable jobs");
     }
     job__store_release(store, st);
     if (status != BO_OK) {
@@ -51,7 +47,7 @@ bo_status job_store_list_expirable(job_store *store, int64_t ended_before, size_
     return BO_OK;
 }
 
-bo_status job_store_expire_artifacts(job_store *store, const char *id, job_state *state,
+bo_status job__sq_expire_artifacts(job_store *store, const char *id, job_state *state,
                                      bo_error *err) {
     bo_status status = job__store_check_id(id, err);
     job_state now = JOB_STATE_QUEUED;
@@ -75,7 +71,7 @@ bo_status job_store_expire_artifacts(job_store *store, const char *id, job_state
         status = job__store_prepare(store, steps[i], &st, err);
         int rc = status == BO_OK ? sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC) : SQLITE_OK;
         if (status == BO_OK && (rc != SQLITE_OK || (rc = sqlite3_step(st)) != SQLITE_DONE)) {
-            status = job__store_sql_fail(err, store->db, rc, "expire artifacts");
+            status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "expire artifacts");
         }
         job__store_release(store, st);
     }
@@ -106,13 +102,13 @@ static bo_status query_int(job_store *store, const char *sql, const char *a, int
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "%s: not found", op);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, op);
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, op);
     }
     job__store_release(store, st);
     return status;
 }
 
-bo_status job_store_is_expired(job_store *store, const char *id, bool *expired, bo_error *err) {
+bo_status job__sq_is_expired(job_store *store, const char *id, bool *expired, bo_error *err) {
     *expired = false;
     int64_t v = 0;
     bo_status status = job__store_check_id(id, err);
@@ -124,7 +120,7 @@ bo_status job_store_is_expired(job_store *store, const char *id, bool *expired, 
     return status;
 }
 
-bo_status job_store_scene_in_use(job_store *store, const char *scene, bool *in_use,
+bo_status job__sq_scene_in_use(job_store *store, const char *scene, bool *in_use,
                                  bo_error *err) {
     *in_use = false;
     int64_t v = 0;

@@ -73,8 +73,18 @@ static const char migrate_v2[] =
     ");"
     "PRAGMA user_version = 2;";
 
+/* Version 3: leases. A claim writes its owner ("NODE/INSTANCE") and when its lease runs
+ * out; a job whose lease ran out is requeued by any daemon of the queue. The owner stays
+ * on an ended job: it says who ran it. */
+static const char migrate_v3[] =
+    "ALTER TABLE jobs ADD COLUMN owner TEXT;"
+    "ALTER TABLE jobs ADD COLUMN lease_until INTEGER NOT NULL DEFAULT 0;"
+    "CREATE INDEX jobs_lease ON jobs (lease_until)"
+    " WHERE state IN ('running', 'cancel_requested');"
+    "PRAGMA user_version = 3;";
+
 /* migrations[v - 1] takes a database from version v to v + 1. */
-static const char *const migrations[] = {migrate_v2};
+static const char *const migrations[] = {migrate_v2, migrate_v3};
 _Static_assert(sizeof migrations / sizeof migrations[0] == JOB_STORE_SCHEMA_VERSION - 1,
                "one migration per schema version after the first");
 
@@ -82,11 +92,11 @@ bo_status job__store_schema_ensure(job_store *store, bo_error *err) {
     char buf[32];
     bo_status st = job__store_begin(store, err);
     if (st == BO_OK) {
-        st = job__store_pragma_text(store->db, "PRAGMA user_version", buf, sizeof buf, err);
+        st = job__store_pragma_text(JOB__SQ(store)->db, "PRAGMA user_version", buf, sizeof buf, err);
     }
     long version = st == BO_OK ? strtol(buf, NULL, 10) : 0;
     if (st == BO_OK && version == 0) {
-        st = job__store_exec(store->db, schema_v1, "create schema", err);
+        st = job__store_exec(JOB__SQ(store)->db, schema_v1, "create schema", err);
         version = 1;
     }
     if (st == BO_OK && (version < 1 || version > JOB_STORE_SCHEMA_VERSION)) {
@@ -97,7 +107,7 @@ bo_status job__store_schema_ensure(job_store *store, bo_error *err) {
     for (; st == BO_OK && version < JOB_STORE_SCHEMA_VERSION; ++version) {
         char op[48];
         (void)snprintf(op, sizeof op, "migrate schema to version %ld", version + 1);
-        st = job__store_exec(store->db, migrations[version - 1], op, err);
+        st = job__store_exec(JOB__SQ(store)->db, migrations[version - 1], op, err);
     }
     if (st == BO_OK) {
         st = job__store_commit(store, err);

@@ -1,6 +1,6 @@
-/* The job store: connection set-up, shared helpers, submit and get. The schema is in
- * job_store_schema.c; the state
- * transitions, listing and artifacts are in job_store_queue.c. */
+/* The job store's SQLite back end: connection set-up, shared helpers, submit and get.
+ * The schema is in job_store_schema.c; the state transitions, listing and artifacts are
+ * in job_store_queue.c; the back-end table is at the end of this file. */
 #include "job_store_internal.h"
 
 #include <errno.h>
@@ -11,69 +11,10 @@
 #include <time.h>
 #include <unistd.h>
 
-static const char *const state_names[JOB_STATE_COUNT] = {
-    "queued", "running", "cancel_requested", "succeeded", "failed", "canceled",
-};
-
-const char *job_state_name(job_state state) {
-    return (unsigned)state < JOB_STATE_COUNT ? state_names[state] : "?";
-}
-
-bo_status job_state_parse(const char *name, job_state *out, bo_error *err) {
-    for (int i = 0; name && i < JOB_STATE_COUNT; ++i) {
-        if (strcmp(name, state_names[i]) == 0) {
-            *out = (job_state)i;
-            return BO_OK;
-        }
-    }
-    return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown job state '%.40s'",
-                        name ? name : "(null)");
-}
-
-bool job_state_is_terminal(job_state state) {
-    return state == JOB_STATE_SUCCEEDED || state == JOB_STATE_FAILED || state == JOB_STATE_CANCELED;
-}
-
-bool job_id_is_valid(const char *id) {
-    if (!id) {
-        return false;
-    }
-    for (size_t i = 0; i < JOB_ID_LEN; ++i) {
-        char c = id[i];
-        if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) {
-            return false; /* also stops at a short string's terminator */
-        }
-    }
-    return id[JOB_ID_LEN] == '\0';
-}
-
-void job_store_options_defaults(job_store_options *opts) {
-    opts->busy_timeout_ms = 5000;
-    opts->max_attempts = 3;
-    opts->sync_full = true;
-}
-
 bo_status job__store_sql_fail(bo_error *err, sqlite3 *db, int rc, const char *op) {
     bo_status st = (rc & 0xff) == SQLITE_NOMEM ? BO_ERR_NOMEM : BO_ERR_IO;
     const char *msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
     return bo_error_set(err, st, "job store: %s: %s (sqlite %d)", op, msg, rc);
-}
-
-bo_status job__store_check_id(const char *id, bo_error *err) {
-    if (job_id_is_valid(id)) {
-        return BO_OK;
-    }
-    return bo_error_set(err, BO_ERR_INVALID_ARG,
-                        "job id '%.32s' is not %d lowercase hex characters", id ? id : "(null)",
-                        JOB_ID_LEN);
-}
-
-int64_t job__store_now_ms(void) {
-    struct timespec ts;
-    if (clock_gettime(CLOCK_REALTIME, &ts) != 0) {
-        return 0;
-    }
-    return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
 bo_status job__store_exec(sqlite3 *db, const char *sql, const char *op, bo_error *err) {
@@ -90,7 +31,7 @@ static bo_status step_cached(job_store *store, const char *sql, const char *op, 
     }
     int rc = sqlite3_step(st);
     if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, op);
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, op);
     }
     job__store_release(store, st);
     return status;
@@ -108,8 +49,8 @@ bo_status job__store_commit(job_store *store, bo_error *err) {
 }
 
 void job__store_rollback(job_store *store) {
-    if (!sqlite3_get_autocommit(store->db)) {
-        (void)sqlite3_exec(store->db, "ROLLBACK", NULL, NULL, NULL);
+    if (!sqlite3_get_autocommit(JOB__SQ(store)->db)) {
+        (void)sqlite3_exec(JOB__SQ(store)->db, "ROLLBACK", NULL, NULL, NULL);
     }
 }
 
@@ -117,7 +58,7 @@ bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **o
     *out = NULL;
     job__stmt_slot *free_slot = NULL;
     for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
-        job__stmt_slot *s = &store->cache[i];
+        job__stmt_slot *s = &JOB__SQ(store)->cache[i];
         if (s->sql == sql && !s->busy) {
             s->busy = true;
             *out = s->st;
@@ -131,14 +72,14 @@ bo_status job__store_prepare(job_store *store, const char *sql, sqlite3_stmt **o
      * there is room and the same SQL is not already cached. */
     bool keep = free_slot != NULL;
     for (size_t i = 0; keep && i < JOB__STMT_CACHE_SIZE; ++i) {
-        keep = store->cache[i].sql != sql;
+        keep = JOB__SQ(store)->cache[i].sql != sql;
     }
     int rc =
-        sqlite3_prepare_v3(store->db, sql, -1, keep ? SQLITE_PREPARE_PERSISTENT : 0, out, NULL);
+        sqlite3_prepare_v3(JOB__SQ(store)->db, sql, -1, keep ? SQLITE_PREPARE_PERSISTENT : 0, out, NULL);
     if (rc != SQLITE_OK) {
         sqlite3_finalize(*out);
         *out = NULL;
-        return job__store_sql_fail(err, store->db, rc, "prepare");
+        return job__store_sql_fail(err, JOB__SQ(store)->db, rc, "prepare");
     }
     if (keep) {
         free_slot->sql = sql;
@@ -153,7 +94,7 @@ void job__store_release(job_store *store, sqlite3_stmt *st) {
         return;
     }
     for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
-        job__stmt_slot *s = &store->cache[i];
+        job__stmt_slot *s = &JOB__SQ(store)->cache[i];
         if (s->st == st && s->sql != NULL) {
             /* reset returns the last step's error, already reported by the caller */
             (void)sqlite3_reset(st);
@@ -168,13 +109,13 @@ void job__store_release(job_store *store, sqlite3_stmt *st) {
 /* The connection settings: busy timeout, WAL (checked), synchronous, foreign keys. */
 static bo_status configure(job_store *store, bo_error *err) {
     char mode[16];
-    int rc = sqlite3_extended_result_codes(store->db, 1);
-    rc = rc ? rc : sqlite3_busy_timeout(store->db, store->opts.busy_timeout_ms);
+    int rc = sqlite3_extended_result_codes(JOB__SQ(store)->db, 1);
+    rc = rc ? rc : sqlite3_busy_timeout(JOB__SQ(store)->db, store->opts.busy_timeout_ms);
     if (rc != SQLITE_OK) {
-        return job__store_sql_fail(err, store->db, rc, "busy_timeout");
+        return job__store_sql_fail(err, JOB__SQ(store)->db, rc, "busy_timeout");
     }
     bo_status st =
-        job__store_pragma_text(store->db, "PRAGMA journal_mode = WAL", mode, sizeof mode, err);
+        job__store_pragma_text(JOB__SQ(store)->db, "PRAGMA journal_mode = WAL", mode, sizeof mode, err);
     if (st == BO_OK && strcmp(mode, "wal") != 0) {
         st = bo_error_set(err, BO_ERR_IO, "job store: journal_mode is '%s', not 'wal'", mode);
     }
@@ -183,7 +124,7 @@ static bo_status configure(job_store *store, bo_error *err) {
          * daemon acknowledged (202) survives a power loss, not only a crash of the process
          * (NORMAL would lose the last commits). The price per submission is measured in
          * bench/service.py, which runs both (bvhoptd --sync normal). */
-        st = job__store_exec(store->db,
+        st = job__store_exec(JOB__SQ(store)->db,
                              store->opts.sync_full
                                  ? "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON"
                                  : "PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON",
@@ -192,29 +133,21 @@ static bo_status configure(job_store *store, bo_error *err) {
     return st;
 }
 
-bo_status job_store_open(const char *path, const job_store_options *opts, job_store **out,
-                         bo_error *err) {
-    *out = NULL;
-    job_store_options o;
-    job_store_options_defaults(&o);
-    if (opts) {
-        o = *opts;
+/* Opens the file at path into store->impl. */
+bo_status job__sqlite_open(job_store *store, const char *path, bo_error *err) {
+    if (!path || !*path) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "job store: no SQLite path given");
     }
-    if (!path || !*path || o.busy_timeout_ms < 0 || o.max_attempts < 1) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "job store: bad open arguments (path '%s', busy_timeout_ms %d, "
-                            "max_attempts %d)",
-                            path ? path : "(null)", o.busy_timeout_ms, o.max_attempts);
-    }
-    job_store *store = calloc(1, sizeof *store);
-    if (!store) {
+    job__sqlite *sq = calloc(1, sizeof *sq);
+    if (!sq) {
         return bo_error_set(err, BO_ERR_NOMEM, "job store: out of memory opening '%s'", path);
     }
-    store->opts = o;
+    store->impl = sq;
+    store->be = &job__sqlite_backend;
     bo_status st = BO_OK;
-    int rc = sqlite3_open_v2(path, &store->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL);
+    int rc = sqlite3_open_v2(path, &sq->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL);
     if (rc != SQLITE_OK) {
-        st = job__store_sql_fail(err, store->db, rc, "open");
+        st = job__store_sql_fail(err, sq->db, rc, "open");
     }
     if (st == BO_OK) {
         st = configure(store, err);
@@ -224,49 +157,23 @@ bo_status job_store_open(const char *path, const job_store_options *opts, job_st
     }
     if (st != BO_OK) {
         bo_error_prefix(err, "'%s': ", path);
-        job_store_close(store);
+        job__sq_close(store);
         return st;
     }
-    *out = store;
     return BO_OK;
 }
 
-void job_store_close(job_store *store) {
-    if (!store) {
+void job__sq_close(job_store *store) {
+    job__sqlite *sq = JOB__SQ(store);
+    if (!sq) {
         return;
     }
     for (size_t i = 0; i < JOB__STMT_CACHE_SIZE; ++i) {
-        sqlite3_finalize(store->cache[i].st); /* NULL-safe; every other one is released */
+        sqlite3_finalize(sq->cache[i].st); /* NULL-safe; every other one is released */
     }
-    (void)sqlite3_close_v2(store->db);
-    free(store);
-}
-
-void job__record_clear(job_record *rec) {
-    free(rec->spec_json);
-    free(rec->reason);
-    free(rec->phase);
-    free(rec->idempotency_key);
-    free(rec->body_hash);
-    free(rec->batch_id);
-    memset(rec, 0, sizeof *rec);
-}
-
-void job_record_free(job_record *rec) {
-    if (rec) {
-        job__record_clear(rec);
-        free(rec);
-    }
-}
-
-void job_record_array_free(job_record *recs, size_t n) {
-    if (!recs) {
-        return;
-    }
-    for (size_t i = 0; i < n; ++i) {
-        job__record_clear(&recs[i]);
-    }
-    free(recs);
+    (void)sqlite3_close_v2(sq->db);
+    free(sq);
+    store->impl = NULL;
 }
 
 /* A copy of column col's text, or NULL for SQL NULL; *ok false when out of memory. */
@@ -310,6 +217,8 @@ bo_status job__store_read_record(sqlite3_stmt *st, job_record *rec, bo_error *er
     rec->seq = sqlite3_column_int64(st, 14);
     rec->artifacts_expired = sqlite3_column_int(st, 15) != 0;
     rec->batch_id = column_dup(st, 16, &ok);
+    rec->owner = column_dup(st, 17, &ok);
+    rec->lease_until = sqlite3_column_int64(st, 18);
     bo_status status = BO_OK;
     if (!ok || !rec->spec_json) {
         status =
@@ -338,37 +247,10 @@ bo_status job__store_state_of(job_store *store, const char *id, job_state *out, 
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "job %s not found", id);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "read job state");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read job state");
     }
     job__store_release(store, st);
     return status;
-}
-
-bo_status job__store_random_id(char out[JOB_ID_SIZE], bo_error *err) {
-    unsigned char bytes[JOB_ID_LEN / 2];
-    int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
-    if (fd < 0) {
-        int e = errno;
-        bo_status st = bo_error_set(err, BO_ERR_IO, "cannot open '/dev/urandom': %s", strerror(e));
-        if (err) {
-            err->saved_errno = e;
-        }
-        return st;
-    }
-    ssize_t n = read(fd, bytes, sizeof bytes);
-    int e = errno;
-    (void)close(fd);
-    if (n != (ssize_t)sizeof bytes) {
-        return bo_error_set(err, BO_ERR_IO, "cannot read '/dev/urandom': %s",
-                            n < 0 ? strerror(e) : "short read");
-    }
-    static const char hex[] = "0123456789abcdef";
-    for (size_t i = 0; i < sizeof bytes; ++i) {
-        out[2 * i] = hex[bytes[i] >> 4];
-        out[2 * i + 1] = hex[bytes[i] & 15];
-    }
-    out[JOB_ID_LEN] = '\0';
-    return BO_OK;
 }
 
 bo_status job__store_key_lookup(job_store *store, const char *sql, const char *what,
@@ -396,7 +278,7 @@ bo_status job__store_key_lookup(job_store *store, const char *sql, const char *w
                                   key, what, out_id);
         }
     } else if (rc != SQLITE_DONE) {
-        status = job__store_sql_fail(err, store->db, rc, "look up idempotency key");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "look up idempotency key");
     }
     job__store_release(store, st);
     return status;
@@ -421,7 +303,7 @@ bo_status job__store_check_depth(job_store *store, size_t max_depth, size_t n_ne
                                   (long long)n, n_new, max_depth);
         }
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "count queued jobs");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "count queued jobs");
     }
     job__store_release(store, st);
     return status;
@@ -460,31 +342,16 @@ bo_status job__store_insert_job(job_store *store, const char *spec_json, int pri
             (void)sqlite3_reset(st); /* an id collision: draw another */
             continue;
         }
-        status = job__store_sql_fail(err, store->db, rc, "insert job");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "insert job");
     }
     job__store_release(store, st);
     return status;
 }
 
-bo_status job_store_submit(job_store *store, const char *spec_json, int priority,
-                           const char *idempotency_key, const char *body_hash,
-                           size_t max_queue_depth, char out_id[JOB_ID_SIZE], bool *replayed,
-                           bo_error *err) {
-    out_id[0] = '\0';
-    if (replayed != NULL) {
-        *replayed = false;
-    }
-    if (!spec_json || !*spec_json) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "job spec is empty");
-    }
-    if (priority < JOB_PRIORITY_MIN || priority > JOB_PRIORITY_MAX) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "priority %d is outside %d-%d", priority,
-                            JOB_PRIORITY_MIN, JOB_PRIORITY_MAX);
-    }
-    if (idempotency_key && (!*idempotency_key || !body_hash || !*body_hash)) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "an idempotency key must be non-empty and come with a body hash");
-    }
+bo_status job__sq_submit(job_store *store, const char *spec_json, int priority,
+                         const char *idempotency_key, const char *body_hash,
+                         size_t max_queue_depth, char out_id[JOB_ID_SIZE], bool *replayed,
+                         bo_error *err) {
     bo_status st = job__store_begin(store, err);
     bool found = false;
     if (st == BO_OK && idempotency_key) {
@@ -502,26 +369,17 @@ bo_status job_store_submit(job_store *store, const char *spec_json, int priority
     if (st == BO_OK) {
         st = job__store_commit(store, err);
     }
-    if (st == BO_OK && replayed != NULL) {
-        *replayed = found;
-    }
+    *replayed = st == BO_OK && found;
     if (st != BO_OK) {
         job__store_rollback(store);
-        if (st != BO_ERR_CONFLICT) {
-            out_id[0] = '\0';
-        }
     }
     return st;
 }
 
-bo_status job_store_get(job_store *store, const char *id, job_record **out, bo_error *err) {
-    *out = NULL;
-    bo_status status = job__store_check_id(id, err);
+bo_status job__sq_get(job_store *store, const char *id, job_record **out, bo_error *err) {
     sqlite3_stmt *st = NULL;
-    if (status == BO_OK) {
-        status = job__store_prepare(store, "SELECT " JOB__RECORD_COLS " FROM jobs WHERE id = ?1",
-                                    &st, err);
-    }
+    bo_status status = job__store_prepare(
+        store, "SELECT " JOB__RECORD_COLS " FROM jobs WHERE id = ?1", &st, err);
     if (status != BO_OK) {
         return status;
     }
@@ -535,7 +393,7 @@ bo_status job_store_get(job_store *store, const char *id, job_record **out, bo_e
     } else if (rc == SQLITE_DONE) {
         status = bo_error_set(err, BO_ERR_NOT_FOUND, "job %s not found", id);
     } else {
-        status = job__store_sql_fail(err, store->db, rc, "read job");
+        status = job__store_sql_fail(err, JOB__SQ(store)->db, rc, "read job");
     }
     job__store_release(store, st);
     if (status != BO_OK) {
@@ -545,3 +403,30 @@ bo_status job_store_get(job_store *store, const char *id, job_record **out, bo_e
     *out = rec;
     return BO_OK;
 }
+
+const job_store_backend job__sqlite_backend = {
+    .name = "sqlite",
+    .close = job__sq_close,
+    .submit = job__sq_submit,
+    .get = job__sq_get,
+    .claim = job__sq_claim,
+    .set_progress = job__sq_set_progress,
+    .heartbeat = job__sq_heartbeat,
+    .renew_leases = job__sq_renew_leases,
+    .finish_with_artifacts = job__sq_finish_with_artifacts,
+    .cancel = job__sq_cancel,
+    .recover = job__sq_recover,
+    .requeue_running = job__sq_requeue_running,
+    .list = job__sq_list,
+    .add_artifact = job__sq_add_artifact,
+    .list_artifacts = job__sq_list_artifacts,
+    .count_by_state = job__sq_count_by_state,
+    .get_version = job__sq_get_version,
+    .get_artifact = job__sq_get_artifact,
+    .submit_batch = job__sq_submit_batch,
+    .get_batch = job__sq_get_batch,
+    .list_expirable = job__sq_list_expirable,
+    .expire_artifacts = job__sq_expire_artifacts,
+    .is_expired = job__sq_is_expired,
+    .scene_in_use = job__sq_scene_in_use,
+};
