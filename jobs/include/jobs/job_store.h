@@ -86,11 +86,14 @@ bool job_state_is_terminal(job_state state);
 bool job_id_is_valid(const char *id);
 
 typedef struct job_store_options {
-    int busy_timeout_ms; /* how long a statement waits for another connection's lock */
+    /* How long a statement waits for another connection's lock (PostgreSQL: the
+     * session's lock_timeout; 0 leaves the server's default). */
+    int busy_timeout_ms;
     int max_attempts;    /* attempts per job before a crash fails it, >= 1 */
     /* true: synchronous=FULL, a commit is on disk when it returns (survives power loss);
      * false: NORMAL, survives a crash of the process but may lose the last commits to a
-     * power loss (faster: no fsync per commit). */
+     * power loss (faster: no fsync per commit). PostgreSQL: false turns synchronous_commit
+     * off for the connection; true keeps the server's setting. */
     bool sync_full;
     /* The node name written on claimed jobs (with this process's instance id); "" means
      * the host name. Daemons sharing a queue need different names (bvhoptd --node). */

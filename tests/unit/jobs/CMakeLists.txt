@@ -114,13 +114,44 @@ bo_add_test(test_jobs_povray_cancel SOURCES test_povray_cancel.c LIBS bvhopt_job
 target_include_directories(test_jobs_povray_cancel PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 target_compile_definitions(test_jobs_povray_cancel PRIVATE _POSIX_C_SOURCE=200809L)
 
-# The durable job store (SQLite, WAL): state machine, claim order, two-connection claims,
-# idempotency, limits, id validation, pagination, and recovery after SIGKILL of a child.
+# The durable job store: state machine, claim order, concurrent claims, idempotency,
+# limits, id validation, pagination, leases between two nodes, recovery. test_job_store runs
+# it on SQLite (WAL, and the migration of a version-1 file); test_job_store_postgres runs
+# the same executable on PostgreSQL (below).
 find_package(SQLite3 REQUIRED)
 bo_add_test(test_job_store SOURCES test_job_store.c LIBS bvhopt_jobs SQLite::SQLite3
-    LABELS unit threads TIMEOUT 60)
+    LABELS unit threads TIMEOUT 120)
 target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L
     BO_JOBS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+if(BO_LIBPQ_FOUND)
+    # libpq only for the test's own set-up (a database per process, emptying it).
+    target_link_libraries(test_job_store PRIVATE PkgConfig::BO_LIBPQ)
+    target_compile_definitions(test_job_store PRIVATE BO_TEST_HAVE_LIBPQ)
+endif()
+
+# Tests labelled postgres run against a throw-away PostgreSQL cluster (Unix socket only, in
+# the build folder) that the fixture "pg" starts and stops around them; they read its URI
+# from pg-fixture/url and exit 77 (skipped) without it, as the fixture does without the
+# server binaries (postgresql in .ci/packages.txt), unless CI=true. As root the server runs
+# as the postgres user (tests/harness/pg_cluster.py).
+find_package(Python3 COMPONENTS Interpreter QUIET)
+set(_bo_pg_python python3)
+if(Python3_Interpreter_FOUND)
+    set(_bo_pg_python ${Python3_EXECUTABLE})
+endif()
+set(BO_PG_FIXTURE_DIR ${CMAKE_BINARY_DIR}/pg-fixture)
+add_test(NAME pg_cluster_start COMMAND ${_bo_pg_python}
+    ${CMAKE_SOURCE_DIR}/tests/harness/pg_cluster.py start ${BO_PG_FIXTURE_DIR})
+set_tests_properties(pg_cluster_start PROPERTIES FIXTURES_SETUP pg SKIP_RETURN_CODE 77
+    TIMEOUT 120 LABELS postgres)
+add_test(NAME pg_cluster_stop COMMAND ${_bo_pg_python}
+    ${CMAKE_SOURCE_DIR}/tests/harness/pg_cluster.py stop ${BO_PG_FIXTURE_DIR})
+set_tests_properties(pg_cluster_stop PROPERTIES FIXTURES_CLEANUP pg TIMEOUT 60 LABELS postgres)
+add_test(NAME test_job_store_postgres
+    COMMAND test_job_store --store-url-file ${BO_PG_FIXTURE_DIR}/url)
+# threads: the test-tsan step (ctest -L threads) runs it too, and CTest adds the fixture.
+set_tests_properties(test_job_store_postgres PROPERTIES FIXTURES_REQUIRED pg
+    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "unit;postgres;threads")
 # Recovery after SIGKILL of a child holding claims or inside a write transaction.
 bo_add_test(test_job_store_crash SOURCES test_job_store_crash.c LIBS bvhopt_jobs
     SQLite::SQLite3 LABELS unit TIMEOUT 120)

@@ -1,16 +1,20 @@
-/* The durable job store (jobs/job_store.h): state machine, claim order, concurrent
- * claims from two connections, idempotency keys, queue depth, id validation, keyset
- * pagination, WAL mode, and recovery after a child process holding claims (or inside a
- * write transaction) is killed with SIGKILL. */
+/* The durable job store (jobs/job_store.h) on either back end: state machine, claim order,
+ * concurrent claims from several connections, idempotency keys, queue depth, id validation,
+ * keyset pagination (also while others submit), leases between two nodes, recovery and
+ * drain, artifacts and batches. Without options on a temp SQLite file (plus its WAL mode and
+ * the migration of a version-1 file); with --store-url-file FILE on the PostgreSQL database
+ * that FILE names (store_test_db.h), plus its schema table, concurrent schema creation and a
+ * connection the server dropped. */
 #include "check.h"
 #include "jobs/job_store.h"
 #include "jobs/job_store_batch.h"
+#include "store_test_db.h"
 
 #include <errno.h>
 #include <pthread.h>
 #include <signal.h>
-#include <stdbool.h>
 #include <sqlite3.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,38 +25,6 @@
 #include <unistd.h>
 
 #define SPEC "{\"scene\":\"bunny\",\"render\":{\"width\":64}}"
-
-static char db_path[256];
-
-/* Removes the database, its -wal and -shm files and its temp folder. */
-static void drop_db(const char *path) {
-    char buf[300];
-    const char *suffix[] = {"", "-wal", "-shm"};
-    for (int i = 0; i < 3; ++i) {
-        (void)snprintf(buf, sizeof buf, "%s%s", path, suffix[i]);
-        (void)unlink(buf);
-    }
-    (void)snprintf(buf, sizeof buf, "%s", path);
-    char *slash = strrchr(buf, '/');
-    if (slash) {
-        *slash = '\0';
-        (void)rmdir(buf);
-    }
-}
-
-/* A fresh database path in a new temp folder (the folder is left for the OS to clean). */
-static const char *fresh_db(void) {
-    if (db_path[0]) {
-        drop_db(db_path); /* the previous case closed its stores */
-    }
-    char tmpl[] = "/tmp/bo_job_store_XXXXXX";
-    if (!mkdtemp(tmpl)) {
-        fprintf(stderr, "mkdtemp: %s\n", strerror(errno));
-        abort();
-    }
-    snprintf(db_path, sizeof db_path, "%s/jobs.db", tmpl);
-    return db_path;
-}
 
 static job_store *open_store(const char *path) {
     job_store *s = NULL;
@@ -289,6 +261,7 @@ static void test_claim_order(void) {
 }
 
 #define N_CONCURRENT 200
+#define MAX_CLAIMERS 4
 
 static pthread_barrier_t start_line;
 static pthread_barrier_t first_claims;
@@ -306,9 +279,9 @@ static void *claim_loop(void *arg) {
     if (job_store_open(c->path, NULL, &s, NULL) != BO_OK) {
         c->errors++;
     }
-    (void)pthread_barrier_wait(&start_line); /* both connections open, then race */
+    (void)pthread_barrier_wait(&start_line); /* every connection open, then race */
     if (!s) {
-        (void)pthread_barrier_wait(&first_claims); /* the other thread must not wait forever */
+        (void)pthread_barrier_wait(&first_claims); /* the others must not wait forever */
         return NULL;
     }
     for (bool first = true; s; first = false) {
@@ -317,7 +290,7 @@ static void *claim_loop(void *arg) {
         if (first) {
             /* SQLite's busy handler backs off in growing sleeps, so a connection that lost
                the first race can sleep through every later claim; meeting again after one
-               claim each makes both connections take part, and the rest stays a race. */
+               claim each makes every connection take part, and the rest stays a race. */
             (void)pthread_barrier_wait(&first_claims);
         }
         if (st == BO_ERR_NOT_FOUND) {
@@ -330,7 +303,7 @@ static void *claim_loop(void *arg) {
         }
         memcpy(c->ids[c->n++], r->id, JOB_ID_SIZE);
         job_record_free(r);
-        /* A worker works between claims; this gives the other connection its turns. */
+        /* A worker works between claims; this gives the other connections their turns. */
         (void)nanosleep(&(struct timespec){0, 300 * 1000}, NULL);
     }
     job_store_close(s);
@@ -341,38 +314,45 @@ static int cmp_id(const void *a, const void *b) {
     return strcmp(a, b);
 }
 
+/* Several connections (threads, each with its own store) claim 200 queued jobs at once:
+ * every job is claimed exactly once, and every connection takes part. SQLite has one writer
+ * at a time, so two connections are its real case; PostgreSQL claims concurrently
+ * (SKIP LOCKED), so more of them race there. */
 static void test_concurrent_claim(void) {
     const char *path = fresh_db();
+    const int n_claimers = store_on_pg() ? MAX_CLAIMERS : 2;
     job_store *s = open_store(path);
     static char submitted[N_CONCURRENT][JOB_ID_SIZE];
     for (int i = 0; i < N_CONCURRENT; ++i) {
         submit(s, (i * 37) % 101, submitted[i]);
     }
-    static claimer c[2];
-    pthread_t th[2];
-    CHECK_EQ(pthread_barrier_init(&start_line, NULL, 2), 0);
-    CHECK_EQ(pthread_barrier_init(&first_claims, NULL, 2), 0);
-    for (int t = 0; t < 2; ++t) {
+    static claimer c[MAX_CLAIMERS];
+    pthread_t th[MAX_CLAIMERS];
+    CHECK_EQ(pthread_barrier_init(&start_line, NULL, (unsigned)n_claimers), 0);
+    CHECK_EQ(pthread_barrier_init(&first_claims, NULL, (unsigned)n_claimers), 0);
+    for (int t = 0; t < n_claimers; ++t) {
         memset(&c[t], 0, sizeof c[t]);
         c[t].path = path;
         CHECK_EQ(pthread_create(&th[t], NULL, claim_loop, &c[t]), 0);
     }
-    for (int t = 0; t < 2; ++t) {
+    int total = 0;
+    for (int t = 0; t < n_claimers; ++t) {
         CHECK_EQ(pthread_join(th[t], NULL), 0);
         CHECK_EQ(c[t].errors, 0);
+        CHECK_GT(c[t].n, 0); /* every connection really claimed */
+        total += c[t].n;
     }
     CHECK_EQ(pthread_barrier_destroy(&start_line), 0);
     CHECK_EQ(pthread_barrier_destroy(&first_claims), 0);
-    CHECK_EQ(c[0].n + c[1].n, N_CONCURRENT);
-    CHECK_GT(c[0].n, 0); /* both connections really claimed */
-    CHECK_GT(c[1].n, 0);
-    static char all[2 * N_CONCURRENT][JOB_ID_SIZE];
+    CHECK_EQ(total, N_CONCURRENT);
+    static char all[MAX_CLAIMERS * N_CONCURRENT][JOB_ID_SIZE];
     int n = 0;
-    for (int t = 0; t < 2; ++t) {
+    for (int t = 0; t < n_claimers; ++t) {
         for (int i = 0; i < c[t].n; ++i) {
             memcpy(all[n++], c[t].ids[i], JOB_ID_SIZE);
         }
     }
+    /* Sorted only to compare two sets: the claim order has its own test. */
     qsort(all, (size_t)n, JOB_ID_SIZE, cmp_id);
     qsort(submitted, N_CONCURRENT, JOB_ID_SIZE, cmp_id);
     for (int i = 0; i < n && i < N_CONCURRENT; ++i) {
@@ -825,30 +805,19 @@ static void test_get_version(void) {
     CHECK_EQ(st, JOB_STATE_SUCCEEDED);
     CHECK_EQ(job_store_get_version(s, "0123456789abcdef", &v, &st, NULL), BO_ERR_NOT_FOUND);
     CHECK_EQ(job_store_get_version(s, "../x", &v, &st, NULL), BO_ERR_INVALID_ARG);
-    /* A checkpoint can run: no cached statement keeps a read transaction open. */
-    sqlite3 *db = NULL;
-    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
-    CHECK_EQ(sqlite3_exec(db, "SELECT count(*) FROM jobs", NULL, NULL, NULL), SQLITE_OK);
-    int log = -1, done = -1;
-    CHECK_EQ(sqlite3_wal_checkpoint_v2(db, NULL, SQLITE_CHECKPOINT_TRUNCATE, &log, &done),
-             SQLITE_OK);
-    CHECK_EQ(log, 0);
-    sqlite3_close(db);
+    if (!store_on_pg()) {
+        /* A checkpoint can run: no cached statement keeps a read transaction open. */
+        sqlite3 *db = NULL;
+        CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
+        CHECK_EQ(sqlite3_exec(db, "SELECT count(*) FROM jobs", NULL, NULL, NULL), SQLITE_OK);
+        int log = -1, done = -1;
+        CHECK_EQ(sqlite3_wal_checkpoint_v2(db, NULL, SQLITE_CHECKPOINT_TRUNCATE, &log, &done),
+                 SQLITE_OK);
+        CHECK_EQ(log, 0);
+        sqlite3_close(db);
+    }
     job_store_close(other);
     job_store_close(s);
-}
-
-static size_t count_rows(const char *path, const char *sql) {
-    sqlite3 *db = NULL;
-    sqlite3_stmt *st = NULL;
-    size_t n = (size_t)-1;
-    if (sqlite3_open(path, &db) == SQLITE_OK &&
-        sqlite3_prepare_v2(db, sql, -1, &st, NULL) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
-        n = (size_t)sqlite3_column_int64(st, 0);
-    }
-    sqlite3_finalize(st);
-    sqlite3_close(db);
-    return n;
 }
 
 /* A batch is one transaction: all its jobs and its row, or nothing, even when the
@@ -920,18 +889,19 @@ static void test_batch(void) {
     CHECK_STR_EQ(bid2, "");
     CHECK_OK(job_store_submit_batch(s, "{}", again, 2, NULL, NULL, 7, bid2, NULL, &err), &err);
     job_store_close(s);
-    CHECK_EQ(count_rows(path, "SELECT count(*) FROM jobs"), 7);
-    CHECK_EQ(count_rows(path, "SELECT count(*) FROM batches"), 2);
+    CHECK_EQ(db_count("SELECT count(*) FROM jobs"), 7);
+    CHECK_EQ(db_count("SELECT count(*) FROM batches"), 2);
 
     /* A failure after two of three jobs were inserted leaves nothing behind. */
-    sqlite3 *db = NULL;
-    CHECK_EQ(sqlite3_open(path, &db), SQLITE_OK);
-    CHECK_EQ(sqlite3_exec(db,
-                          "CREATE TRIGGER third_fails BEFORE INSERT ON jobs WHEN NEW.batch_pos = 2"
-                          " BEGIN SELECT RAISE(ABORT, 'injected failure'); END",
-                          NULL, NULL, NULL),
-             SQLITE_OK);
-    sqlite3_close(db);
+    CHECK(db_run(store_on_pg()
+                     ? "CREATE FUNCTION bo_test_third_fails() RETURNS trigger LANGUAGE plpgsql"
+                       " AS $$ BEGIN IF NEW.batch_pos = 2 THEN"
+                       " RAISE EXCEPTION 'injected failure'; END IF; RETURN NEW; END $$;"
+                       "CREATE TRIGGER third_fails BEFORE INSERT ON jobs FOR EACH ROW"
+                       " EXECUTE FUNCTION bo_test_third_fails()"
+                     : "CREATE TRIGGER third_fails BEFORE INSERT ON jobs WHEN NEW.batch_pos = 2"
+                       " BEGIN SELECT RAISE(ABORT, 'injected failure'); END",
+                 NULL));
     s = open_store(path);
     bo_error_clear(&err);
     CHECK_EQ(job_store_submit_batch(s, "{}", again, 3, "k-fail", "h", 0, bid2, NULL, &err),
@@ -940,8 +910,8 @@ static void test_batch(void) {
     CHECK_STR_EQ(bid2, "");
     CHECK_STR_EQ(again[0].id, "");
     job_store_close(s);
-    CHECK_EQ(count_rows(path, "SELECT count(*) FROM jobs"), 7);
-    CHECK_EQ(count_rows(path, "SELECT count(*) FROM batches"), 2);
+    CHECK_EQ(db_count("SELECT count(*) FROM jobs"), 7);
+    CHECK_EQ(db_count("SELECT count(*) FROM batches"), 2);
 
     s = open_store(path);
     CHECK_EQ(job_store_get_batch(s, "0123456789abcdef", &rec, NULL), BO_ERR_NOT_FOUND);
@@ -1060,9 +1030,536 @@ static void test_migrate_v1(void) {
     CHECK_EQ(sqlite3_close(db), SQLITE_OK);
 }
 
+/* Jobs submitted by several connections at once while another pages through the list
+ * with the cursor: the lister sees every job exactly once, in seq order, and the numbers
+ * have no gaps. A sequence drawn before commit would let a later page pass a number that
+ * an earlier transaction fills in afterwards, and that job would never be listed. */
+#define N_SUBMITTERS  4
+#define N_PER_SUBMIT  50
+#define N_LIST_SUBMIT (N_SUBMITTERS * N_PER_SUBMIT)
+
+typedef struct submitter {
+    const char *loc;
+    int errors;
+} submitter;
+
+static void *submit_loop(void *arg) {
+    submitter *sub = arg;
+    job_store *s = NULL;
+    if (job_store_open(sub->loc, NULL, &s, NULL) != BO_OK) {
+        sub->errors++;
+    }
+    (void)pthread_barrier_wait(&start_line);
+    for (int i = 0; s && i < N_PER_SUBMIT; ++i) {
+        char id[JOB_ID_SIZE];
+        sub->errors += job_store_submit(s, SPEC, 50, NULL, NULL, 0, id, NULL, NULL) != BO_OK;
+    }
+    job_store_close(s);
+    return NULL;
+}
+
+static void test_list_while_submitting(void) {
+    const char *loc = fresh_db();
+    job_store *s = open_store(loc);
+    static submitter subs[N_SUBMITTERS];
+    pthread_t th[N_SUBMITTERS];
+    CHECK_EQ(pthread_barrier_init(&start_line, NULL, N_SUBMITTERS + 1), 0);
+    for (int t = 0; t < N_SUBMITTERS; ++t) {
+        subs[t] = (submitter){.loc = loc};
+        CHECK_EQ(pthread_create(&th[t], NULL, submit_loop, &subs[t]), 0);
+    }
+    (void)pthread_barrier_wait(&start_line);
+    static char seen[N_LIST_SUBMIT][JOB_ID_SIZE];
+    int n_seen = 0, errors = 0;
+    int64_t last = 0;
+    int64_t deadline = 0;
+    for (int round = 0; n_seen < N_LIST_SUBMIT && errors == 0; ++round) {
+        char cursor[JOB_CURSOR_SIZE], next[JOB_CURSOR_SIZE];
+        (void)snprintf(cursor, sizeof cursor, "%lld", (long long)last);
+        job_record *recs = NULL;
+        size_t n = 0;
+        bo_error err;
+        bo_error_clear(&err);
+        if (job_store_list(s, NULL, 7, cursor, &recs, &n, next, &err) != BO_OK) {
+            fprintf(stderr, "list: %s\n", err.message);
+            errors++;
+        }
+        for (size_t i = 0; i < n; ++i) {
+            CHECK_EQ(recs[i].seq, last + 1); /* in order, and no number passed over */
+            last = recs[i].seq;
+            if (n_seen < N_LIST_SUBMIT) {
+                memcpy(seen[n_seen++], recs[i].id, JOB_ID_SIZE);
+            }
+        }
+        job_record_array_free(recs, n);
+        struct timespec now;
+        (void)clock_gettime(CLOCK_MONOTONIC, &now);
+        int64_t now_ms = (int64_t)now.tv_sec * 1000 + now.tv_nsec / 1000000;
+        deadline = round == 0 ? now_ms + 30000 : deadline;
+        if (now_ms > deadline) {
+            fprintf(stderr, "listing saw %d of %d jobs in 30 s\n", n_seen, N_LIST_SUBMIT);
+            errors++;
+        }
+    }
+    for (int t = 0; t < N_SUBMITTERS; ++t) {
+        CHECK_EQ(pthread_join(th[t], NULL), 0);
+        CHECK_EQ(subs[t].errors, 0);
+    }
+    CHECK_EQ(pthread_barrier_destroy(&start_line), 0);
+    CHECK_EQ(errors, 0);
+    CHECK_EQ(n_seen, N_LIST_SUBMIT);
+    CHECK_EQ(count_jobs(s, NULL), N_LIST_SUBMIT);
+    /* Sorted only to find duplicates; the order was checked above (seq + 1 each). */
+    qsort(seen, (size_t)n_seen, JOB_ID_SIZE, cmp_id);
+    for (int i = 1; i < n_seen; ++i) {
+        CHECK(strcmp(seen[i - 1], seen[i]) != 0);
+    }
+    job_store_close(s);
+}
+
+/* Leases between two nodes, "a" and "b", on one queue. LEASE_MS is short so that a lease
+ * runs out within the test; the waits are LEASE_MS plus a margin. */
+#define LEASE_MS 300
+
+static job_store *open_node(const char *loc, const char *node, int lease_ms, int max_attempts) {
+    job_store_options opts;
+    job_store_options_defaults(&opts);
+    (void)snprintf(opts.node, sizeof opts.node, "%s", node);
+    opts.lease_ms = lease_ms;
+    opts.max_attempts = max_attempts;
+    job_store *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_open(loc, &opts, &s, &err), &err);
+    if (!s) {
+        abort();
+    }
+    return s;
+}
+
+static void sleep_ms(int ms) {
+    struct timespec ts = {ms / 1000, (long)(ms % 1000) * 1000000L};
+    while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+    }
+}
+
+static void wait_past_lease(void) {
+    sleep_ms(LEASE_MS + 150);
+}
+
+static int64_t wall_ms(void) {
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+}
+
+/* The record of id (CHECKs that it reads; abort when it does not, nothing to test then). */
+static job_record *get_rec(job_store *s, const char *id) {
+    job_record *r = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_get(s, id, &r, &err), &err);
+    if (!r) {
+        abort();
+    }
+    return r;
+}
+
+/* Only the lease's owner reports, renews or finishes; after the lease runs out the job is
+ * requeued (attempt + 1), the other node claims it, and the first owner's late finish is
+ * refused: the job succeeds exactly once. */
+static void test_lease_conflicts(void) {
+    const char *loc = fresh_db();
+    job_store *a = open_node(loc, "a", LEASE_MS, 3);
+    job_store *b = open_node(loc, "b", LEASE_MS, 3);
+    CHECK(strncmp(job_store_owner(a), "a/", 2) == 0);
+    CHECK(strncmp(job_store_owner(b), "b/", 2) == 0);
+    char id[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(a, 50, id);
+    int64_t before = wall_ms();
+    claim(a, got);
+    CHECK_STR_EQ(got, id);
+    job_record *r = get_rec(b, id);
+    CHECK_STR_EQ(r->owner, job_store_owner(a));
+    CHECK_GE(r->lease_until, before + LEASE_MS);
+    CHECK_LE(r->lease_until, wall_ms() + LEASE_MS);
+    CHECK_EQ(r->attempt, 1);
+    int64_t v = r->version;
+    job_record_free(r);
+
+    bo_error err;
+    bo_error_clear(&err);
+    job_state st = JOB_STATE_QUEUED;
+    CHECK_OK(job_store_heartbeat(a, id, &st, &err), &err);
+    CHECK_EQ(st, JOB_STATE_RUNNING);
+    CHECK_EQ(version_of(a, id), v); /* a heartbeat is not a change */
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_heartbeat(b, id, &st, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "another owner's lease");
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_set_progress(b, id, "rendering", 0.5, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "lease");
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_finish(b, id, JOB_STATE_SUCCEEDED, NULL, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "lease");
+    CHECK_EQ(state_of(a, id), JOB_STATE_RUNNING);
+    CHECK_EQ(version_of(a, id), v); /* refused changes change nothing */
+    CHECK_OK(job_store_set_progress(a, id, "rendering", 0.5, &err), &err);
+
+    /* Renewed just now: nothing has run out. */
+    size_t n_req = 9, n_fail = 9, n_canc = 9;
+    CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req + n_fail + n_canc, 0);
+    CHECK_EQ(state_of(a, id), JOB_STATE_RUNNING);
+
+    wait_past_lease();
+    CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 1);
+    CHECK_EQ(n_fail, 0);
+    CHECK_EQ(n_canc, 0);
+    r = get_rec(a, id);
+    CHECK_EQ(r->state, JOB_STATE_QUEUED);
+    CHECK_EQ(r->attempt, 2);
+    CHECK(r->owner == NULL);
+    CHECK_EQ(r->lease_until, 0);
+    CHECK(r->phase == NULL);
+    job_record_free(r);
+    CHECK_EQ(job_store_heartbeat(a, id, &st, NULL), BO_ERR_CONFLICT); /* a's lease is gone */
+
+    claim(b, got);
+    CHECK_STR_EQ(got, id);
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_finish(a, id, JOB_STATE_SUCCEEDED, NULL, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "another owner's lease");
+    CHECK_EQ(job_store_set_progress(a, id, "rendering", 0.9, NULL), BO_ERR_CONFLICT);
+    bo_error_clear(&err);
+    CHECK_OK(job_store_finish(b, id, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    CHECK_EQ(job_store_finish(a, id, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_CONFLICT);
+    uint64_t counts[JOB_STATE_COUNT];
+    CHECK_OK(job_store_count_by_state(a, counts, &err), &err);
+    CHECK_EQ(counts[JOB_STATE_SUCCEEDED], 1);
+    CHECK_EQ(counts[JOB_STATE_RUNNING], 0);
+    r = get_rec(a, id);
+    CHECK_EQ(r->state, JOB_STATE_SUCCEEDED);
+    CHECK_STR_EQ(r->owner, job_store_owner(b)); /* who ran it */
+    CHECK_EQ(r->lease_until, 0);
+    job_record_free(r);
+    job_store_close(b);
+    job_store_close(a);
+}
+
+/* Start-up recovery of a restarted node: a new store of node "a" (the same owner prefix
+ * "a/" as the store that claimed; a new process would also have a new instance id) takes
+ * the jobs node a held, whether or not their lease ran out, and leaves node b's alone. */
+static void test_lease_recover_restarted_node(void) {
+    const char *loc = fresh_db();
+    job_store *a1 = open_node(loc, "a", 60000, 3);
+    job_store *b = open_node(loc, "b", 60000, 3);
+    char x[JOB_ID_SIZE], y[JOB_ID_SIZE], z[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(a1, 90, x);
+    submit(a1, 80, z);
+    submit(a1, 10, y);
+    claim(a1, got);
+    CHECK_STR_EQ(got, x);
+    claim(a1, got);
+    CHECK_STR_EQ(got, z);
+    claim(b, got);
+    CHECK_STR_EQ(got, y);
+    bo_error err;
+    bo_error_clear(&err);
+    job_state now;
+    CHECK_OK(job_store_cancel(b, z, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCEL_REQUESTED);
+
+    job_store *a2 = open_node(loc, "a", 60000, 3);
+    CHECK(strncmp(job_store_owner(a2), "a/", 2) == 0);
+    size_t n_req = 9, n_fail = 9, n_canc = 9;
+    CHECK_OK(job_store_requeue_expired(a2, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req + n_fail + n_canc, 0); /* no lease ran out */
+    CHECK_OK(job_store_recover(a2, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 1);
+    CHECK_EQ(n_fail, 0);
+    CHECK_EQ(n_canc, 1);
+    job_record *r = get_rec(b, x);
+    CHECK_EQ(r->state, JOB_STATE_QUEUED);
+    CHECK_EQ(r->attempt, 2);
+    CHECK(r->owner == NULL);
+    job_record_free(r);
+    CHECK_EQ(state_of(b, z), JOB_STATE_CANCELED);
+    r = get_rec(b, y);
+    CHECK_EQ(r->state, JOB_STATE_RUNNING);
+    CHECK_EQ(r->attempt, 1);
+    CHECK_STR_EQ(r->owner, job_store_owner(b));
+    job_record_free(r);
+    CHECK_EQ(job_store_finish(a1, x, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_CONFLICT);
+    CHECK_OK(job_store_finish(b, y, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    job_store_close(a2);
+    job_store_close(b);
+    job_store_close(a1);
+}
+
+/* A drain (requeue_running) gives back this owner's jobs only, without counting an
+ * attempt. */
+static void test_lease_requeue_running_own(void) {
+    const char *loc = fresh_db();
+    job_store *a = open_node(loc, "a", 60000, 3);
+    job_store *b = open_node(loc, "b", 60000, 3);
+    char p[JOB_ID_SIZE], q[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(a, 90, p);
+    submit(a, 10, q);
+    claim(a, got);
+    CHECK_STR_EQ(got, p);
+    claim(b, got);
+    CHECK_STR_EQ(got, q);
+    bo_error err;
+    bo_error_clear(&err);
+    size_t n = 9;
+    CHECK_OK(job_store_requeue_running(a, &n, &err), &err);
+    CHECK_EQ(n, 1);
+    job_record *r = get_rec(a, p);
+    CHECK_EQ(r->state, JOB_STATE_QUEUED);
+    CHECK_EQ(r->attempt, 1);
+    CHECK(r->owner == NULL);
+    job_record_free(r);
+    r = get_rec(a, q);
+    CHECK_EQ(r->state, JOB_STATE_RUNNING);
+    CHECK_STR_EQ(r->owner, job_store_owner(b));
+    job_record_free(r);
+    CHECK_OK(job_store_requeue_running(b, &n, &err), &err);
+    CHECK_EQ(n, 1);
+    CHECK_EQ(state_of(a, q), JOB_STATE_QUEUED);
+    CHECK_OK(job_store_requeue_running(a, &n, &err), &err);
+    CHECK_EQ(n, 0);
+    job_store_close(b);
+    job_store_close(a);
+}
+
+/* Expiry counts attempts: with max_attempts 2, the second lease to run out fails the job
+ * with reason "crash"; a cancel_requested job whose lease runs out is canceled. */
+static void test_lease_attempts_exhausted(void) {
+    const char *loc = fresh_db();
+    job_store *a = open_node(loc, "a", LEASE_MS, 2);
+    job_store *b = open_node(loc, "b", LEASE_MS, 2);
+    char j[JOB_ID_SIZE], k[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(a, 50, j);
+    claim(a, got);
+    wait_past_lease();
+    bo_error err;
+    bo_error_clear(&err);
+    size_t n_req = 9, n_fail = 9, n_canc = 9;
+    CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 1);
+    CHECK_EQ(n_fail, 0);
+    claim(b, got);
+    CHECK_STR_EQ(got, j);
+    wait_past_lease();
+    CHECK_OK(job_store_requeue_expired(a, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 0);
+    CHECK_EQ(n_fail, 1);
+    CHECK_EQ(n_canc, 0);
+    job_record *r = get_rec(a, j);
+    CHECK_EQ(r->state, JOB_STATE_FAILED);
+    CHECK_STR_EQ(r->reason, "crash");
+    CHECK_EQ(r->attempt, 2);
+    CHECK_EQ(r->lease_until, 0);
+    job_record_free(r);
+    CHECK_EQ(job_store_finish(b, j, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_CONFLICT);
+
+    submit(a, 50, k);
+    claim(a, got);
+    CHECK_STR_EQ(got, k);
+    job_state now;
+    CHECK_OK(job_store_cancel(b, k, &now, &err), &err);
+    CHECK_EQ(now, JOB_STATE_CANCEL_REQUESTED);
+    wait_past_lease();
+    CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 0);
+    CHECK_EQ(n_fail, 0);
+    CHECK_EQ(n_canc, 1);
+    CHECK_EQ(state_of(a, k), JOB_STATE_CANCELED);
+    job_store_close(b);
+    job_store_close(a);
+}
+
+/* renew_leases keeps every job of its owner from running out (and only its owner's): a
+ * job of node b, which does not renew, is requeued meanwhile. */
+static void test_lease_renew(void) {
+    const char *loc = fresh_db();
+    job_store *a = open_node(loc, "a", LEASE_MS, 3);
+    job_store *b = open_node(loc, "b", LEASE_MS, 3);
+    char j1[JOB_ID_SIZE], j2[JOB_ID_SIZE], j3[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(a, 90, j1);
+    submit(a, 80, j2);
+    submit(a, 10, j3);
+    claim(a, got);
+    claim(a, got);
+    claim(b, got);
+    CHECK_STR_EQ(got, j3);
+    bo_error err;
+    bo_error_clear(&err);
+    size_t requeued = 0;
+    for (int i = 0; i < 3 * LEASE_MS / 100; ++i) { /* three leases long */
+        sleep_ms(100);
+        size_t n = 9, n_req = 9, n_fail = 9, n_canc = 9;
+        CHECK_OK(job_store_renew_leases(a, &n, &err), &err);
+        CHECK_EQ(n, 2);
+        CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+        CHECK_EQ(n_fail + n_canc, 0);
+        requeued += n_req;
+    }
+    CHECK_EQ(requeued, 1); /* j3 */
+    CHECK_EQ(state_of(a, j1), JOB_STATE_RUNNING);
+    CHECK_EQ(state_of(a, j2), JOB_STATE_RUNNING);
+    CHECK_EQ(state_of(a, j3), JOB_STATE_QUEUED);
+    wait_past_lease();
+    size_t n_req = 9, n_fail = 9, n_canc = 9;
+    CHECK_OK(job_store_requeue_expired(b, &n_req, &n_fail, &n_canc, &err), &err);
+    CHECK_EQ(n_req, 2);
+    job_store_close(b);
+    job_store_close(a);
+}
+
+/* Several daemons opening a new database at once: each open succeeds and the schema is
+ * created once (PostgreSQL: under the schema lock; SQLite: BEGIN IMMEDIATE). */
+#define N_OPENERS 6
+
+typedef struct opener {
+    const char *loc;
+    bo_status st;
+    char message[BO_ERROR_MESSAGE_MAX];
+} opener;
+
+static void *open_and_submit(void *arg) {
+    opener *o = arg;
+    (void)pthread_barrier_wait(&start_line);
+    job_store *s = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    o->st = job_store_open(o->loc, NULL, &s, &err);
+    if (o->st == BO_OK) {
+        char id[JOB_ID_SIZE];
+        o->st = job_store_submit(s, SPEC, 50, NULL, NULL, 0, id, NULL, &err);
+    }
+    (void)snprintf(o->message, sizeof o->message, "%s", err.message);
+    job_store_close(s);
+    return NULL;
+}
+
+static void test_concurrent_open(void) {
+    const char *loc = fresh_db();
+    static opener o[N_OPENERS];
+    pthread_t th[N_OPENERS];
+    CHECK_EQ(pthread_barrier_init(&start_line, NULL, N_OPENERS), 0);
+    for (int t = 0; t < N_OPENERS; ++t) {
+        o[t] = (opener){.loc = loc};
+        CHECK_EQ(pthread_create(&th[t], NULL, open_and_submit, &o[t]), 0);
+    }
+    for (int t = 0; t < N_OPENERS; ++t) {
+        CHECK_EQ(pthread_join(th[t], NULL), 0);
+        if (o[t].st != BO_OK) {
+            fprintf(stderr, "opener %d: %s\n", t, o[t].message);
+        }
+        CHECK_EQ(o[t].st, BO_OK);
+    }
+    CHECK_EQ(pthread_barrier_destroy(&start_line), 0);
+    job_store *s = open_store(loc);
+    CHECK_EQ(count_jobs(s, NULL), N_OPENERS);
+    job_store_close(s);
+    if (store_on_pg()) {
+        CHECK_EQ(db_count("SELECT count(*) FROM bvhopt_schema"), 1);
+    }
+}
+
+/* A failed open never shows the URI's password, however it was given (user info, a
+ * parameter, or a malformed URI that libpq quotes back). Needs no server: the socket
+ * folder does not exist. */
+static void test_password_hidden(void) {
+    const char *locs[] = {
+        "postgresql://alice:s3cr3tpw@/bvhopt?host=/nonexistent-bo-test&port=1",
+        "postgresql:///bvhopt?host=/nonexistent-bo-test&port=1&password=s3cr3tpw",
+        "postgres://alice:s3cr3tpw%zz@/bvhopt?host=/nonexistent-bo-test",
+        "postgresql://alice:s3cr3tpw@/bvhopt?host=/nonexistent-bo-test&bogus_option=1",
+    };
+    for (size_t i = 0; i < sizeof locs / sizeof locs[0]; ++i) {
+        job_store *s = NULL;
+        bo_error err;
+        bo_error_clear(&err);
+        CHECK(job_store_open(locs[i], NULL, &s, &err) != BO_OK);
+        CHECK(s == NULL);
+        CHECK(err.message[0] != '\0');
+        if (strstr(err.message, "s3cr3tpw") != NULL) {
+            fprintf(stderr, "password shown: %s\n", err.message);
+            CHECK(false);
+        }
+#ifdef BO_TEST_HAVE_LIBPQ
+        CHECK_CONTAINS(err.message, "***"); /* the location, masked */
+#endif
+    }
+}
+
+/* PostgreSQL: the version table, a newer schema refused, and a foreign jobs table. */
+static void test_pg_schema(void) {
+    const char *loc = fresh_db();
+    job_store *s = open_store(loc);
+    char id[JOB_ID_SIZE];
+    submit(s, 50, id);
+    CHECK_STR_EQ(job_store_backend_name(s), "postgresql");
+    job_store_close(s);
+    CHECK_EQ(db_count("SELECT count(*) FROM bvhopt_schema"), 1);
+    CHECK_EQ(db_count("SELECT version FROM bvhopt_schema"), JOB_STORE_SCHEMA_VERSION);
+    s = open_store(loc); /* an existing schema keeps its jobs */
+    CHECK_EQ(state_of(s, id), JOB_STATE_QUEUED);
+    job_store_close(s);
+
+    CHECK(db_run("UPDATE bvhopt_schema SET version = 99", NULL));
+    bo_error err;
+    bo_error_clear(&err);
+    s = NULL;
+    CHECK_EQ(job_store_open(loc, NULL, &s, &err), BO_ERR_CONFLICT);
+    CHECK(s == NULL);
+    CHECK_CONTAINS(err.message, "99");
+
+    CHECK(db_run("DROP TABLE bvhopt_schema", NULL));
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_open(loc, NULL, &s, &err), BO_ERR_CONFLICT);
+    CHECK(s == NULL);
+    CHECK_CONTAINS(err.message, "not a bvhopt job store");
+}
+
+/* PostgreSQL: a connection the server dropped fails the statement in flight with the
+ * server's message (BO_ERR_IO), and the next one runs on a new connection. */
+static void test_pg_reconnect(void) {
+    const char *loc = fresh_db();
+    job_store *s = open_store(loc);
+    char id[JOB_ID_SIZE];
+    submit(s, 50, id);
+    CHECK_EQ(db_count("SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity"
+                      " WHERE datname = current_database() AND pid <> pg_backend_pid()"),
+             1);
+    sleep_ms(100); /* the server closes the session */
+    job_record *r = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_get(s, id, &r, &err), BO_ERR_IO);
+    CHECK(r == NULL);
+    /* The server's own message when libpq read it before the socket closed. */
+    CHECK(strstr(err.message, "terminating connection") != NULL ||
+          strstr(err.message, "closed the connection") != NULL);
+    bo_error_clear(&err);
+    CHECK_EQ(state_of(s, id), JOB_STATE_QUEUED); /* reset, then read */
+    char got[JOB_ID_SIZE];
+    claim(s, got);
+    CHECK_STR_EQ(got, id);
+    job_store_close(s);
+}
+
 int main(int argc, char **argv) {
-    const bo_test_case cases[] = {
-        BO_TEST(test_wal_and_schema),
+    int code = store_db_setup(&argc, argv);
+    if (code >= 0) {
+        return code;
+    }
+    /* The back-end-neutral cases, then each back end's own. */
+    const bo_test_case neutral[] = {
         BO_TEST(test_submit_get),
         BO_TEST(test_state_machine),
         BO_TEST(test_claim_order),
@@ -1073,15 +1570,40 @@ int main(int argc, char **argv) {
         BO_TEST(test_artifacts),
         BO_TEST(test_count_by_state),
         BO_TEST(test_list_pagination),
+        BO_TEST(test_list_while_submitting),
         BO_TEST(test_recover_attempts),
         BO_TEST(test_finish_with_artifacts),
         BO_TEST(test_get_version),
-        BO_TEST(test_migrate_v1),
         BO_TEST(test_batch),
+        BO_TEST(test_lease_conflicts),
+        BO_TEST(test_lease_recover_restarted_node),
+        BO_TEST(test_lease_requeue_running_own),
+        BO_TEST(test_lease_attempts_exhausted),
+        BO_TEST(test_lease_renew),
+        BO_TEST(test_concurrent_open),
+        BO_TEST(test_password_hidden),
     };
-    int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
-    if (db_path[0]) {
-        drop_db(db_path);
+    const bo_test_case sqlite_only[] = {
+        BO_TEST(test_wal_and_schema),
+        BO_TEST(test_migrate_v1),
+    };
+    const bo_test_case pg_only[] = {
+        BO_TEST(test_pg_schema),
+        BO_TEST(test_pg_reconnect),
+    };
+    enum { N_NEUTRAL = sizeof neutral / sizeof neutral[0] };
+    bo_test_case cases[N_NEUTRAL + 4];
+    size_t n = 0;
+    for (size_t i = 0; i < N_NEUTRAL; ++i) {
+        cases[n++] = neutral[i];
     }
-    return rc;
+    const bo_test_case *own = store_on_pg() ? pg_only : sqlite_only;
+    size_t n_own = store_on_pg() ? sizeof pg_only / sizeof pg_only[0]
+                                 : sizeof sqlite_only / sizeof sqlite_only[0];
+    for (size_t i = 0; i < n_own && n < sizeof cases / sizeof cases[0]; ++i) {
+        cases[n++] = own[i];
+    }
+    int rc = bo_test_run(argc, argv, cases, n);
+    store_db_teardown();
+    return rc != 0 || bo_test_failures != 0 ? 1 : 0;
 }
