@@ -38,6 +38,7 @@ static json_t *row_json(const job_batch_row *row) {
     ok = ok && put(j, "pass", json_boolean(row->pass));
     ok = ok && put(j, "mean_error", json_real(row->mean_error));
     ok = ok && put(j, "total_seconds", json_real(row->total_seconds));
+    ok = ok && (row->ran_on[0] == '\0' || put(j, "ran_on", json_string(row->ran_on)));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -258,7 +259,7 @@ static bo_status check_members(reader *rd, const json_t *o, const char *const *k
 static const char *const row_members[] = {
     "name",           "status",         "fail_reason", "error", "triangles",  "sah_cost_before",
     "sah_cost_after", "render_seconds", "compared",    "pass",  "mean_error", "total_seconds",
-    "verdict",        "reasons",        NULL};
+    "verdict",        "reasons",        "ran_on",      NULL};
 
 static bo_status read_row(reader *rd, const json_t *o, job_batch *out) {
     if (!json_is_object(o)) {
@@ -268,7 +269,7 @@ static bo_status read_row(reader *rd, const json_t *o, job_batch *out) {
     bo_status st = check_members(rd, o, row_members,
                                  "name, status, fail_reason, error, triangles, sah_cost_before, "
                                  "sah_cost_after, render_seconds, compared, pass, mean_error, "
-                                 "total_seconds, verdict, reasons");
+                                 "total_seconds, verdict, reasons, ran_on");
     if (st != BO_OK) {
         return st;
     }
@@ -298,6 +299,7 @@ static bo_status read_row(reader *rd, const json_t *o, job_batch *out) {
     row.triangles = (uint32_t)json_integer_value(v);
     st = get_text(rd, o, "fail_reason", row.fail_reason, sizeof row.fail_reason);
     st = st == BO_OK ? get_text(rd, o, "error", row.error, sizeof row.error) : st;
+    st = st == BO_OK ? get_text(rd, o, "ran_on", row.ran_on, sizeof row.ran_on) : st;
     st = st == BO_OK ? get_number(rd, o, "sah_cost_before", &row.sah_cost_before) : st;
     st = st == BO_OK ? get_number(rd, o, "sah_cost_after", &row.sah_cost_after) : st;
     st = st == BO_OK ? get_number(rd, o, "render_seconds", &row.render_seconds) : st;

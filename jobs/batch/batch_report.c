@@ -117,7 +117,7 @@ static void put_reasons_md(text_buf *b, const job_batch_row_eval *r) {
     }
 }
 
-static void put_md_row(text_buf *b, const job_batch_row_eval *r) {
+static void put_md_row(text_buf *b, const job_batch_row_eval *r, bool ran_on_column) {
     const job_batch_row *c = &r->current;
     bool numbers = r->in_batch && !c->failed;
     put_str(b, "| ");
@@ -144,7 +144,13 @@ static void put_md_row(text_buf *b, const job_batch_row_eval *r) {
         put_str(b, "- | ");
     }
     put_reasons_md(b, r);
-    put_str(b, r->n_reasons ? " |\n" : "|\n");
+    put_str(b, r->n_reasons ? " |" : "|");
+    if (ran_on_column) {
+        put_str(b, " ");
+        put_md(b, r->in_batch && c->ran_on[0] ? c->ran_on : "-");
+        put_str(b, " |");
+    }
+    put_str(b, "\n");
 }
 
 bo_status job_batch_report_markdown(const job_batch_eval *ev, char **out, bo_error *err) {
@@ -157,11 +163,18 @@ bo_status job_batch_report_markdown(const job_batch_eval *ev, char **out, bo_err
     put_fmt(&b, "%zu scenes: %zu pass, %zu warn, %zu fail; %s; %.2f s in all.\n\n", ev->n_rows,
             ev->n_pass, ev->n_warn, ev->n_fail,
             ev->has_baseline ? "against a baseline" : "no baseline given", ev->total_seconds);
-    put_str(&b, "| scene | verdict | triangles | SAH cost before | SAH cost after | "
-                "baseline after | render s | mean error | reasons |\n");
-    put_str(&b, "|---|---|---:|---:|---:|---:|---:|---|---|\n");
+    /* A batch spread over daemons says where each scene ran. */
+    bool ran_on = false;
     for (size_t k = 0; k < ev->n_rows; ++k) {
-        put_md_row(&b, &ev->rows[k]);
+        ran_on = ran_on || (ev->rows[k].in_batch && ev->rows[k].current.ran_on[0] != '\0');
+    }
+    put_str(&b, "| scene | verdict | triangles | SAH cost before | SAH cost after | "
+                "baseline after | render s | mean error | reasons |");
+    put_str(&b, ran_on ? " ran on |\n" : "\n");
+    put_str(&b, ran_on ? "|---|---|---:|---:|---:|---:|---:|---|---|---|\n"
+                       : "|---|---|---:|---:|---:|---:|---:|---|---|\n");
+    for (size_t k = 0; k < ev->n_rows; ++k) {
+        put_md_row(&b, &ev->rows[k], ran_on);
     }
     return finish(&b, "Markdown", out, err);
 }

@@ -35,6 +35,7 @@ extern "C" {
 #define JOB_BATCH_NAME_SIZE        256 /* scene name (file stem), NUL included */
 #define JOB_BATCH_FAIL_REASON_SIZE 64
 #define JOB_BATCH_ERROR_SIZE       512
+#define JOB_BATCH_RAN_ON_SIZE      96
 #define JOB_BATCH_REASON_SIZE      320
 #define JOB_BATCH_MAX_REASONS      8
 #define JOB_BATCH_FORMAT           "bvhopt-batch" /* the JSON's "format" member */
@@ -52,6 +53,8 @@ typedef struct job_batch_row {
     bool pass;         /* the comparison's verdict (false when not compared) */
     double mean_error; /* of the comparison; 0 when not compared */
     double total_seconds;
+    /* The daemon that ran it ("NODE/INSTANCE" of its claim); "" when run in-process. */
+    char ran_on[JOB_BATCH_RAN_ON_SIZE];
 } job_batch_row;
 
 typedef struct job_batch {

@@ -561,13 +561,48 @@ static void test_markdown(void) {
     job_batch_eval_release(&ev);
 }
 
+/* A batch whose jobs ran on daemons says where, in a column of its own; a batch run in
+ * one process (no ran_on anywhere) keeps the table as it was. */
+static void test_markdown_ran_on(void) {
+    job_batch_eval ev;
+    sample_eval(&ev);
+    size_t named = 0;
+    for (size_t k = 0; k < ev.n_rows; ++k) {
+        if (ev.rows[k].in_batch && named == 0) {
+            snprintf(ev.rows[k].current.ran_on, sizeof ev.rows[k].current.ran_on, "d|1/ab");
+            named++;
+        }
+    }
+    CHECK_EQ(named, 1);
+    char *md = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_batch_report_markdown(&ev, &md, &err), &err);
+    if (md) {
+        CHECK_CONTAINS(md, "| reasons | ran on |\n");
+        CHECK_CONTAINS(md, " d\\|1/ab |\n"); /* escaped like every other cell */
+        CHECK_CONTAINS(md, " - |\n");        /* the rows that name no daemon */
+        for (const char *line = strstr(md, "| scene"); line && *line;) {
+            const char *end = strchr(line, '\n');
+            int bars = 0;
+            for (const char *p = line; p < end; ++p) {
+                bars += *p == '|' && (p == line || p[-1] != '\\');
+            }
+            CHECK_EQ(bars, 11);
+            line = end + 1;
+        }
+    }
+    free(md);
+    job_batch_eval_release(&ev);
+}
+
 static bool rows_equal(const job_batch_row *a, const job_batch_row *b) {
     return strcmp(a->name, b->name) == 0 && a->failed == b->failed &&
            strcmp(a->fail_reason, b->fail_reason) == 0 && strcmp(a->error, b->error) == 0 &&
            a->triangles == b->triangles && a->sah_cost_before == b->sah_cost_before &&
            a->sah_cost_after == b->sah_cost_after && a->render_seconds == b->render_seconds &&
            a->compared == b->compared && a->pass == b->pass && a->mean_error == b->mean_error &&
-           a->total_seconds == b->total_seconds;
+           a->total_seconds == b->total_seconds && strcmp(a->ran_on, b->ran_on) == 0;
 }
 
 static void test_baseline_round_trip(void) {
@@ -578,6 +613,7 @@ static void test_baseline_round_trip(void) {
     r.pass = true;
     r.mean_error = 3.0e-5;
     r.total_seconds = 2.0 / 3.0;
+    snprintf(r.ran_on, sizeof r.ran_on, "render-07/3fa92c01d4e6b7a8");
     add(&b, r);
     r = make_row("a&b<c> \xc3\xa9", 4294967295u, 0.0, 0.0, 0.0);
     r.failed = true;
@@ -708,6 +744,7 @@ int main(int argc, char **argv) {
         BO_TEST(test_rows_checked),
         BO_TEST(test_junit),
         BO_TEST(test_markdown),
+        BO_TEST(test_markdown_ran_on),
         BO_TEST(test_baseline_round_trip),
         BO_TEST(test_bad_baselines),
     };
