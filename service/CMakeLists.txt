@@ -41,6 +41,7 @@ add_library(bvhopt_service STATIC
     src/svc_sse.c
     src/svc_status.c
     src/svc_waiters.c
+    src/svc_lease_keeper.c
     src/svc_worker_run.c
     src/svc_workers.c
     "${bo_openapi_c}"

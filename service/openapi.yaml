@@ -564,7 +564,9 @@ paths:
         json: the batch report (`format: bvhopt-batch`, `scenes` with `verdict` and
         `reasons`, `missing`, `thresholds`, `summary`), readable as a baseline of a later
         batch. markdown: a table (text/markdown). junit: JUnit XML (application/xml).
-        A failed or canceled job is a failed row (verdict fail).
+        A failed or canceled job is a failed row (verdict fail). Each row of a daemon's
+        batch says where its job ran (`ran_on`, as in the job resource; a "ran on" column
+        in markdown): the report is the same through every daemon of a shared queue.
       responses:
         "200":
           description: The report.
@@ -751,6 +753,14 @@ components:
         artifacts_expired:
           type: boolean
           description: retention or a purge removed the job's files; the job stays
+        ran_on:
+          type: [string, "null"]
+          description: |
+            The daemon holding (or that last held) the job's claim, "NODE/INSTANCE": the
+            --node name of the bvhoptd that ran it and that process's instance id. null
+            while the job has not been claimed. Daemons sharing a queue (--store
+            postgresql://...) each serve every job, wherever it ran.
+          examples: ["render-07/3fa92c01d4e6b7a8"]
     Job:
       allOf:
         - $ref: "#/components/schemas/JobSummary"

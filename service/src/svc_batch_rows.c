@@ -60,6 +60,9 @@ bo_status svc_batch_row_of_job(job_store *store, const job_record *rec, const ch
         return bo_error_set(err, BO_ERR_INVALID_ARG, "row name too long");
     }
     svc_copy(row->name, sizeof row->name, name);
+    if (rec->owner != NULL) {
+        (void)snprintf(row->ran_on, sizeof row->ran_on, "%s", rec->owner);
+    }
     if (rec->state == JOB_STATE_SUCCEEDED) {
         json_t *rep = artifact_json(store, rec->id, "report.json");
         if (rep == NULL) {

@@ -20,9 +20,11 @@ static const char usage_text[] =
     "               [--timeout SECONDS] [--max-attempts N] [--openapi FILE]\n"
     "               [--drain-timeout SECONDS] [--header-timeout SECONDS]\n"
     "               [--retain-days N] [--max-disk SIZE] [--sweep-interval SECONDS]\n"
-    "               [--sync full|normal]\n"
+    "               [--sync full|normal] [--store LOCATION] [--node NAME]\n"
+    "               [--lease-seconds N]\n"
     "  --listen       address to bind (default 127.0.0.1:8080; port 0 = ephemeral)\n"
-    "  --data         state folder: jobs.db, jobs/<id>/, scenes/ (default ./bvhoptd-data)\n"
+    "  --data         state folder: jobs.db, jobs/<id>/, scenes/ (default ./bvhoptd-data);\n"
+    "                 daemons sharing a queue share this folder (a shared file system)\n"
     "  --tokens       bearer tokens, one per line (required for a non-loopback --listen)\n"
     "  --max-queue    queued jobs before 429 (default 1000; 0 = no cap)\n"
     "  --max-body     upload bytes before 413 (default 64 MiB)\n"
@@ -39,6 +41,12 @@ static const char usage_text[] =
     "  --sync         full (default): a job is on disk before its 202, and survives a power\n"
     "                 loss; normal: no fsync per commit, so a power loss (not a crash) may\n"
     "                 lose the last accepted jobs\n"
+    "  --store        the job queue: sqlite:PATH (default: sqlite:DATA/jobs.db, one daemon)\n"
+    "                 or postgresql://... (a libpq URI; several daemons share the queue)\n"
+    "  --node         this daemon's name on the jobs it claims (default: the host name);\n"
+    "                 daemons sharing a queue need different names\n"
+    "  --lease-seconds  a claimed job whose daemon sent no heartbeat this long goes back\n"
+    "                 to the queue (default 30)\n"
     "On start, one JSON line {\"event\":\"listening\",...} is printed on stdout.\n";
 
 const char *svc_config_usage(void) {
@@ -69,6 +77,7 @@ void svc_config_defaults(svc_config *cfg) {
     cfg->drain_timeout_seconds = 10;
     cfg->header_timeout_seconds = 10;
     cfg->sweep_interval_seconds = 60;
+    cfg->lease_seconds = JOB_LEASE_MS_DEFAULT / 1000;
 }
 
 bool svc_config_host_is_loopback(const char *host) {
@@ -233,6 +242,21 @@ static bo_status parse_option(svc_config *cfg, const char *opt, const char *val,
         cfg->sync_normal = strcmp(val, "normal") == 0;
     } else if (strcmp(opt, "--max-disk") == 0) {
         return svc_config_parse_size(opt, val, &cfg->max_disk, err);
+    } else if (strcmp(opt, "--store") == 0) {
+        return set_path(cfg->store, opt, val, err);
+    } else if (strcmp(opt, "--node") == 0) {
+        if (val == NULL || *val == '\0' || strlen(val) >= sizeof cfg->node ||
+            strspn(val, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") !=
+                strlen(val) ||
+            val[0] == '.') {
+            return bo_error_set(err, BO_ERR_INVALID_ARG,
+                                "%s: expected 1-%zu characters of [A-Za-z0-9._-], got '%.80s'", opt,
+                                sizeof cfg->node - 1, val ? val : "");
+        }
+        svc_copy(cfg->node, sizeof cfg->node, val);
+    } else if (strcmp(opt, "--lease-seconds") == 0) {
+        st = parse_u64(opt, val, 1, 3600, &v, err);
+        cfg->lease_seconds = (uint32_t)v;
     } else if (strcmp(opt, "--max-attempts") == 0) {
         st = parse_u64(opt, val, 1, 100, &v, err);
         cfg->max_attempts = (int)v;

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 bo_status svc_path_join(char *buf, size_t size, const char *a, const char *b, bo_error *err) {
@@ -108,8 +109,10 @@ static bool ends_with_tmp(const char *name) {
     return n > 4 && strcmp(name + n - 4, ".tmp") == 0;
 }
 
-/* Removes the matching files of one folder (all of them when all is set). */
-static void clean_dir(const char *dir, bool all, size_t *n_removed) {
+/* Removes the matching files of one folder (all of them when all is set) that are at
+ * least min_age seconds old. */
+static void clean_dir(const char *dir, bool all, long min_age, size_t *n_removed) {
+    time_t now = time(NULL);
     DIR *d = opendir(dir);
     if (d == NULL) {
         return;
@@ -122,15 +125,17 @@ static void clean_dir(const char *dir, bool all, size_t *n_removed) {
             continue;
         }
         struct stat st;
-        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode) && unlink(path) == 0) {
+        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode) &&
+            (min_age <= 0 || now - st.st_mtime >= min_age) && unlink(path) == 0) {
             (*n_removed)++;
         }
     }
     closedir(d);
 }
 
-bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads, size_t *n_removed,
-                               bo_error *err) {
+bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
+                               const svc_job_filter *filter, size_t *n_removed, bo_error *err) {
+    long min_age = filter ? filter->min_age_seconds : 0;
     size_t n = 0;
     DIR *d = opendir(jobs_root);
     if (d == NULL) {
@@ -140,13 +145,13 @@ bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads, size_
     struct dirent *e;
     while ((e = readdir(d)) != NULL) {
         char path[4096];
-        if (e->d_name[0] != '.' &&
+        if (e->d_name[0] != '.' && !(filter && filter->in_use(filter->ctx, e->d_name)) &&
             svc_path_join(path, sizeof path, jobs_root, e->d_name, NULL) == BO_OK) {
-            clean_dir(path, false, &n);
+            clean_dir(path, false, min_age, &n);
         }
     }
     closedir(d);
-    clean_dir(uploads, true, &n);
+    clean_dir(uploads, true, min_age, &n);
     if (n_removed) {
         *n_removed = n;
     }

@@ -5,6 +5,7 @@
 
 #include "core/status.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 
 /* buf = a "/" b; BO_ERR_LIMIT when it does not fit. */
@@ -16,10 +17,21 @@ bo_status svc_mkdir(const char *path, bo_error *err);
 /* Writes data to path atomically (path.tmp, fsync, rename, fsync of the folder). */
 bo_status svc_write_atomic(const char *path, const void *data, size_t n, bo_error *err);
 
+/* Which job folders another daemon may be writing now (a queue shared by daemons on one
+ * data folder): a start-up sweep leaves them alone. */
+typedef struct svc_job_filter {
+    bool (*in_use)(void *ctx, const char *job_id);
+    void *ctx;
+    /* Files younger than this many seconds are left alone (an upload in progress
+     * elsewhere); 0: any age. */
+    long min_age_seconds;
+} svc_job_filter;
+
 /* Removes every *.tmp file in each folder directly under root (job folders), and every
- * file in uploads (stale upload bodies). *n_removed may be NULL. */
-bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads, size_t *n_removed,
-                               bo_error *err);
+ * file in uploads (stale upload bodies), except what filter (may be NULL) keeps.
+ * *n_removed may be NULL. */
+bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
+                               const svc_job_filter *filter, size_t *n_removed, bo_error *err);
 
 /* Reads a whole small file (at most max bytes) into a NUL-terminated malloc'd buffer. */
 bo_status svc_read_file(const char *path, size_t max, char **out /* out */, size_t *n /* out */,

@@ -11,10 +11,11 @@
 #include "svc_dbpool.h"
 #include "svc_events.h"
 #include "svc_job_cache.h"
+#include "svc_lease_keeper.h"
 #include "svc_metrics.h"
 #include "svc_query.h"
-#include "svc_route.h"
 #include "svc_retention.h"
+#include "svc_route.h"
 #include "svc_scene_check.h"
 #include "svc_waiters.h"
 #include "svc_workers.h"
@@ -31,6 +32,9 @@
 #define SVC_RETRY_QUEUE_S "2"
 #define SVC_RETRY_DRAIN_S "5"
 
+/* How often a long-poll or an idle event stream re-reads a shared store. */
+#define SVC_SHARED_RECHECK_MS 1000
+
 typedef struct svc_server {
     svc_config cfg;
     char db_path[SVC_FS_PATH_SIZE];
@@ -45,6 +49,10 @@ typedef struct svc_server {
     svc_waiters *waiters;
     svc_metrics *metrics;
     svc_workers *workers;
+    svc_lease_keeper *leases;
+    /* The queue is shared with other daemons (PostgreSQL): a job may change without a
+     * notify here, so waits re-read the store every SVC_SHARED_RECHECK_MS. */
+    bool store_shared;
     svc_job_cache *job_cache; /* rendered GET /v1/jobs/{id} bodies */
     svc_scene_checks *scene_checks; /* scenes that parsed at submission */
     /* Submissions read-lock it from the scene lookup to the job insert; retention

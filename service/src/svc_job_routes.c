@@ -132,8 +132,12 @@ enum MHD_Result svc_handle_get_job(svc_request *req) {
         bool wait = !job_state_is_terminal(state) && version == req->poll_version &&
                     svc_mono_ms() < req->poll_deadline_ms && !atomic_load(&srv->draining);
         if (wait) {
-            svc_wait w = svc_waiters_suspend(srv->waiters, req->conn, req->route.job_id,
-                                             req->poll_deadline_ms, seq, tries < WAIT_RETRIES);
+            long long until = req->poll_deadline_ms;
+            if (srv->store_shared && until > svc_mono_ms() + SVC_SHARED_RECHECK_MS) {
+                until = svc_mono_ms() + SVC_SHARED_RECHECK_MS; /* another daemon may change it */
+            }
+            svc_wait w = svc_waiters_suspend(srv->waiters, req->conn, req->route.job_id, until, seq,
+                                             tries < WAIT_RETRIES);
             if (w == SVC_WAIT_RACED) {
                 continue;
             }

@@ -34,6 +34,8 @@ json_t *svc_job_summary_json(const job_record *rec) {
     rc |= json_object_set_new(o, "seq", json_integer((json_int_t)rec->seq));
     rc |= json_object_set_new(o, "batch_id", str_or_null(rec->batch_id));
     rc |= json_object_set_new(o, "artifacts_expired", json_boolean(rec->artifacts_expired));
+    /* The daemon holding (or that last held) its claim: "NODE/INSTANCE". */
+    rc |= json_object_set_new(o, "ran_on", str_or_null(rec->owner));
     if (rc != 0) {
         json_decref(o);
         return NULL;

@@ -204,7 +204,7 @@ bo_status svc_orphans_clean_job_dir(const char *job_dir, size_t *n_removed, bo_e
     return BO_OK;
 }
 
-bo_status svc_orphans_sweep(const char *jobs_root, bo_error *err) {
+bo_status svc_orphans_sweep(const char *jobs_root, const svc_job_filter *filter, bo_error *err) {
     DIR *d = opendir(jobs_root);
     if (d == NULL) {
         int e = errno;
@@ -217,7 +217,8 @@ bo_status svc_orphans_sweep(const char *jobs_root, bo_error *err) {
         struct stat sb;
         if (ent->d_name[0] == '.' ||
             svc_path_join(dir, sizeof dir, jobs_root, ent->d_name, NULL) != BO_OK ||
-            lstat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+            lstat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode) ||
+            (filter != NULL && filter->in_use(filter->ctx, ent->d_name))) {
             continue;
         }
         /* The process first: a live POV-Ray may still be writing its temp files. */

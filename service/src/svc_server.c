@@ -17,12 +17,25 @@
 /* Scenes remembered as parsed: a key each. */
 #define SVC_SCENE_CHECK_SLOTS 1024
 
+/* The queue: --store, else the embedded SQLite file in the data folder. */
+static bo_status store_location(svc_server *srv, bo_error *err) {
+    if (srv->cfg.store[0] == '\0') {
+        return svc_path_join(srv->db_path, sizeof srv->db_path, srv->cfg.data_dir, "jobs.db", err);
+    }
+    if (strlen(srv->cfg.store) >= sizeof srv->db_path) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "--store is longer than %zu bytes",
+                            sizeof srv->db_path - 1);
+    }
+    svc_copy(srv->db_path, sizeof srv->db_path, srv->cfg.store);
+    return BO_OK;
+}
+
 /* Folders under DATA. */
 static bo_status make_layout(svc_server *srv, bo_error *err) {
     const char *data = srv->cfg.data_dir;
     bo_status st = svc_mkdir(data, err);
     if (st == BO_OK) {
-        st = svc_path_join(srv->db_path, sizeof srv->db_path, data, "jobs.db", err);
+        st = store_location(srv, err);
     }
     if (st == BO_OK) {
         st = svc_path_join(srv->scenes_root, sizeof srv->scenes_root, data, "scenes", err);
@@ -48,6 +61,22 @@ static bo_status make_layout(svc_server *srv, bo_error *err) {
     return st;
 }
 
+/* A job folder another daemon may be writing: its job runs under another owner's lease
+ * (after job_store_recover, every running job left is one). */
+static bool job_in_use_elsewhere(void *ctx, const char *job_id) {
+    job_store *store = ctx;
+    int64_t version = 0;
+    job_state state = JOB_STATE_QUEUED;
+    if (!job_id_is_valid(job_id) ||
+        job_store_get_version(store, job_id, &version, &state, NULL) != BO_OK) {
+        return false;
+    }
+    return state == JOB_STATE_RUNNING || state == JOB_STATE_CANCEL_REQUESTED;
+}
+
+/* Files an upload in progress on another daemon may be writing are younger than this. */
+#define SHARED_TMP_MIN_AGE_SECONDS 3600
+
 /* Recovery runs before any worker exists, as job_store_recover requires. */
 static bo_status recover(svc_server *srv, bo_error *err) {
     job_store *store = NULL;
@@ -56,17 +85,29 @@ static bo_status recover(svc_server *srv, bo_error *err) {
     if (st == BO_OK) {
         st = job_store_recover(store, &n_requeued, &n_failed, &n_canceled, err);
     }
-    job_store_close(store);
+    if (st == BO_OK) {
+        srv->store_shared = strcmp(job_store_backend_name(store), "sqlite") != 0;
+        svc_log("info", "job_store",
+                json_pack("{s:s, s:s, s:i}", "backend", job_store_backend_name(store), "owner",
+                          job_store_owner(store), "lease_seconds", (int)srv->cfg.lease_seconds));
+    }
     if (st == BO_OK) {
         st = scene_store_open(srv->scenes_root, err);
     }
+    /* One daemon owns an SQLite queue's folder; a shared one's sweep skips the folders
+     * of jobs other daemons run. */
+    svc_job_filter shared = {.in_use = job_in_use_elsewhere,
+                             .ctx = store,
+                             .min_age_seconds = SHARED_TMP_MIN_AGE_SECONDS};
+    const svc_job_filter *filter = srv->store_shared ? &shared : NULL;
     if (st == BO_OK) {
         /* POV-Ray that outlived the crash, before its job can run again. */
-        st = svc_orphans_sweep(srv->jobs_root, err);
+        st = svc_orphans_sweep(srv->jobs_root, filter, err);
     }
     if (st == BO_OK) {
-        st = svc_remove_stale_tmp(srv->jobs_root, srv->uploads_root, &n_tmp, err);
+        st = svc_remove_stale_tmp(srv->jobs_root, srv->uploads_root, filter, &n_tmp, err);
     }
+    job_store_close(store);
     if (st == BO_OK) {
         svc_log("info", "recovered",
                 json_pack("{s:I, s:I, s:I, s:I}", "requeued", (json_int_t)n_requeued, "failed",
@@ -127,6 +168,10 @@ static bo_status start_parts(svc_server *srv, bo_error *err) {
         st = svc_workers_start(&env, srv->cfg.workers, &srv->workers, err);
     }
     if (st == BO_OK) {
+        st =
+            svc_lease_keeper_start(srv->db_path, &srv->store_opts, srv->workers, &srv->leases, err);
+    }
+    if (st == BO_OK) {
         srv->retention_cfg = (svc_retention_config){
             .db_path = srv->db_path,
             .store_opts = srv->store_opts,
@@ -159,6 +204,8 @@ bo_status svc_server_create(const svc_config *cfg, svc_server **out, bo_error *e
     job_store_options_defaults(&srv->store_opts);
     srv->store_opts.max_attempts = cfg->max_attempts;
     srv->store_opts.sync_full = !cfg->sync_normal;
+    svc_copy(srv->store_opts.node, sizeof srv->store_opts.node, cfg->node);
+    srv->store_opts.lease_ms = (int)cfg->lease_seconds * 1000;
     bo_status st = srv->scene_lock_made ? load_extras(srv, err)
                                         : bo_error_set(err, BO_ERR_NOMEM, "cannot make a lock");
     if (st == BO_OK) {
@@ -202,6 +249,10 @@ bo_status svc_server_drain(svc_server *srv, bo_error *err) {
         svc_log("warn", "drain_timeout",
                 json_pack("{s:i}", "seconds", (int)srv->cfg.drain_timeout_seconds));
     }
+    /* The keeper renews leases while the workers stop; once they have, the drain below
+     * hands their jobs back at once instead of letting the leases run out. */
+    svc_lease_keeper_stop(srv->leases);
+    srv->leases = NULL;
     size_t n = 0;
     bo_status st = BO_OK;
     if (srv->db != NULL) {
@@ -229,6 +280,8 @@ void svc_server_destroy(svc_server *srv) {
         svc_waiters_close(srv->waiters); /* nothing may stay suspended at MHD_stop_daemon */
     }
     svc_http__stop(srv);
+    svc_lease_keeper_stop(srv->leases);
+    srv->leases = NULL;
     svc_retention_stop(srv->retention);
     srv->retention = NULL;
     if (srv->workers_running) {

@@ -129,9 +129,14 @@ static ssize_t sse_reader(void *cls, uint64_t pos, char *buf, size_t max) {
         if (refill(sse)) {
             continue;
         }
+        /* A job another daemon runs sends no notify here: re-read the shared store. */
+        long long until = sse->keepalive_ms;
+        if (srv->store_shared && until > svc_mono_ms() + SVC_SHARED_RECHECK_MS) {
+            until = svc_mono_ms() + SVC_SHARED_RECHECK_MS;
+        }
         if (atomic_load(&srv->draining) ||
-            svc_waiters_suspend(srv->waiters, sse->req->conn, sse->req->route.job_id,
-                                sse->keepalive_ms, seq, false) != SVC_WAIT_SUSPENDED) {
+            svc_waiters_suspend(srv->waiters, sse->req->conn, sse->req->route.job_id, until, seq,
+                                false) != SVC_WAIT_SUSPENDED) {
             sse->done = true;
             continue;
         }

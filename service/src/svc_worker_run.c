@@ -60,7 +60,9 @@ static void hook_sample(void *user, double seconds, uint32_t batch, double cost,
 }
 
 /* True when the user canceled (DELETE on this daemon, or the store says so: another
- * process may share the database) or the daemon drains. */
+ * daemon may share the queue), the daemon drains, or the lease is lost (the job went
+ * back to the queue while this daemon could not renew it: another daemon may run it
+ * now, so this run must stop and drop its result). The store check is a heartbeat. */
 static bool hook_cancel(void *user) {
     svc_worker *wk = user;
     if (atomic_load(&wk->cancel) || atomic_load(&wk->pool->stopping)) {
@@ -71,12 +73,19 @@ static bool hook_cancel(void *user) {
         return false;
     }
     wk->last_store_check_ms = now;
-    job_record *rec = NULL;
-    if (job_store_get(wk->store, wk->job_id, &rec, NULL) == BO_OK &&
-        rec->state == JOB_STATE_CANCEL_REQUESTED) {
+    job_state state = JOB_STATE_RUNNING;
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st = job_store_heartbeat(wk->store, wk->job_id, &state, &err);
+    if (st == BO_ERR_CONFLICT || st == BO_ERR_NOT_FOUND) {
+        wk->lease_lost = true;
+        svc_log("warn", "lease_lost",
+                json_pack("{s:s, s:s}", "job_id", wk->job_id, "error", err.message));
+        return true;
+    }
+    if (st == BO_OK && state == JOB_STATE_CANCEL_REQUESTED) {
         atomic_store(&wk->cancel, true);
     }
-    job_record_free(rec);
     return atomic_load(&wk->cancel);
 }
 
@@ -123,34 +132,47 @@ static bool write_error_artifact(svc_worker *wk, const char *out_dir, const char
     return ok;
 }
 
-/* The artifacts and the final state in one transaction (one version change, one commit).
- * When that fails, the old way: each artifact on its own (a bad record is logged and
- * skipped), then the state, unless the job is no longer ours to finish (BO_ERR_CONFLICT:
- * it changed state under us). A job left running for the drain gets its artifacts. */
-static void record_and_finish(svc_worker *wk, const char *id, bool finish, job_state final,
+/* The artifacts and the final state in one transaction (one version change, one commit);
+ * true when the final state was recorded. When that fails on a database error, the old
+ * way: each artifact on its own (a bad record is logged and skipped), then the state.
+ * A job that is no longer ours (BO_ERR_CONFLICT: requeued, or its lease lost and claimed
+ * elsewhere) gets nothing recorded. A job left running for the drain gets its artifacts. */
+static bool record_and_finish(svc_worker *wk, const char *id, bool finish, job_state final,
                               const char *reason, const job_artifact_record *arts, size_t n) {
     bo_status st = BO_OK;
+    if (wk->lease_lost) {
+        return false; /* another daemon owns the job now: its result is the one recorded */
+    }
     if (finish) {
         bo_error ferr;
         bo_error_clear(&ferr);
         st = job_store_finish_with_artifacts(wk->store, id, final, reason, arts, n, &ferr);
         if (st == BO_OK) {
-            return;
+            return true;
         }
         svc_log("error", "finish_failed",
                 json_pack("{s:s, s:s}", "job_id", id, "error", ferr.message));
+        if (st == BO_ERR_CONFLICT) {
+            /* No longer ours (requeued, or claimed elsewhere after the lease ran out):
+             * nothing of this run is recorded. */
+            wk->lease_lost = true;
+            return false;
+        }
     }
     for (size_t i = 0; i < n; i++) {
         record_artifact(wk, arts[i].name, arts[i].path, arts[i].bytes, arts[i].sha256);
     }
-    if (finish && st != BO_ERR_CONFLICT) {
-        bo_error ferr;
-        bo_error_clear(&ferr);
-        if (job_store_finish(wk->store, id, final, reason, &ferr) != BO_OK) {
-            svc_log("error", "finish_failed",
-                    json_pack("{s:s, s:s}", "job_id", id, "error", ferr.message));
-        }
+    if (!finish) {
+        return false;
     }
+    bo_error ferr;
+    bo_error_clear(&ferr);
+    st = job_store_finish(wk->store, id, final, reason, &ferr);
+    if (st != BO_OK) {
+        svc_log("error", "finish_failed",
+                json_pack("{s:s, s:s}", "job_id", id, "error", ferr.message));
+    }
+    return st == BO_OK;
 }
 
 /* Spec, scene path and output folder of a claimed job. */
@@ -176,6 +198,7 @@ static void begin(svc_worker *wk, const job_record *rec) {
     pthread_mutex_lock(&p->mu);
     svc_copy(wk->job_id, sizeof wk->job_id, rec->id);
     atomic_store(&wk->cancel, false);
+    wk->lease_lost = false;
     pthread_mutex_unlock(&p->mu);
     wk->phase[0] = '\0';
     wk->last_progress_ms = wk->last_notify_ms = 0;
@@ -199,7 +222,10 @@ static void end(svc_worker *wk, const char *id, job_state final, const char *rea
     }
     svc_waiters_notify(p->env.waiters, id);
     json_t *f = json_pack("{s:s, s:s, s:f}", "job_id", id, "state",
-                          finished ? job_state_name(final) : "interrupted", "seconds", seconds);
+                          finished         ? job_state_name(final)
+                          : wk->lease_lost ? "lease_lost"
+                                           : "interrupted",
+                          "seconds", seconds);
     if (f != NULL && reason != NULL) {
         json_object_set_new(f, "reason", json_string(reason));
     }
@@ -216,6 +242,10 @@ static job_state decide(svc_worker *wk, bo_status st, const char *fail_reason, c
                         bool *finish) {
     *finish = true;
     *reason = NULL;
+    if (wk->lease_lost) {
+        *finish = false; /* whatever the pipeline did: the job is another daemon's now */
+        return JOB_STATE_QUEUED;
+    }
     if (st == BO_OK) {
         return JOB_STATE_SUCCEEDED;
     }
@@ -278,8 +308,8 @@ void svc_worker__run(svc_worker *wk, const job_record *rec) {
         svc_log("error", "artifacts_not_recorded",
                 json_pack("{s:s, s:s}", "job_id", rec->id, "error", "out of memory"));
     }
-    record_and_finish(wk, rec->id, finish, final, reason, arts, n_arts);
+    bool finished = record_and_finish(wk, rec->id, finish, final, reason, arts, n_arts);
     free(arts);
     job_pipeline_result_release(&res);
-    end(wk, rec->id, final, reason, finish, svc_mono_seconds() - t0);
+    end(wk, rec->id, final, reason, finished, svc_mono_seconds() - t0);
 }

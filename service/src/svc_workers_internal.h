@@ -15,6 +15,7 @@ typedef struct svc_worker {
     job_store *store;
     char job_id[JOB_ID_SIZE]; /* the job running, "" when idle; under pool->mu */
     atomic_bool cancel;       /* set by svc_workers_cancel (DELETE) */
+    bool lease_lost;          /* the store gave the running job to another daemon */
     /* Hook state of the running job (worker thread only). */
     char phase[24];
     long long last_progress_ms, last_notify_ms, last_store_check_ms;

@@ -4,6 +4,7 @@
 #define SERVICE_SVC_CONFIG_H
 
 #include "core/status.h"
+#include "jobs/job_store.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -40,6 +41,9 @@ typedef struct svc_config {
     uint64_t max_disk;                /* bytes of artifacts and uploads kept; 0 = no cap */
     uint32_t sweep_interval_seconds;  /* between retention sweeps, 60 */
     bool sync_normal;                 /* --sync normal: no fsync per commit (default full) */
+    char store[SVC_PATH_SIZE];        /* --store; "" = sqlite:DATA/jobs.db */
+    char node[JOB_OWNER_SIZE];        /* --node; "" = the host name */
+    uint32_t lease_seconds;           /* a claim's lease without heartbeat, 30 */
 } svc_config;
 
 /* The defaults above; data_dir "./bvhoptd-data", scenes_dir the compile-time

@@ -145,15 +145,16 @@ static void write_pid_file(const char *dir, long pid, long pgid, unsigned long l
     write_file(p, text);
 }
 
-/* Runs the sweep with stderr (the log) captured into log (size bytes). */
-static bo_status sweep_logged(char *log, size_t size, bo_error *err) {
+/* Runs the sweep (with filter, may be NULL) with stderr (the log) captured into log. */
+static bo_status sweep_filtered(const svc_job_filter *filter, char *log, size_t size,
+                                bo_error *err) {
     char tmpl[] = "/tmp/bo_orphans_log_XXXXXX";
     int fd = mkstemp(tmpl);
     CHECK(fd >= 0);
     fflush(stderr);
     int saved = dup(STDERR_FILENO);
     CHECK(dup2(fd, STDERR_FILENO) >= 0);
-    bo_status st = svc_orphans_sweep(jobs, err);
+    bo_status st = svc_orphans_sweep(jobs, filter, err);
     fflush(stderr);
     CHECK(dup2(saved, STDERR_FILENO) >= 0);
     close(saved);
@@ -162,6 +163,10 @@ static bo_status sweep_logged(char *log, size_t size, bo_error *err) {
     close(fd);
     unlink(tmpl);
     return st;
+}
+
+static bo_status sweep_logged(char *log, size_t size, bo_error *err) {
+    return sweep_filtered(NULL, log, size, err);
 }
 
 static void remove_tree(const char *dir, const char *const *names, size_t n) {
@@ -306,6 +311,47 @@ static void test_sweep_leaves_others_alone(void) {
     finish(reused);
 }
 
+/* The filter of a queue shared by daemons: only the job named "elsewhere" is in use. */
+static bool in_use_elsewhere(void *ctx, const char *job_id) {
+    (void)ctx;
+    return strcmp(job_id, "elsewhere") == 0;
+}
+
+/* A POV-Ray that another daemon on this host runs for a job it holds (shared data
+ * folder) is neither killed nor stripped of its pid file and temp files; the folder of
+ * a job nobody holds is swept as before. */
+static void test_sweep_skips_jobs_in_use(void) {
+    char d_live[400], d_dead[400], p[400];
+    make_job("elsewhere", d_live, sizeof d_live);
+    make_job("crashed2", d_dead, sizeof d_dead);
+    const char *argv[] = {povray, NULL};
+    pid_t pov = start(argv, true);
+    write_pid_file(d_live, pov, pov, start_of(pov));
+    path_of(p, sizeof p, d_live, "reference.tmp.exr");
+    write_file(p, "being written");
+    pid_t orphan = start(argv, true);
+    write_pid_file(d_dead, orphan, orphan, start_of(orphan));
+    svc_job_filter filter = {.in_use = in_use_elsewhere, .ctx = NULL, .min_age_seconds = 0};
+    char log[8192];
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(sweep_filtered(&filter, log, sizeof log, &err), &err);
+    CHECK(running(pov));
+    CHECK(!running(orphan));
+    path_of(p, sizeof p, d_live, "povray.pid");
+    CHECK(exists(p));
+    path_of(p, sizeof p, d_live, "reference.tmp.exr");
+    CHECK(exists(p));
+    CHECK(strstr(log, "\"job_id\":\"elsewhere\"") == NULL);
+    CHECK_CONTAINS(log, "\"job_id\":\"crashed2\"");
+    (void)kill(-pov, SIGKILL);
+    finish(pov);
+    finish(orphan);
+    static const char *const live_files[] = {"povray.pid", "reference.tmp.exr"};
+    remove_tree(d_live, live_files, 2);
+    CHECK_EQ(rmdir(d_dead), 0);
+}
+
 int main(int argc, char **argv) {
     snprintf(root, sizeof root, "/tmp/bo_orphans_XXXXXX");
     if (mkdtemp(root) == NULL) {
@@ -323,9 +369,9 @@ int main(int argc, char **argv) {
     /* A shell script named povray (its comm), with a child as POV-Ray could have. */
     write_file(povray, "#!/bin/sh\nsleep 60 &\nwait\n");
     CHECK_EQ(chmod(povray, 0700), 0);
-    static const bo_test_case cases[] = {BO_TEST(test_clean_job_dir),
-                                         BO_TEST(test_sweep_kills_povray_group),
-                                         BO_TEST(test_sweep_leaves_others_alone)};
+    static const bo_test_case cases[] = {
+        BO_TEST(test_clean_job_dir), BO_TEST(test_sweep_kills_povray_group),
+        BO_TEST(test_sweep_leaves_others_alone), BO_TEST(test_sweep_skips_jobs_in_use)};
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     CHECK_EQ(remove(povray), 0);
     CHECK_EQ(rmdir(bin), 0);
