@@ -50,5 +50,45 @@ if [ -n "$hits" ]; then
     fail=1
 fi
 
+# jobs/ is one folder per part. Its sources live in those folders, never loose in jobs/
+# (or in a catch-all jobs/src/).
+if [ -d jobs ]; then
+    hits=$(find jobs -maxdepth 1 -type f \( -name '*.c' -o -name '*.h' -o -name '*.cpp' \); \
+        find jobs/src -type f 2>/dev/null)
+    if [ -n "$hits" ]; then
+        echo "jobs/: sources outside the part folders (store/, pipeline/, cli/, ...):"
+        echo "$hits"
+        fail=1
+    fi
+fi
+# The job store is reached through jobs/job_store*.h only: its back-end interface and each
+# back end's internals stay inside jobs/store/.
+hits=$(grep -rnE '#[[:space:]]*include[[:space:]]*"(store_backend|job_store_internal|job_store_pg_internal)\.h"' \
+    core scenes jobs service 2>/dev/null | grep -v '^jobs/store/')
+if [ -n "$hits" ]; then
+    echo "the job store's internals are included outside jobs/store/:"
+    echo "$hits"
+    fail=1
+fi
+# The store is the bottom of jobs/: it includes no header of another part (pipeline,
+# cli, images, ...), only the public job_store headers, core's status and its own.
+if [ -d jobs/store ]; then
+    hits=$(grep -rnE '#[[:space:]]*include[[:space:]]*"[^"]+"' jobs/store |
+        grep -vE '"(jobs/job_store[a-z_]*|core/status|store_backend|job_store_internal|job_store_pg_internal)\.h"')
+    if [ -n "$hits" ]; then
+        echo "jobs/store/ includes headers of other parts:"
+        echo "$hits"
+        fail=1
+    fi
+fi
+# The command line is the top of jobs/: nothing else includes its private header.
+hits=$(grep -rnE '#[[:space:]]*include[[:space:]]*"cli_internal\.h"' core scenes jobs service \
+    2>/dev/null | grep -v '^jobs/cli/')
+if [ -n "$hits" ]; then
+    echo "cli_internal.h is included outside jobs/cli/:"
+    echo "$hits"
+    fail=1
+fi
+
 [ "$fail" = 0 ] && echo "layering: ok"
 exit "$fail"

@@ -7,15 +7,19 @@ src=$2
 tmp=$(mktemp -d) || exit 2
 trap 'rm -rf "$tmp"' EXIT
 status=0
-for case in upward print cxx; do
+for case in upward print cxx loose store_up backend_out cli_out; do
     rm -rf "$tmp/tree"
     mkdir -p "$tmp/tree"
-    cp -R "$src/core" "$src/scenes" "$tmp/tree/"
-    mkdir -p "$tmp/tree/jobs" "$tmp/tree/service"
+    cp -R "$src/core" "$src/scenes" "$src/jobs" "$tmp/tree/"
+    mkdir -p "$tmp/tree/service"
     case $case in
         upward) printf '#include "jobs/report.h"\n' >> "$tmp/tree/core/src/aabb.c" ;;
         print) printf 'void f(void) { printf("x"); }\n' >> "$tmp/tree/scenes/src/planted.c" ;;
         cxx) : > "$tmp/tree/core/src/planted.cpp" ;;
+        loose) : > "$tmp/tree/jobs/planted.c" ;;
+        store_up) printf '#include "ray_judge.h"\n' >> "$tmp/tree/jobs/store/job_store.c" ;;
+        backend_out) printf '#include "store_backend.h"\n' >> "$tmp/tree/jobs/pipeline/job_spec.c" ;;
+        cli_out) printf '#include "cli_internal.h"\n' >> "$tmp/tree/jobs/pipeline/job_spec.c" ;;
     esac
     if sh "$checker" "$tmp/tree" > "$tmp/out" 2>&1; then
         echo "check_layering.sh accepted a planted '$case' violation"
@@ -25,7 +29,7 @@ done
 # And the unmodified copy passes.
 rm -rf "$tmp/tree"
 mkdir -p "$tmp/tree"
-cp -R "$src/core" "$src/scenes" "$tmp/tree/"
+cp -R "$src/core" "$src/scenes" "$src/jobs" "$tmp/tree/"
 if ! sh "$checker" "$tmp/tree"; then
     echo "check_layering.sh rejected the clean tree"
     status=1
