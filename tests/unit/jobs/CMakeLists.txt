@@ -114,20 +114,39 @@ bo_add_test(test_jobs_povray_cancel SOURCES test_povray_cancel.c LIBS bvhopt_job
 target_include_directories(test_jobs_povray_cancel PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 target_compile_definitions(test_jobs_povray_cancel PRIVATE _POSIX_C_SOURCE=200809L)
 
-# The durable job store: state machine, claim order, concurrent claims, idempotency,
-# limits, id validation, pagination, leases between two nodes, recovery. test_job_store runs
-# it on SQLite (WAL, and the migration of a version-1 file); test_job_store_postgres runs
-# the same executable on PostgreSQL (below).
+# The durable job store, one executable per concern (shared helpers in store_test_db.h and
+# store_test_util.h):
+# - test_job_store: the queue's semantics: state machine, claim order, idempotency, limits,
+#   id validation, artifacts, counts, pagination, versions, batches;
+# - test_job_store_lease: leases between two nodes, and recovery (attempts, drain, renewal);
+# - test_job_store_concurrency: several connections at once: claims, listing while others
+#   submit, opening a new database (threads);
+# - test_job_store_backend: each back end's own: SQLite's WAL mode, schema version and the
+#   migration of a version-1 file; PostgreSQL's schema table and a dropped connection; no
+#   password shown by a failed open;
+# - test_job_store_retention: which ended jobs still hold files, their expiry mark, and
+#   whether a kept job names an uploaded scene.
+# Each test NAME runs on SQLite; NAME_postgres runs the same executable on PostgreSQL (below).
 find_package(SQLite3 REQUIRED)
-bo_add_test(test_job_store SOURCES test_job_store.c LIBS bvhopt_jobs SQLite::SQLite3
-    LABELS unit threads TIMEOUT 120)
-target_compile_definitions(test_job_store PRIVATE _POSIX_C_SOURCE=200809L
+set(bo_job_store_tests test_job_store test_job_store_lease test_job_store_concurrency
+    test_job_store_backend test_job_store_retention)
+foreach(t ${bo_job_store_tests})
+    set(bo_job_store_labels_${t} unit)
+    if(t STREQUAL "test_job_store_concurrency")
+        # The test-tsan step (ctest -L threads) runs it too.
+        list(APPEND bo_job_store_labels_${t} threads)
+    endif()
+    bo_add_test(${t} SOURCES ${t}.c LIBS bvhopt_jobs SQLite::SQLite3
+        LABELS ${bo_job_store_labels_${t}} TIMEOUT 120)
+    target_compile_definitions(${t} PRIVATE _POSIX_C_SOURCE=200809L)
+    if(BO_LIBPQ_FOUND)
+        # libpq only for the test's own set-up (a database per process, emptying it).
+        target_link_libraries(${t} PRIVATE PkgConfig::BO_LIBPQ)
+        target_compile_definitions(${t} PRIVATE BO_TEST_HAVE_LIBPQ)
+    endif()
+endforeach()
+target_compile_definitions(test_job_store_backend PRIVATE
     BO_JOBS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
-if(BO_LIBPQ_FOUND)
-    # libpq only for the test's own set-up (a database per process, emptying it).
-    target_link_libraries(test_job_store PRIVATE PkgConfig::BO_LIBPQ)
-    target_compile_definitions(test_job_store PRIVATE BO_TEST_HAVE_LIBPQ)
-endif()
 
 # Tests labelled postgres run against a throw-away PostgreSQL cluster (Unix socket only, in
 # the build folder) that the fixture "pg" starts and stops around them; they read its URI
@@ -147,11 +166,13 @@ set_tests_properties(pg_cluster_start PROPERTIES FIXTURES_SETUP pg SKIP_RETURN_C
 add_test(NAME pg_cluster_stop COMMAND ${_bo_pg_python}
     ${CMAKE_SOURCE_DIR}/tests/harness/pg_cluster.py stop ${BO_PG_FIXTURE_DIR})
 set_tests_properties(pg_cluster_stop PROPERTIES FIXTURES_CLEANUP pg TIMEOUT 60 LABELS postgres)
-add_test(NAME test_job_store_postgres
-    COMMAND test_job_store --store-url-file ${BO_PG_FIXTURE_DIR}/url)
-# threads: the test-tsan step (ctest -L threads) runs it too, and CTest adds the fixture.
-set_tests_properties(test_job_store_postgres PROPERTIES FIXTURES_REQUIRED pg
-    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "unit;postgres;threads")
+# Each job store test again, on PostgreSQL: test_job_store_postgres and so on. With the
+# threads label the test-tsan step runs it too, and CTest adds the fixture.
+foreach(t ${bo_job_store_tests})
+    add_test(NAME ${t}_postgres COMMAND ${t} --store-url-file ${BO_PG_FIXTURE_DIR}/url)
+    set_tests_properties(${t}_postgres PROPERTIES FIXTURES_REQUIRED pg SKIP_RETURN_CODE 77
+        TIMEOUT 180 LABELS "${bo_job_store_labels_${t}};postgres")
+endforeach()
 # Recovery after SIGKILL of a child holding claims or inside a write transaction.
 bo_add_test(test_job_store_crash SOURCES test_job_store_crash.c LIBS bvhopt_jobs
     SQLite::SQLite3 LABELS unit TIMEOUT 120)

@@ -3,7 +3,8 @@
  * PostgreSQL database of this process's own in that cluster, created at the start, emptied
  * (every table dropped, so each case also creates the schema) before each case and dropped
  * at the end; a database per process keeps parallel test runs from seeing each other's jobs.
- * Included by test_job_store.c only: check.h's failure counter is per translation unit. */
+ * Every function is static inline: check.h's failure counter is per translation unit, and
+ * each job store test (test_job_store*.c) is one translation unit that uses some of them. */
 #ifndef BO_TEST_STORE_TEST_DB_H
 #define BO_TEST_STORE_TEST_DB_H
 
@@ -26,12 +27,12 @@ static char pg_url[1024];       /* PostgreSQL: this process's database; "" on SQ
 static char pg_admin_url[1024]; /* PostgreSQL: the fixture's database (creates ours) */
 static char pg_db_name[64];
 
-static bool store_on_pg(void) {
+static inline bool store_on_pg(void) {
     return pg_url[0] != '\0';
 }
 
 /* Removes the database, its -wal and -shm files and its temp folder. */
-static void drop_db_files(const char *path) {
+static inline void drop_db_files(const char *path) {
     char buf[300];
     const char *suffix[] = {"", "-wal", "-shm"};
     for (int i = 0; i < 3; ++i) {
@@ -49,12 +50,12 @@ static void drop_db_files(const char *path) {
 #ifdef BO_TEST_HAVE_LIBPQ
 /* Runs sql (several statements allowed) on url; *value (may be NULL) gets the first column
  * of the first row of the last one (-1 without rows). Prints the server's error. */
-static void pg_quiet(void *arg, const char *message) {
+static inline void pg_quiet(void *arg, const char *message) {
     (void)arg;
     (void)message; /* "table ... does not exist, skipping" from every fresh_db */
 }
 
-static bool pg_run(const char *url, const char *sql, long long *value) {
+static inline bool pg_run(const char *url, const char *sql, long long *value) {
     PGconn *c = PQconnectdb(url);
     bool ok = PQstatus(c) == CONNECTION_OK;
     if (!ok) {
@@ -76,7 +77,7 @@ static bool pg_run(const char *url, const char *sql, long long *value) {
 }
 
 /* Appends s to out percent-encoded (everything but [A-Za-z0-9/._-]). */
-static void url_append_encoded(char *out, size_t size, const char *s) {
+static inline void url_append_encoded(char *out, size_t size, const char *s) {
     size_t n = strlen(out);
     for (; *s && n + 4 < size; ++s) {
         unsigned char ch = (unsigned char)*s;
@@ -91,7 +92,7 @@ static void url_append_encoded(char *out, size_t size, const char *s) {
 }
 
 /* The URI of database name on the server of url: the same host, port, user, password. */
-static bool pg_url_for(const char *url, const char *name, char *out, size_t size) {
+static inline bool pg_url_for(const char *url, const char *name, char *out, size_t size) {
     char *errmsg = NULL;
     PQconninfoOption *opts = PQconninfoParse(url, &errmsg);
     if (opts == NULL) {
@@ -118,7 +119,7 @@ static bool pg_url_for(const char *url, const char *name, char *out, size_t size
 #endif
 
 /* Empties the current database (or makes a new SQLite file) and returns its location. */
-static const char *fresh_db(void) {
+static inline const char *fresh_db(void) {
 #ifdef BO_TEST_HAVE_LIBPQ
     if (store_on_pg()) {
         /* No table at all: the next open creates the schema, as on a new server. */
@@ -143,7 +144,7 @@ static const char *fresh_db(void) {
 
 /* Runs sql on the current database (several statements allowed); *value (may be NULL)
  * gets the first column of the first row (-1 without rows). False (printed) on failure. */
-static bool db_run(const char *sql, long long *value) {
+static inline bool db_run(const char *sql, long long *value) {
 #ifdef BO_TEST_HAVE_LIBPQ
     if (store_on_pg()) {
         return pg_run(pg_url, sql, value);
@@ -171,7 +172,7 @@ static bool db_run(const char *sql, long long *value) {
 }
 
 /* The count a one-row query gives on the current database, or -1. */
-static long long db_count(const char *sql) {
+static inline long long db_count(const char *sql) {
     long long v = -1;
     return db_run(sql, &v) ? v : -1;
 }
@@ -179,7 +180,7 @@ static long long db_count(const char *sql) {
 /* Takes --store-url-file FILE out of argv (*argc shrinks) and, when given, creates this
  * process's database. Returns -1 to go on, else the exit code: 77 (skip: no fixture, or no
  * libpq in this build) unless CI=true (1), 1 on a failure, 2 on a usage error. */
-static int store_db_setup(int *argc, char **argv) {
+static inline int store_db_setup(int *argc, char **argv) {
     const char *file = NULL;
     for (int i = 1; i < *argc; ++i) {
         if (strcmp(argv[i], "--store-url-file") == 0) {
@@ -236,7 +237,7 @@ static int store_db_setup(int *argc, char **argv) {
 }
 
 /* Removes what store_db_setup and fresh_db made. */
-static void store_db_teardown(void) {
+static inline void store_db_teardown(void) {
 #ifdef BO_TEST_HAVE_LIBPQ
     if (store_on_pg()) {
         char sql[200];
@@ -248,6 +249,37 @@ static void store_db_teardown(void) {
     if (db_path[0]) {
         drop_db_files(db_path);
     }
+}
+
+/* The main() of a job store test: store_db_setup, the back-end-neutral cases and then the
+ * current back end's own (sqlite_only or pg_only; NULL with a count of 0 when none), or
+ * only the case that argv names, then store_db_teardown. Returns the exit code. */
+static inline int store_test_main(int argc, char **argv, const bo_test_case *neutral,
+                                  size_t n_neutral, const bo_test_case *sqlite_only,
+                                  size_t n_sqlite, const bo_test_case *pg_only, size_t n_pg) {
+    int code = store_db_setup(&argc, argv);
+    if (code >= 0) {
+        return code;
+    }
+    const bo_test_case *own = store_on_pg() ? pg_only : sqlite_only;
+    size_t n_own = store_on_pg() ? n_pg : n_sqlite;
+    bo_test_case *cases = malloc((n_neutral + n_own + 1) * sizeof *cases);
+    if (cases == NULL) {
+        fprintf(stderr, "store_test_db: out of memory\n");
+        store_db_teardown();
+        return 1;
+    }
+    size_t n = 0;
+    for (size_t i = 0; i < n_neutral; ++i) {
+        cases[n++] = neutral[i];
+    }
+    for (size_t i = 0; i < n_own; ++i) {
+        cases[n++] = own[i];
+    }
+    int rc = bo_test_run(argc, argv, cases, n);
+    free(cases);
+    store_db_teardown();
+    return rc != 0 || bo_test_failures != 0 ? 1 : 0;
 }
 
 #endif
