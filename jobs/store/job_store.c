@@ -290,7 +290,49 @@ bo_status job_store_open(const char *location, const job_store_options *opts, jo
 void job_store_close(job_store *store) {
     if (store) {
         store->be->close(store);
+        free(store->claims);
         free(store);
+    }
+}
+
+int job__store_claimed_attempt(const job_store *store, const char *id) {
+    for (size_t i = 0; i < store->n_claims; ++i) {
+        if (strcmp(store->claims[i].id, id) == 0) {
+            return store->claims[i].attempt;
+        }
+    }
+    return 0;
+}
+
+/* Remembers (or updates) this connection's claim of id at attempt. Out of memory leaves
+ * the claim unremembered: the checks then fall back to the owner alone. */
+static void remember_claim(job_store *store, const char *id, int attempt) {
+    for (size_t i = 0; i < store->n_claims; ++i) {
+        if (strcmp(store->claims[i].id, id) == 0) {
+            store->claims[i].attempt = attempt;
+            return;
+        }
+    }
+    if (store->n_claims == store->cap_claims) {
+        size_t cap = store->cap_claims ? 2 * store->cap_claims : 4;
+        job__claim *grown = realloc(store->claims, cap * sizeof *grown);
+        if (grown == NULL) {
+            return;
+        }
+        store->claims = grown;
+        store->cap_claims = cap;
+    }
+    job__claim *c = &store->claims[store->n_claims++];
+    (void)snprintf(c->id, sizeof c->id, "%s", id);
+    c->attempt = attempt;
+}
+
+static void forget_claim(job_store *store, const char *id) {
+    for (size_t i = 0; i < store->n_claims; ++i) {
+        if (strcmp(store->claims[i].id, id) == 0) {
+            store->claims[i] = store->claims[--store->n_claims];
+            return;
+        }
     }
 }
 
@@ -340,7 +382,11 @@ bo_status job_store_get(job_store *store, const char *id, job_record **out, bo_e
 
 bo_status job_store_claim(job_store *store, job_record **out, bo_error *err) {
     *out = NULL;
-    return store->be->claim(store, out, err);
+    bo_status st = store->be->claim(store, out, err);
+    if (st == BO_OK) {
+        remember_claim(store, (*out)->id, (*out)->attempt);
+    }
+    return st;
 }
 
 bo_status job_store_heartbeat(job_store *store, const char *id, job_state *state,
@@ -423,9 +469,13 @@ bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_
         const job_artifact_record *a = &arts[i];
         st = artifact_args_ok(id, a->name, a->path, a->bytes, a->sha256, err);
     }
-    return st == BO_OK
-               ? store->be->finish_with_artifacts(store, id, final, reason, arts, n_arts, err)
-               : st;
+    if (st == BO_OK) {
+        st = store->be->finish_with_artifacts(store, id, final, reason, arts, n_arts, err);
+    }
+    if (st == BO_OK || st == BO_ERR_CONFLICT) {
+        forget_claim(store, id); /* ended, or not ours any more */
+    }
+    return st;
 }
 
 bo_status job_store_finish(job_store *store, const char *id, job_state final, const char *reason,

@@ -60,6 +60,12 @@ typedef struct job_store_backend {
     bo_status (*scene_in_use)(job_store *store, const char *scene, bool *in_use, bo_error *err);
 } job_store_backend;
 
+/* A claim this connection made: the job and the attempt it was claimed at. */
+typedef struct job__claim {
+    char id[JOB_ID_SIZE];
+    int attempt;
+} job__claim;
+
 /* What every connection holds; impl is the back end's own state. */
 struct job_store {
     const job_store_backend *be;
@@ -68,8 +74,19 @@ struct job_store {
     char owner[JOB_OWNER_SIZE + 20];
     /* "NODE/": the prefix of every owner this node ever had (start-up recovery). */
     char owner_prefix[JOB_OWNER_SIZE + 2];
+    /* The jobs this connection claimed and has not finished. A lease is one claim, not
+     * one owner: a daemon may claim a job again after its own lease on it ran out (a
+     * stalled worker, a pause), and the stale run must then be refused, so progress,
+     * heartbeats, artifacts and finish from this connection also match the attempt. */
+    job__claim *claims;
+    size_t n_claims, cap_claims;
     void *impl;
 };
+
+/* The attempt this connection claimed job id at, or 0 when it did not claim it (another
+ * connection of the same owner may then act for it: tools, tests, the drain). Back ends
+ * add "attempt = this" to their ownership checks when it is not 0. */
+int job__store_claimed_attempt(const job_store *store, const char *id);
 
 /* Each back end's open: location is what follows "sqlite:" (a path) or the whole
  * "postgresql://" URL. Fills store->impl and store->be on success. */

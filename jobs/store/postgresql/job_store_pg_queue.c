@@ -77,13 +77,14 @@ bo_status job__pg_set_progress(job_store *store, const char *id, const char *pha
     job__pg_param_i64(&p, job__store_now_ms());
     job__pg_param_text(&p, store->owner);
     job__pg_param_i64(&p, store->opts.lease_ms);
+    job__pg_param_i64(&p, job__store_claimed_attempt(store, id));
     size_t n = 0;
     bo_status st =
         job__pg_exec_count(store,
                            "UPDATE jobs SET phase = $2, progress = $3, updated_at = $4,"
                            " version = version + 1, lease_until = $4::bigint + $6::bigint"
                            " WHERE id = $1 AND state IN ('running', 'cancel_requested')"
-                           " AND owner = $5",
+                           " AND owner = $5 AND ($7::int = 0 OR attempt = $7::int)",
                            &p, &n, "set progress", err);
     if (st == BO_OK && n == 0) {
         st = lease_lost(store, id, "progress is recorded only by the lease's owner", err);
@@ -97,12 +98,13 @@ bo_status job__pg_heartbeat(job_store *store, const char *id, job_state *state, 
     job__pg_param_i64(&p, job__store_now_ms());
     job__pg_param_text(&p, store->owner);
     job__pg_param_i64(&p, store->opts.lease_ms);
+    job__pg_param_i64(&p, job__store_claimed_attempt(store, id));
     PGresult *res = NULL;
     /* No version change: a heartbeat is not a change anyone waits for. */
     bo_status st = job__pg_run(store,
                                "UPDATE jobs SET lease_until = $2::bigint + $4::bigint WHERE id = $1"
                                " AND state IN ('running', 'cancel_requested') AND owner = $3"
-                               " RETURNING state",
+                               " AND ($5::int = 0 OR attempt = $5::int) RETURNING state",
                                &p, &res, "heartbeat", err);
     bool renewed = st == BO_OK && PQntuples(res) > 0;
     if (renewed) {
@@ -146,13 +148,15 @@ static bo_status finish_in_txn(job_store *store, const char *id, job_state final
     static const char *const sql[JOB_STATE_COUNT] = {
         [JOB_STATE_SUCCEEDED] = "UPDATE jobs SET state = 'succeeded', reason = $3,"
                                 " progress = 1, updated_at = $2, version = version + 1,"
-                                " lease_until = 0 WHERE id = $1 AND owner = $4",
+                                " lease_until = 0 WHERE id = $1 AND owner = $4"
+                                " AND ($5::int = 0 OR attempt = $5::int)",
         [JOB_STATE_FAILED] = "UPDATE jobs SET state = 'failed', reason = $3, updated_at = $2,"
                              " version = version + 1, lease_until = 0"
-                             " WHERE id = $1 AND owner = $4",
+                             " WHERE id = $1 AND owner = $4 AND ($5::int = 0 OR attempt = $5::int)",
         [JOB_STATE_CANCELED] = "UPDATE jobs SET state = 'canceled', reason = $3,"
                                " updated_at = $2, version = version + 1, lease_until = 0"
-                               " WHERE id = $1 AND owner = $4",
+                               " WHERE id = $1 AND owner = $4"
+                               " AND ($5::int = 0 OR attempt = $5::int)",
     };
     job_state now = JOB_STATE_QUEUED;
     /* Locked: no requeue or claim can come between this check and the update. */
@@ -169,6 +173,7 @@ static bo_status finish_in_txn(job_store *store, const char *id, job_state final
         job__pg_param_i64(&p, job__store_now_ms());
         job__pg_param_text(&p, reason);
         job__pg_param_text(&p, store->owner);
+        job__pg_param_i64(&p, job__store_claimed_attempt(store, id));
         st = job__pg_exec_count(store, sql[final], &p, &n, "finish job", err);
     }
     if (st == BO_OK && n == 0) {
@@ -360,15 +365,27 @@ bo_status job__pg_add_artifact(job_store *store, const char *id, const char *nam
     job_state now;
     bo_status st = job__pg_begin(store, false, err);
     if (st == BO_OK) {
-        st = job__pg_state_of(store, id, false, &now, err);
+        st = job__pg_state_of(store, id, true, &now, err);
+    }
+    if (st == BO_OK) {
+        /* From the connection that claimed the job, only while that claim holds. */
+        job__pg_params p = {0};
+        job__pg_param_text(&p, id);
+        job__pg_param_i64(&p, job__store_now_ms());
+        job__pg_param_text(&p, store->owner);
+        job__pg_param_i64(&p, job__store_claimed_attempt(store, id));
+        size_t n = 0;
+        st = job__pg_exec_count(store,
+                                "UPDATE jobs SET updated_at = $2, version = version + 1"
+                                " WHERE id = $1 AND ($4::int = 0 OR (attempt = $4::int"
+                                " AND owner = $3 AND state IN ('running', 'cancel_requested')))",
+                                &p, &n, "record artifact", err);
+        if (st == BO_OK && n == 0) {
+            st = lease_lost(store, id, "artifacts are recorded only by the lease's owner", err);
+        }
     }
     if (st == BO_OK) {
         st = artifact_upsert(store, id, name, path, bytes, sha256, err);
-    }
-    if (st == BO_OK) {
-        st = exec_on_job(store,
-                         "UPDATE jobs SET updated_at = $2, version = version + 1 WHERE id = $1", id,
-                         "record artifact", err);
     }
     if (st == BO_OK) {
         st = job__pg_commit(store, err);

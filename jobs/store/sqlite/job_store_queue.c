@@ -87,8 +87,8 @@ static bo_status exec_count(job_store *store, const char *sql, size_t *n, bo_err
     return status;
 }
 
-/* Binds ?1 = id, ?2 = now, ?3 = text3 and ?4 = this owner (those the statement has) and
- * steps to completion. */
+/* Binds ?1 = id, ?2 = now, ?3 = text3, ?4 = this owner and ?5 = the attempt this
+ * connection claimed id at (those the statement has) and steps to completion. */
 static bo_status exec_on_job(job_store *store, const char *sql, const char *id, const char *text3,
                              bo_error *err) {
     sqlite3_stmt *st = NULL;
@@ -103,6 +103,9 @@ static bo_status exec_on_job(job_store *store, const char *sql, const char *id, 
     }
     if (rc == SQLITE_OK && sqlite3_bind_parameter_count(st) >= 4) {
         rc = sqlite3_bind_text(st, 4, store->owner, -1, SQLITE_STATIC);
+    }
+    if (rc == SQLITE_OK && sqlite3_bind_parameter_count(st) >= 5) {
+        rc = sqlite3_bind_int(st, 5, job__store_claimed_attempt(store, id));
     }
     rc = rc ? rc : sqlite3_step(st);
     if (rc != SQLITE_DONE) {
@@ -139,7 +142,8 @@ bo_status job__sq_set_progress(job_store *store, const char *id, const char *pha
     status = job__store_prepare(store,
                                 "UPDATE jobs SET phase = ?2, progress = ?3, updated_at = ?4,"
                                 " version = version + 1, lease_until = ?4 + ?6 WHERE id = ?1"
-                                " AND state IN ('running', 'cancel_requested') AND owner = ?5",
+                                " AND state IN ('running', 'cancel_requested') AND owner = ?5"
+                                " AND (?7 = 0 OR attempt = ?7)",
                                 &st, err);
     if (status != BO_OK) {
         return status;
@@ -150,6 +154,7 @@ bo_status job__sq_set_progress(job_store *store, const char *id, const char *pha
     rc = rc ? rc : sqlite3_bind_int64(st, 4, job__store_now_ms());
     rc = rc ? rc : sqlite3_bind_text(st, 5, store->owner, -1, SQLITE_STATIC);
     rc = rc ? rc : sqlite3_bind_int64(st, 6, store->opts.lease_ms);
+    rc = rc ? rc : sqlite3_bind_int(st, 7, job__store_claimed_attempt(store, id));
     rc = rc ? rc : sqlite3_step(st);
     bool changed = rc == SQLITE_DONE && sqlite3_changes(JOB__SQ(store)->db) > 0;
     if (rc != SQLITE_DONE) {
@@ -168,7 +173,8 @@ bo_status job__sq_heartbeat(job_store *store, const char *id, job_state *state, 
     bo_status status = job__store_prepare(store,
                                           "UPDATE jobs SET lease_until = ?2 + ?4 WHERE id = ?1"
                                           " AND state IN ('running', 'cancel_requested')"
-                                          " AND owner = ?3 RETURNING state",
+                                          " AND owner = ?3 AND (?5 = 0 OR attempt = ?5)"
+                                          " RETURNING state",
                                           &st, err);
     if (status != BO_OK) {
         return status;
@@ -177,6 +183,7 @@ bo_status job__sq_heartbeat(job_store *store, const char *id, job_state *state, 
     rc = rc ? rc : sqlite3_bind_int64(st, 2, job__store_now_ms());
     rc = rc ? rc : sqlite3_bind_text(st, 3, store->owner, -1, SQLITE_STATIC);
     rc = rc ? rc : sqlite3_bind_int64(st, 4, store->opts.lease_ms);
+    rc = rc ? rc : sqlite3_bind_int(st, 5, job__store_claimed_attempt(store, id));
     rc = rc ? rc : sqlite3_step(st);
     bool renewed = rc == SQLITE_ROW;
     if (renewed) {
@@ -206,13 +213,14 @@ static bo_status finish_in_txn(job_store *store, const char *id, job_state final
     static const char *const sql[JOB_STATE_COUNT] = {
         [JOB_STATE_SUCCEEDED] = "UPDATE jobs SET state = 'succeeded', reason = ?3,"
                                 " progress = 1, updated_at = ?2, version = version + 1,"
-                                " lease_until = 0 WHERE id = ?1 AND owner = ?4",
+                                " lease_until = 0 WHERE id = ?1 AND owner = ?4"
+                                " AND (?5 = 0 OR attempt = ?5)",
         [JOB_STATE_FAILED] = "UPDATE jobs SET state = 'failed', reason = ?3, updated_at = ?2,"
                              " version = version + 1, lease_until = 0"
-                             " WHERE id = ?1 AND owner = ?4",
+                             " WHERE id = ?1 AND owner = ?4 AND (?5 = 0 OR attempt = ?5)",
         [JOB_STATE_CANCELED] = "UPDATE jobs SET state = 'canceled', reason = ?3,"
                                " updated_at = ?2, version = version + 1, lease_until = 0"
-                               " WHERE id = ?1 AND owner = ?4",
+                               " WHERE id = ?1 AND owner = ?4 AND (?5 = 0 OR attempt = ?5)",
     };
     job_state now = JOB_STATE_QUEUED;
     bo_status status = job__store_state_of(store, id, &now, err);
@@ -421,13 +429,18 @@ bo_status job__sq_add_artifact(job_store *store, const char *id, const char *nam
         status = job__store_state_of(store, id, &now, err);
     }
     if (status == BO_OK) {
-        status = artifact_upsert(store, id, name, path, bytes, sha256, err);
-    }
-    if (status == BO_OK) {
+        /* From the connection that claimed the job, only while that claim holds. */
         status = exec_on_job(store,
                              "UPDATE jobs SET updated_at = ?2, version = version + 1"
-                             " WHERE id = ?1",
+                             " WHERE id = ?1 AND (?5 = 0 OR (attempt = ?5 AND owner = ?4"
+                             " AND state IN ('running', 'cancel_requested')))",
                              id, NULL, err);
+    }
+    if (status == BO_OK && sqlite3_changes(JOB__SQ(store)->db) == 0) {
+        status = lease_lost(store, id, "artifacts are recorded only by the lease's owner", err);
+    }
+    if (status == BO_OK) {
+        status = artifact_upsert(store, id, name, path, bytes, sha256, err);
     }
     if (status == BO_OK) {
         status = job__store_commit(store, err);

@@ -1,10 +1,10 @@
 /* Leases and recovery in the job store (jobs/job_store.h) on either back end: attempts
  * counted on crash recovery but not on a drain; between two nodes on one queue, only the
  * lease's owner reports or finishes, a lease that ran out is requeued and claimed by the
- * other node, a restarted node takes back its own jobs, a drain gives back only its own,
- * used-up attempts fail the job, and renewal keeps a node's leases alive. Without options
- * on a temp SQLite file; with --store-url-file FILE on the PostgreSQL database that FILE
- * names (store_test_db.h). */
+ * other node (or by another connection of the same node: a lease is one claim), a restarted node
+ * takes back its own jobs, a drain gives back only its own, used-up attempts fail the job, and
+ * renewal keeps a node's leases alive. Without options on a temp SQLite file; with --store-url-file
+ * FILE on the PostgreSQL database that FILE names (store_test_db.h). */
 #include "check.h"
 #include "jobs/job_store.h"
 #include "store_test_db.h"
@@ -216,6 +216,62 @@ static void test_lease_conflicts(void) {
     job_store_close(a);
 }
 
+/* A lease is one claim, not one owner: two connections of one node (two workers of one
+ * daemon, the same owner string) where the first's lease ran out and the second claimed
+ * the job again. The first, stale run is refused everything (heartbeat, progress, an
+ * artifact, finish), whatever its owner; the second finishes; the job succeeds once. */
+static void test_lease_same_owner_claims_again(void) {
+    const char *loc = fresh_db();
+    job_store *w1 = open_node(loc, "a", LEASE_MS, 3);
+    job_store *w2 = open_node(loc, "a", LEASE_MS, 3);
+    CHECK_STR_EQ(job_store_owner(w1), job_store_owner(w2));
+    char id[JOB_ID_SIZE], got[JOB_ID_SIZE];
+    submit(w1, 50, id);
+    claim(w1, got);
+    CHECK_STR_EQ(got, id);
+    wait_past_lease();
+    bo_error err;
+    bo_error_clear(&err);
+    size_t n_req = 0;
+    CHECK_OK(job_store_requeue_expired(w2, &n_req, NULL, NULL, &err), &err);
+    CHECK_EQ(n_req, 1);
+    claim(w2, got);
+    CHECK_STR_EQ(got, id);
+    job_record *r = get_rec(w2, id);
+    CHECK_EQ(r->attempt, 2);
+    int64_t v = r->version;
+    job_record_free(r);
+
+    job_state st = JOB_STATE_QUEUED;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_heartbeat(w1, id, &st, &err), BO_ERR_CONFLICT);
+    CHECK_EQ(job_store_set_progress(w1, id, "rendering", 0.5, NULL), BO_ERR_CONFLICT);
+    static const char sha[] = "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
+    CHECK_EQ(job_store_add_artifact(w1, id, "image.exr", "/stale/image.exr", 1, sha, NULL),
+             BO_ERR_CONFLICT);
+    job_artifact_record art = {
+        .name = "image.exr", .path = "/stale/image.exr", .bytes = 1, .sha256 = sha};
+    CHECK_EQ(job_store_finish_with_artifacts(w1, id, JOB_STATE_SUCCEEDED, NULL, &art, 1, NULL),
+             BO_ERR_CONFLICT);
+    CHECK_EQ(version_of(w2, id), v); /* none of it changed the job */
+    job_artifact *arts = NULL;
+    size_t n = 9;
+    CHECK_OK(job_store_list_artifacts(w2, id, &arts, &n, &err), &err);
+    CHECK_EQ(n, 0);
+    job_artifact_array_free(arts, n);
+
+    CHECK_OK(job_store_heartbeat(w2, id, &st, &err), &err);
+    CHECK_OK(job_store_add_artifact(w2, id, "image.exr", "/run2/image.exr", 1, sha, &err), &err);
+    CHECK_OK(job_store_finish(w2, id, JOB_STATE_SUCCEEDED, NULL, &err), &err);
+    CHECK_EQ(job_store_finish(w1, id, JOB_STATE_SUCCEEDED, NULL, NULL), BO_ERR_CONFLICT);
+    job_artifact one;
+    CHECK_OK(job_store_get_artifact(w2, id, "image.exr", &one, &err), &err);
+    CHECK_STR_EQ(one.path, "/run2/image.exr");
+    job_artifact_clear(&one);
+    job_store_close(w2);
+    job_store_close(w1);
+}
+
 /* Start-up recovery of a restarted node: a new store of node "a" (the same owner prefix
  * "a/" as the store that claimed; a new process would also have a new instance id) takes
  * the jobs node a held, whether or not their lease ran out, and leaves node b's alone. */
@@ -391,6 +447,7 @@ int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_recover_attempts),
         BO_TEST(test_lease_conflicts),
+        BO_TEST(test_lease_same_owner_claims_again),
         BO_TEST(test_lease_recover_restarted_node),
         BO_TEST(test_lease_requeue_running_own),
         BO_TEST(test_lease_attempts_exhausted),
