@@ -98,6 +98,16 @@ void svc_events_begin(svc_events *ev, const char *job_id) {
     pthread_mutex_unlock(&ev->mu);
 }
 
+void svc_events_forget(svc_events *ev, const char *job_id) {
+    pthread_mutex_lock(&ev->mu);
+    ev_job *j = find(ev, job_id);
+    if (j != NULL) {
+        free(j->items);
+        memset(j, 0, sizeof *j);
+    }
+    pthread_mutex_unlock(&ev->mu);
+}
+
 /* Appends an item stamped with t; the caller holds the lock. */
 static ev_item *append(ev_job *j) {
     if (j->n == j->cap) {

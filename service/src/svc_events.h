@@ -31,6 +31,10 @@ void svc_events_sample(svc_events *ev, const char *job_id, double seconds, uint3
 /* A state change; a terminal state ends the log. reason may be NULL. */
 void svc_events_state(svc_events *ev, const char *job_id, job_state state, const char *reason);
 
+/* Drops the log of a job this daemon no longer runs (its lease was lost: another daemon
+ * runs it now), so that readers go to the store, which has the job as it is. */
+void svc_events_forget(svc_events *ev, const char *job_id);
+
 /* Seconds since svc_events_begin of a job whose log is here and not ended. */
 bool svc_events_elapsed(svc_events *ev, const char *job_id, double *seconds /* out */);
 

@@ -133,6 +133,52 @@ static void clean_dir(const char *dir, bool all, long min_age, size_t *n_removed
     closedir(d);
 }
 
+bo_status svc_job_run_dir(char *buf, size_t size, const char *jobs_root, const char *job_id,
+                          int attempt, bo_error *err) {
+    bo_status st = svc_path_join(buf, size, jobs_root, job_id, err);
+    if (st == BO_OK && attempt > 1) {
+        char name[32];
+        (void)snprintf(name, sizeof name, "attempt-%d", attempt);
+        char top[4096];
+        (void)snprintf(top, sizeof top, "%s", buf);
+        st = svc_mkdir(top, err);
+        if (st == BO_OK) {
+            st = svc_path_join(buf, size, top, name, err);
+        }
+    }
+    return st;
+}
+
+bool svc_is_attempt_dir(const char *name) {
+    if (strncmp(name, "attempt-", 8) != 0 || name[8] == '\0') {
+        return false;
+    }
+    for (const char *p = name + 8; *p; ++p) {
+        if (*p < '0' || *p > '9') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* clean_dir on a job folder and on the folders of its later attempts. */
+static void clean_job_dirs(const char *dir, long min_age, size_t *n_removed) {
+    clean_dir(dir, false, min_age, n_removed);
+    DIR *d = opendir(dir);
+    if (d == NULL) {
+        return;
+    }
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        char path[4096];
+        if (svc_is_attempt_dir(e->d_name) &&
+            svc_path_join(path, sizeof path, dir, e->d_name, NULL) == BO_OK) {
+            clean_dir(path, false, min_age, n_removed);
+        }
+    }
+    closedir(d);
+}
+
 bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
                                const svc_job_filter *filter, size_t *n_removed, bo_error *err) {
     long min_age = filter ? filter->min_age_seconds : 0;
@@ -147,7 +193,7 @@ bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
         char path[4096];
         if (e->d_name[0] != '.' && !(filter && filter->in_use(filter->ctx, e->d_name)) &&
             svc_path_join(path, sizeof path, jobs_root, e->d_name, NULL) == BO_OK) {
-            clean_dir(path, false, min_age, &n);
+            clean_job_dirs(path, min_age, &n);
         }
     }
     closedir(d);

@@ -17,6 +17,17 @@ bo_status svc_mkdir(const char *path, bo_error *err);
 /* Writes data to path atomically (path.tmp, fsync, rename, fsync of the folder). */
 bo_status svc_write_atomic(const char *path, const void *data, size_t n, bo_error *err);
 
+/* The folder of one run of a job: DATA/jobs/ID for its first attempt, DATA/jobs/ID/attempt-N
+ * for attempt N >= 2. A run whose lease was lost (a stalled or cut-off daemon) may still
+ * be writing when the next attempt runs; in folders of their own, the stale run can never
+ * replace a file the live one recorded. Creates DATA/jobs/ID for N >= 2, so that the
+ * caller's svc_mkdir of buf succeeds. */
+bo_status svc_job_run_dir(char *buf, size_t size, const char *jobs_root, const char *job_id,
+                          int attempt, bo_error *err);
+
+/* Whether name is the folder of a later attempt ("attempt-N") inside a job folder. */
+bool svc_is_attempt_dir(const char *name);
+
 /* Which job folders another daemon may be writing now (a queue shared by daemons on one
  * data folder): a start-up sweep leaves them alone. */
 typedef struct svc_job_filter {

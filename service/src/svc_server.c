@@ -62,16 +62,21 @@ static bo_status make_layout(svc_server *srv, bo_error *err) {
 }
 
 /* A job folder another daemon may be writing: its job runs under another owner's lease
- * (after job_store_recover, every running job left is one). */
+ * (after job_store_recover, every running job left is one), or the store cannot say
+ * (then the folder is left alone too: a sweep must never touch a live run). A folder
+ * named like no job is swept. */
 static bool job_in_use_elsewhere(void *ctx, const char *job_id) {
     job_store *store = ctx;
     int64_t version = 0;
     job_state state = JOB_STATE_QUEUED;
-    if (!job_id_is_valid(job_id) ||
-        job_store_get_version(store, job_id, &version, &state, NULL) != BO_OK) {
+    if (!job_id_is_valid(job_id)) {
         return false;
     }
-    return state == JOB_STATE_RUNNING || state == JOB_STATE_CANCEL_REQUESTED;
+    bo_status st = job_store_get_version(store, job_id, &version, &state, NULL);
+    if (st == BO_ERR_NOT_FOUND) {
+        return false;
+    }
+    return st != BO_OK || state == JOB_STATE_RUNNING || state == JOB_STATE_CANCEL_REQUESTED;
 }
 
 /* Files an upload in progress on another daemon may be writing are younger than this. */

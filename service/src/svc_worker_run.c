@@ -59,13 +59,38 @@ static void hook_sample(void *user, double seconds, uint32_t batch, double cost,
     }
 }
 
+/* A heartbeat on the running job: a lease another claim holds now, or one this daemon
+ * could not renew for two thirds of the lease (the store unreachable: by the time it
+ * would run out another daemon may take the job), marks it lost; a cancel_requested
+ * state sets the cancel flag. */
+static void check_lease(svc_worker *wk, long long now) {
+    job_state state = JOB_STATE_RUNNING;
+    bo_error err;
+    bo_error_clear(&err);
+    bo_status st = job_store_heartbeat(wk->store, wk->job_id, &state, &err);
+    long long lease_ms = wk->pool->env.store_opts.lease_ms;
+    if (st == BO_OK) {
+        wk->last_lease_ok_ms = now;
+        if (state == JOB_STATE_CANCEL_REQUESTED) {
+            atomic_store(&wk->cancel, true);
+        }
+        return;
+    }
+    if (st == BO_ERR_CONFLICT || st == BO_ERR_NOT_FOUND ||
+        now - wk->last_lease_ok_ms > lease_ms * 2 / 3) {
+        wk->lease_lost = true;
+        svc_log("warn", "lease_lost",
+                json_pack("{s:s, s:s}", "job_id", wk->job_id, "error", err.message));
+    }
+}
+
 /* True when the user canceled (DELETE on this daemon, or the store says so: another
  * daemon may share the queue), the daemon drains, or the lease is lost (the job went
  * back to the queue while this daemon could not renew it: another daemon may run it
  * now, so this run must stop and drop its result). The store check is a heartbeat. */
 static bool hook_cancel(void *user) {
     svc_worker *wk = user;
-    if (atomic_load(&wk->cancel) || atomic_load(&wk->pool->stopping)) {
+    if (wk->lease_lost || atomic_load(&wk->cancel) || atomic_load(&wk->pool->stopping)) {
         return true;
     }
     long long now = svc_mono_ms();
@@ -73,20 +98,8 @@ static bool hook_cancel(void *user) {
         return false;
     }
     wk->last_store_check_ms = now;
-    job_state state = JOB_STATE_RUNNING;
-    bo_error err;
-    bo_error_clear(&err);
-    bo_status st = job_store_heartbeat(wk->store, wk->job_id, &state, &err);
-    if (st == BO_ERR_CONFLICT || st == BO_ERR_NOT_FOUND) {
-        wk->lease_lost = true;
-        svc_log("warn", "lease_lost",
-                json_pack("{s:s, s:s}", "job_id", wk->job_id, "error", err.message));
-        return true;
-    }
-    if (st == BO_OK && state == JOB_STATE_CANCEL_REQUESTED) {
-        atomic_store(&wk->cancel, true);
-    }
-    return atomic_load(&wk->cancel);
+    check_lease(wk, now);
+    return wk->lease_lost || atomic_load(&wk->cancel);
 }
 
 static void record_artifact(svc_worker *wk, const char *name, const char *path, int64_t bytes,
@@ -185,7 +198,7 @@ static bo_status prepare(svc_worker *wk, const job_record *rec, job_spec *spec, 
                                scene_size, err);
     }
     if (st == BO_OK) {
-        st = svc_path_join(out_dir, out_size, env->jobs_root, rec->id, err);
+        st = svc_job_run_dir(out_dir, out_size, env->jobs_root, rec->id, rec->attempt, err);
     }
     if (st == BO_OK) {
         st = svc_mkdir(out_dir, err);
@@ -203,6 +216,7 @@ static void begin(svc_worker *wk, const job_record *rec) {
     wk->phase[0] = '\0';
     wk->last_progress_ms = wk->last_notify_ms = 0;
     wk->last_store_check_ms = 0; /* the first cancel poll reads the store */
+    wk->last_lease_ok_ms = svc_mono_ms(); /* the claim itself */
     wk->best_cost = HUGE_VAL;
     atomic_fetch_add(&p->busy, 1u);
     svc_events_begin(p->env.events, rec->id);
@@ -219,6 +233,8 @@ static void end(svc_worker *wk, const char *id, job_state final, const char *rea
     if (finished) {
         svc_events_state(p->env.events, id, final, reason);
         svc_metrics_observe_job(p->env.metrics, final);
+    } else if (wk->lease_lost) {
+        svc_events_forget(p->env.events, id);
     }
     svc_waiters_notify(p->env.waiters, id);
     json_t *f = json_pack("{s:s, s:s, s:f}", "job_id", id, "state",
@@ -284,6 +300,11 @@ void svc_worker__run(svc_worker *wk, const job_record *rec) {
             .user = wk, .phase = hook_phase, .sample = hook_sample, .cancel = hook_cancel};
         st = job_pipeline_run(&in, &hooks, &res, &err);
         fail_reason = res.fail_reason;
+        /* Still ours? The last phase may have run past a lease lost meanwhile; error.json
+         * and the records below are written only by the lease's holder. */
+        if (!wk->lease_lost) {
+            check_lease(wk, svc_mono_ms());
+        }
     }
     const char *reason = NULL;
     bool finish = true;

@@ -19,6 +19,7 @@ typedef struct svc_worker {
     /* Hook state of the running job (worker thread only). */
     char phase[24];
     long long last_progress_ms, last_notify_ms, last_store_check_ms;
+    long long last_lease_ok_ms; /* the last heartbeat the store accepted */
     double best_cost; /* lowest sample cost of the running job */
 } svc_worker;
 

@@ -39,3 +39,8 @@ bo_add_service_test(slow_clients 120 threads)
 # The README's curl examples; exits 77 (skipped) until README.md has the section.
 bo_add_service_test(readme 180)
 set_tests_properties(test_service_readme PROPERTIES SKIP_RETURN_CODE 77)
+# Three and two bvhoptd sharing one queue on a throw-away PostgreSQL cluster (kill -9 of
+# one, a batch through either, a lease lost to SIGSTOP). Exits 77 (skipped) without the
+# PostgreSQL server, unless CI=true (then it fails).
+bo_add_service_test(shared_queue 600 postgres)
+set_tests_properties(test_service_shared_queue PROPERTIES SKIP_RETURN_CODE 77)

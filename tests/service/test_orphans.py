@@ -178,7 +178,11 @@ class Orphans(unittest.TestCase):
         self.assertEqual(job["attempt"], 2)
         self.assertFalse(os.path.exists(pid_file))
         self.assertEqual(temp_files(folder), [])
-        self.assertTrue(os.path.exists(os.path.join(folder, "reference.exr")))
+        # the second attempt ran in a folder of its own (svc_job_run_dir)
+        run = os.path.join(folder, "attempt-2")
+        self.assertFalse(os.path.exists(os.path.join(run, "povray.pid")))
+        self.assertEqual(temp_files(run), [])
+        self.assertTrue(os.path.exists(os.path.join(run, "reference.exr")))
         self.assertEqual(povray_children(d.proc.pid), [])
         d.stop_checked()
 

@@ -133,8 +133,13 @@ class Recovery(unittest.TestCase):
     def check_artifacts(self, d, job):
         arts = daemon.artifacts_of(job)
         self.assertTrue(arts and {"image.exr", "preview.png", "report.json"} <= set(arts), job)
+        # a job's first attempt writes into DATA/jobs/ID, a later one (after a crash) into
+        # DATA/jobs/ID/attempt-N: a stale run never writes over the files recorded
+        run = os.path.join(d.data, "jobs", job["id"])
+        if job["attempt"] > 1:
+            run = os.path.join(run, f"attempt-{job['attempt']}")
         for name, a in arts.items():
-            path = os.path.join(d.data, "jobs", job["id"], name)
+            path = os.path.join(run, name)
             self.assertTrue(os.path.isfile(path), f"{path} listed but not on disk")
             self.assertEqual(os.path.getsize(path), a["bytes"], f"{path}: size")
             self.assertEqual(sha256_file(path), a["sha256"], f"{path}: sha256")
