@@ -45,3 +45,8 @@ if(Python3_Interpreter_FOUND)
     set_tests_properties(bench_fidelity_random PROPERTIES TIMEOUT 7200
         LABELS "slow;needs_povray")
 endif()
+
+# store_bench (driven by bench/service.py --backends): claim + finish throughput of the job
+# store on each back end (SQLite, PostgreSQL), without HTTP or the pipeline.
+add_executable(store_bench store/store_bench.c)
+target_link_libraries(store_bench PRIVATE bvhopt_jobs Threads::Threads bo_warnings)

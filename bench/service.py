@@ -27,9 +27,16 @@ process's affinity; with fewer than two, nothing is pinned (a note is printed an
    `bvhopt render` command's wall time for the same settings (on the daemon's CPU).
    Target: overhead <= 5% of a small job's time.
 
+With --backends sqlite,postgresql, parts 1-3 are not run; instead the job store's back
+ends are compared (submissions, claims, small jobs on 1-3 daemons sharing one PostgreSQL
+queue; see bench/service_backends.py), written to bench/results/service_backends.md.
+
 Usage: python3 bench/service.py [--build DIR] [--jobs N] [--stored N] [--repeat N]
                                 [--duration S] [--runs N] [--skip-overhead]
-                                [--data-root DIR] [--out FILE]"""
+                                [--data-root DIR] [--out FILE]
+       python3 bench/service.py --backends sqlite,postgresql [--build DIR] [--repeat N]
+                                [--backend-jobs N] [--small-jobs N] [--data-root DIR]
+                                [--backends-out FILE]"""
 import argparse
 import http.client
 import json
@@ -709,8 +716,21 @@ def main():
     ap.add_argument("--data-root", help="folder for the daemons' data folders (default: "
                     "the system temp folder); its file system decides the fsync cost")
     ap.add_argument("--out", default=os.path.join(RESULTS, "service.md"))
+    ap.add_argument("--backends", help="instead of parts 1-3: compare the job store's "
+                    "back ends, e.g. sqlite,postgresql (bench/service_backends.py)")
+    ap.add_argument("--backend-jobs", type=int, default=1000,
+                    help="--backends: submissions per pattern and jobs claimed per run "
+                    "(default 1000)")
+    ap.add_argument("--small-jobs", type=int, default=200,
+                    help="--backends: small jobs per end-to-end run (default 200)")
+    ap.add_argument("--backends-out", default=os.path.join(RESULTS, "service_backends.md"))
     args = ap.parse_args()
-    if not shutil.which("wrk"):
+    if args.backends is not None:
+        args.backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+        bad = [b for b in args.backends if b not in ("sqlite", "postgresql")]
+        if bad or not args.backends:
+            sys.exit(f"bench/service.py: --backends takes sqlite and/or postgresql, not {bad}")
+    elif not shutil.which("wrk"):
         sys.exit("bench/service.py: wrk not installed (Debian package wrk)")
     t_start = time.monotonic()
     build = find_build(args.build)
@@ -727,6 +747,7 @@ def main():
     pin = Pinning()
     if pin.on and not shutil.which("taskset"):
         sys.exit("bench/service.py: taskset not installed (Debian package util-linux)")
+    all_cpus = os.sched_getaffinity(0)
     pin.pin_self()
     when = machine()
     dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
@@ -739,6 +760,14 @@ def main():
            "command": "python3 " + shlex.join(sys.argv),
            "load_before": loadavg(), "fs": f"`{root}` ({data_fs(root)})",
            "fsync_ms": fdatasync_ms(root)}
+    if args.backends is not None:
+        import service_backends  # noqa: E402  (only here: it needs tests/harness)
+        ctx.update(t_start=t_start, all_cpus=all_cpus)
+        text = service_backends.run(args, exe, build, pin, ctx)
+        with open(args.backends_out, "w") as f:
+            f.write(text)
+        print(text)
+        return 0
 
     subs, subs_cpu, orders = bench_submissions(exe, pin, args)
     lat = bench_latency(exe, pin, args)
