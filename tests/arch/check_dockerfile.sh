@@ -28,6 +28,27 @@ if [ -f "$root/service/src/svc_config.c" ]; then
             { echo "Dockerfile: bvhoptd flag $flag is unknown to service/src/svc_config.c"; fail=1; }
     done
 fi
+# The compose example of several daemons on one PostgreSQL queue: flags the daemon knows,
+# one queue, one shared data volume, a different --node for each daemon.
+c="$root/service/deploy/compose.yaml"
+if [ ! -f "$c" ]; then
+    echo "service/deploy/compose.yaml: missing (the README's multi-daemon example)"
+    fail=1
+else
+    for flag in $(grep -o '"--[a-z-]*"' "$c" | tr -d '"' | sort -u); do
+        grep -qF -- "\"$flag" "$root/service/src/svc_config.c" ||
+            { echo "compose.yaml: bvhoptd flag $flag is unknown to svc_config.c"; fail=1; }
+    done
+    nodes=$(grep -o '"--node", "[^"]*"' "$c" | sort)
+    [ "$(echo "$nodes" | wc -l)" -ge 2 ] && [ -z "$(echo "$nodes" | uniq -d)" ] ||
+        { echo "compose.yaml: expected two or more daemons with different --node names"; fail=1; }
+    [ "$(grep -o '"--store", "postgresql://[^"]*"' "$c" | sort -u | wc -l)" = 1 ] ||
+        { echo "compose.yaml: the daemons must share one postgresql:// --store"; fail=1; }
+    [ "$(grep -c 'bvhopt-data:/var/lib/bvhopt/data' "$c")" -ge 1 ] &&
+        grep -q '<<: \*bvhoptd' "$c" ||
+        { echo "compose.yaml: the daemons must share the bvhopt-data volume"; fail=1; }
+    grep -q 'image: postgres:15' "$c" || { echo "compose.yaml: PostgreSQL 15 expected"; fail=1; }
+fi
 # Every package the set-up script installs comes from the same file.
 grep -qF ".ci/packages.txt" "$root/.ci/setup.sh" || { echo "setup.sh: not reading .ci/packages.txt"; fail=1; }
 [ "$fail" = 0 ] && echo "Dockerfile: ok"
