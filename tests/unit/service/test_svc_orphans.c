@@ -352,6 +352,42 @@ static void test_sweep_skips_jobs_in_use(void) {
     CHECK_EQ(rmdir(d_dead), 0);
 }
 
+/* A later attempt runs in DATA/jobs/ID/attempt-N (svc_job_run_dir): a POV-Ray that
+ * outlived a crash there is killed and its temp files removed too; a folder that is not
+ * an attempt's is left alone. */
+static void test_sweep_attempt_folders(void) {
+    char top[400], run[400], other[400], p[400];
+    make_job("rerun", top, sizeof top);
+    path_of(run, sizeof run, top, "attempt-2");
+    CHECK_EQ(mkdir(run, 0700), 0);
+    path_of(other, sizeof other, top, "attempt-x");
+    CHECK_EQ(mkdir(other, 0700), 0);
+    const char *argv[] = {povray, NULL};
+    pid_t pov = start(argv, true);
+    write_pid_file(run, pov, pov, start_of(pov));
+    path_of(p, sizeof p, run, "image.tmp.exr");
+    write_file(p, "half");
+    path_of(p, sizeof p, other, "keep.tmp");
+    write_file(p, "not a run folder");
+    char log[8192];
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(sweep_logged(log, sizeof log, &err), &err);
+    CHECK(!running(pov));
+    finish(pov);
+    path_of(p, sizeof p, run, "povray.pid");
+    CHECK(!exists(p));
+    path_of(p, sizeof p, run, "image.tmp.exr");
+    CHECK(!exists(p));
+    path_of(p, sizeof p, other, "keep.tmp");
+    CHECK(exists(p));
+    CHECK_CONTAINS(log, "\"job_id\":\"rerun\"");
+    static const char *const kept[] = {"keep.tmp"};
+    remove_tree(other, kept, 1);
+    CHECK_EQ(rmdir(run), 0);
+    CHECK_EQ(rmdir(top), 0);
+}
+
 int main(int argc, char **argv) {
     snprintf(root, sizeof root, "/tmp/bo_orphans_XXXXXX");
     if (mkdtemp(root) == NULL) {
@@ -371,7 +407,8 @@ int main(int argc, char **argv) {
     CHECK_EQ(chmod(povray, 0700), 0);
     static const bo_test_case cases[] = {
         BO_TEST(test_clean_job_dir), BO_TEST(test_sweep_kills_povray_group),
-        BO_TEST(test_sweep_leaves_others_alone), BO_TEST(test_sweep_skips_jobs_in_use)};
+        BO_TEST(test_sweep_leaves_others_alone), BO_TEST(test_sweep_skips_jobs_in_use),
+        BO_TEST(test_sweep_attempt_folders)};
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     CHECK_EQ(remove(povray), 0);
     CHECK_EQ(rmdir(bin), 0);
