@@ -46,8 +46,8 @@ static const job__cli_command commands[] = {
      "DIR [--baseline FILE] [--write-baseline FILE] [--out DIR] [--json FILE] [--markdown FILE] "
      "[--junit FILE] [--threshold-* X] [job settings: --width W --height H --builder B "
      "--time-limit S --max-batches N --target-cost C --seed N --reference povray ...] [-L DIR]... "
-     "[--confine]",
-     "run every DIR/*.pov as a job and judge the batch against a baseline (pass/warn/fail)",
+     "[--confine] [--slurm [--slurm-partition P] [--slurm-time MIN] [--sbatch PATH]]",
+     "run every DIR/*.pov as a job (or a Slurm array task) and judge the batch (pass/warn/fail)",
      job__cli_batch},
     {"help", "", "show this help", cli_help},
     {"version", "", "show the version", cli_version},

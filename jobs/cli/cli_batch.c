@@ -4,22 +4,18 @@
  * against a baseline (jobs/batch_eval.h), the Markdown summary goes to stdout, and the
  * requested files (baseline, JSON, Markdown, JUnit) are written atomically. A scene whose
  * pipeline fails is a failed row and the batch goes on. Exit 0 when the verdict is pass or
- * warn, 1 on fail (or bad input: an unreadable DIR or baseline), 2 on a usage error. */
-#include "build_run.h"
-#include "cli_internal.h"
-#include "file_atomic.h"
-#include "jobs/batch_eval.h"
-#include "jobs/job_pipeline.h"
-#include "jobs/job_spec.h"
-#include "scene_load.h"
+ * warn, 1 on fail (or bad input: an unreadable DIR or baseline), 2 on a usage error.
+ * With --slurm the scenes run as the tasks of one Slurm job array instead
+ * (cli_batch_slurm.c), and their rows come back into the same batch and the same outputs. */
+#include "cli_batch.h"
 
-#include <dirent.h>
-#include <errno.h>
-#include <math.h>
+#include "cli_internal.h"
+#include "jobs/batch_eval.h"
+#include "jobs/job_spec.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #define CMD "batch"
 
@@ -85,20 +81,22 @@ static const char *const batch_help =
     "  --width W --height H --threads N --builder median|sweep|binned --bins N --ct X --ci Y\n"
     "  --optimize true|false --select combined|area|random --batch F --converge N --seed N\n"
     "  --collapse true|false --max-leaf N --time-limit S --max-batches N --target-cost C\n"
-    "  --wall-seconds S --reference povray|none\n";
+    "  --wall-seconds S --reference povray|none\n"
+    "\n"
+    "Slurm (the scenes as one job array, a task each, instead of one after another here):\n"
+    "  --slurm                 submit one array job (sbatch --wait), wait for it, then judge\n"
+    "                          and write exactly what a run here would; each row's ran_on is\n"
+    "                          slurm:NODE/JOB_TASK. DIR, OUT and this program must have the\n"
+    "                          same paths on the nodes (a shared file system). A task that\n"
+    "                          leaves no row (crashed, killed, out of time) fails its scene\n"
+    "                          with reason slurm, naming its output in OUT/.slurm/\n"
+    "  --sbatch PATH           the sbatch to run (default: sbatch on PATH)\n"
+    "  --slurm-partition NAME  the partition (default: the cluster's default one)\n"
+    "  --slurm-time MINUTES    each task's time limit (default: the partition's)\n"
+    "  Slurm's own settings come from its environment (SLURM_CONF and the like).\n";
 
-typedef struct batch_options {
-    const char *dir;
-    const char *baseline_path;
-    const char *write_baseline_path;
-    const char *out_dir;
-    const char *json_path;
-    const char *markdown_path;
-    const char *junit_path;
-    job_spec spec;
-    job_batch_thresholds th;
-    job__library_paths lib;
-} batch_options;
+/* The parsed command line; shared with the Slurm executor, hence in cli_batch.h. */
+typedef job__batch_options batch_options;
 
 /* Parses a threshold option into *dst; -1 when argv[*i] is none, 0 when parsed, else the
  * exit status. */
@@ -208,6 +206,9 @@ static int parse_batch_options(int argc, char **argv, const job_cli_io *io, batc
         if (rc < 0) {
             rc = job__cli_library_option(CMD, argc, argv, &i, io, &o->lib);
         }
+        if (rc < 0) {
+            rc = job__batch_slurm_option(argc, argv, &i, io, &o->slurm);
+        }
         if (rc >= 0) {
             if (rc != 0) {
                 return rc;
@@ -238,169 +239,15 @@ static int parse_batch_options(int argc, char **argv, const job_cli_io *io, batc
     if (job_batch_thresholds_check(&o->th, &err) != BO_OK) {
         return job__cli_fail(io, JOB_CLI_EXIT_USAGE, CMD ": %s", err.message);
     }
-    return -1;
-}
-
-/* "a/b" from a and b (malloc'd); NULL when out of memory. */
-static char *path_join(const char *a, const char *b) {
-    size_t na = strlen(a), nb = strlen(b);
-    char *p = malloc(na + nb + 2);
-    if (p != NULL) {
-        (void)snprintf(p, na + nb + 2, "%s/%s", a, b);
-    }
-    return p;
-}
-
-/* mkdir that accepts an existing folder. */
-static bo_status make_dir(const char *path, bo_error *err) {
-    if (mkdir(path, 0777) == 0) {
-        return BO_OK;
-    }
-    int e = errno;
-    struct stat sb;
-    if (e == EEXIST && stat(path, &sb) == 0 && S_ISDIR(sb.st_mode)) {
-        return BO_OK;
-    }
-    bo_status st = bo_error_set(err, BO_ERR_IO, "cannot create the folder '%s': %s", path,
-                                e == EEXIST ? "a file of that name exists" : strerror(e));
-    if (err) {
-        err->saved_errno = e;
-    }
-    return st;
-}
-
-/* mkdir -p. */
-static bo_status make_dirs(const char *path, bo_error *err) {
-    char *p = path_join(path, "");
-    if (p == NULL) {
-        return bo_error_set(err, BO_ERR_NOMEM, "out of memory");
-    }
-    bo_status st = BO_OK;
-    for (char *s = p + 1; *s && st == BO_OK; ++s) {
-        if (*s == '/') {
-            *s = '\0';
-            st = make_dir(p, err);
-            *s = '/';
-            while (s[1] == '/') {
-                ++s;
-            }
-        }
-    }
-    free(p);
-    return st;
-}
-
-static int compare_names(const void *a, const void *b) {
-    return strcmp(*(char *const *)a, *(char *const *)b);
-}
-
-typedef struct scene_list {
-    char **names; /* file names in DIR, sorted */
-    size_t n, cap;
-} scene_list;
-
-static void scene_list_release(scene_list *l) {
-    for (size_t k = 0; k < l->n; ++k) {
-        free(l->names[k]);
-    }
-    free(l->names);
-}
-
-/* The *.pov regular files of dir (no hidden ones), sorted by name. */
-static bo_status list_scenes(const char *dir, scene_list *out, bo_error *err) {
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        return bo_error_set(err, BO_ERR_IO, "cannot open the folder '%s': %s", dir,
-                            strerror(errno));
-    }
-    bo_status st = BO_OK;
-    while (st == BO_OK) {
-        errno = 0;
-        const struct dirent *ent = readdir(d);
-        if (ent == NULL) {
-            break;
-        }
-        const char *name = ent->d_name;
-        size_t n = strlen(name);
-        if (name[0] == '.' || n <= 4 || !job__path_is_pov(name)) {
-            continue;
-        }
-        char *path = path_join(dir, name);
-        struct stat sb;
-        bool regular = path != NULL && stat(path, &sb) == 0 && S_ISREG(sb.st_mode);
-        free(path);
-        if (!regular) {
-            continue;
-        }
-        if (out->n == out->cap) {
-            size_t cap = out->cap ? 2 * out->cap : 32;
-            char **names = realloc(out->names, cap * sizeof *names);
-            if (names == NULL) {
-                st = bo_error_set(err, BO_ERR_NOMEM, "out of memory listing '%s'", dir);
-                break;
-            }
-            out->names = names;
-            out->cap = cap;
-        }
-        out->names[out->n] = malloc(n + 1);
-        if (out->names[out->n] == NULL) {
-            st = bo_error_set(err, BO_ERR_NOMEM, "out of memory listing '%s'", dir);
-            break;
-        }
-        memcpy(out->names[out->n++], name, n + 1);
-    }
-    if (st == BO_OK && errno != 0) {
-        st = bo_error_set(err, BO_ERR_IO, "cannot read the folder '%s': %s", dir, strerror(errno));
-    }
-    (void)closedir(d);
-    if (st == BO_OK && out->n > 0) {
-        qsort(out->names, out->n, sizeof *out->names, compare_names);
-    }
-    return st;
-}
-
-/* Reads the whole of path (malloc'd, NUL-terminated) into *text, its length into *len. */
-static bo_status read_file(const char *path, char **text, size_t *len, bo_error *err) {
-    *text = NULL;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        return bo_error_set(err, BO_ERR_IO, "cannot read '%s': %s", path, strerror(errno));
-    }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap + 1);
-    bo_status st =
-        buf ? BO_OK : bo_error_set(err, BO_ERR_NOMEM, "out of memory reading '%s'", path);
-    while (st == BO_OK) {
-        n += fread(buf + n, 1, cap - n, f);
-        if (n < cap) {
-            break;
-        }
-        char *bigger = realloc(buf, 2 * cap + 1);
-        if (bigger == NULL) {
-            st = bo_error_set(err, BO_ERR_NOMEM, "out of memory reading '%s'", path);
-        } else {
-            buf = bigger;
-            cap *= 2;
-        }
-    }
-    if (st == BO_OK && ferror(f)) {
-        st = bo_error_set(err, BO_ERR_IO, "cannot read '%s': read error", path);
-    }
-    (void)fclose(f); /* read-only: nothing to lose */
-    if (st != BO_OK) {
-        free(buf);
-        return st;
-    }
-    buf[n] = '\0';
-    *text = buf;
-    *len = n;
-    return BO_OK;
+    o->argc = argc;
+    o->argv = argv;
+    return job__batch_slurm_options_check(io, &o->slurm);
 }
 
 static bo_status read_baseline(const char *path, job_batch *out, bo_error *err) {
     char *text = NULL;
     size_t len = 0;
-    bo_status st = read_file(path, &text, &len, err);
+    bo_status st = job__batch_read_file(path, &text, &len, err);
     if (st == BO_OK) {
         st = job_batch_baseline_parse(text, len, path, out, err);
     }
@@ -408,105 +255,7 @@ static bo_status read_baseline(const char *path, job_batch *out, bo_error *err) 
     return st;
 }
 
-/* The result's numbers as a batch row needs them: finite and >= 0. */
-static bool numbers_ok(const job_pipeline_result *res) {
-    const double v[] = {res->sah_cost_before, res->sah_cost_after, res->render_seconds,
-                        res->mean_error};
-    for (size_t k = 0; k < sizeof v / sizeof v[0]; ++k) {
-        if (!isfinite(v[k]) || v[k] < 0.0) {
-            return false;
-        }
-    }
-    return true;
-}
-
-/* Runs one scene (file name `file` in o->dir) and appends its row. Only a failure to add
- * the row is returned: the scene's own failure is the row's. */
-static bo_status run_scene(const batch_options *o, const char *file, job_batch *batch,
-                           bo_error *err) {
-    job_batch_row row;
-    memset(&row, 0, sizeof row);
-    size_t stem = strlen(file) - 4;
-    (void)snprintf(row.name, sizeof row.name, "%.*s", (int)stem, file);
-    job_spec spec = o->spec;
-    if (job_spec_scene_name_is_valid(row.name)) { /* then it fits: at most 64 bytes */
-        memcpy(spec.scene, row.name, strlen(row.name) + 1);
-    }
-    char *scene_path = path_join(o->dir, file);
-    char *out_dir = path_join(o->out_dir, row.name);
-    job_pipeline_result *res = calloc(1, sizeof *res);
-    bo_error job_err;
-    bo_error_clear(&job_err);
-    double t0 = job__build_now_seconds();
-    bo_status st = BO_OK;
-    if (scene_path == NULL || out_dir == NULL || res == NULL) {
-        st = BO_ERR_NOMEM;
-        (void)bo_error_set(&job_err, st, "out of memory");
-    }
-    if (st == BO_OK) {
-        st = make_dir(out_dir, &job_err);
-    }
-    if (st == BO_OK) {
-        job_pipeline_input in;
-        memset(&in, 0, sizeof in);
-        in.spec = &spec;
-        in.scene_path = scene_path;
-        in.include_dirs = o->lib.dirs;
-        in.n_include_dirs = o->lib.n;
-        in.confined = o->lib.confined;
-        in.out_dir = out_dir;
-        st = job_pipeline_run(&in, NULL, res, &job_err);
-    }
-    if (st == BO_OK && !numbers_ok(res)) {
-        st = bo_error_set(&job_err, BO_ERR_INTERNAL,
-                          "the pipeline reported a cost, time or error that is negative or not "
-                          "finite");
-    }
-    if (st == BO_OK) {
-        row.triangles = res->triangles;
-        row.sah_cost_before = res->sah_cost_before;
-        row.sah_cost_after = res->sah_cost_after;
-        row.render_seconds = res->render_seconds;
-        row.compared = res->compared;
-        row.pass = res->pass;
-        row.mean_error = res->mean_error;
-    } else {
-        row.failed = true;
-        const char *reason = res && res->fail_reason ? res->fail_reason
-                             : st == BO_ERR_IO       ? "io_error"
-                             : st == BO_ERR_NOMEM    ? "out_of_memory"
-                                                     : "internal";
-        (void)snprintf(row.fail_reason, sizeof row.fail_reason, "%s", reason);
-        (void)snprintf(row.error, sizeof row.error, "%s",
-                       job_err.message[0] ? job_err.message : bo_status_text(st));
-    }
-    row.total_seconds =
-        res && res->total_seconds > 0 ? res->total_seconds : job__build_now_seconds() - t0;
-    if (row.total_seconds < 0) {
-        row.total_seconds = 0;
-    }
-    job_pipeline_result_release(res);
-    free(res);
-    free(out_dir);
-    free(scene_path);
-    return job_batch_add(batch, &row, err);
-}
-
 typedef bo_status (*render_fn)(const job_batch_eval *ev, char **out, bo_error *err);
-
-/* Writes text to path atomically; option names the flag for the message. */
-static bo_status write_text(const char *path, const char *option, const char *text, bo_error *err) {
-    job__file_atomic *f = NULL;
-    bo_status st = job__file_atomic_open(path, &f, err);
-    if (st == BO_OK) {
-        (void)fputs(text, job__file_atomic_stream(f)); /* checked by commit */
-        st = job__file_atomic_commit(f, err);
-    }
-    if (st != BO_OK) {
-        bo_error_prefix(err, "%s: ", option);
-    }
-    return st;
-}
 
 static bo_status write_outputs(const batch_options *o, const job_batch *batch,
                                const job_batch_eval *ev, bo_error *err) {
@@ -514,7 +263,9 @@ static bo_status write_outputs(const batch_options *o, const job_batch *batch,
     bo_status st = BO_OK;
     if (o->write_baseline_path) {
         st = job_batch_baseline_json(batch, &text, err);
-        st = st == BO_OK ? write_text(o->write_baseline_path, "--write-baseline", text, err) : st;
+        st = st == BO_OK
+                 ? job__batch_write_text(o->write_baseline_path, "--write-baseline", text, err)
+                 : st;
         free(text);
         text = NULL;
     }
@@ -532,11 +283,34 @@ static bo_status write_outputs(const batch_options *o, const job_batch *batch,
             continue;
         }
         st = files[k].render(ev, &text, err);
-        st = st == BO_OK ? write_text(files[k].path, files[k].option, text, err) : st;
+        st = st == BO_OK ? job__batch_write_text(files[k].path, files[k].option, text, err) : st;
         free(text);
         text = NULL;
     }
     return st;
+}
+
+/* The scenes one after another in this process. */
+static bo_status run_in_process(const batch_options *o, const job__batch_scenes *scenes,
+                                job_batch *batch, bo_error *err) {
+    bo_status st = BO_OK;
+    for (size_t k = 0; st == BO_OK && k < scenes->n; ++k) {
+        job_batch_row row;
+        job__batch_run_scene(o, scenes->names[k], &row);
+        st = job_batch_add(batch, &row, err);
+    }
+    return st;
+}
+
+/* A Slurm array task: one scene, its row into a file; no verdicts, no outputs. */
+static int run_slurm_task(const batch_options *o, const job_cli_io *io) {
+    bo_error err;
+    bo_error_clear(&err);
+    job__batch_scenes scenes = {NULL, 0, 0};
+    bo_status st = job__batch_list_scenes(o->dir, &scenes, &err);
+    st = st == BO_OK ? job__batch_slurm_task(o, &scenes, io, &err) : st;
+    job__batch_scenes_release(&scenes);
+    return st == BO_OK ? JOB_CLI_EXIT_OK : job__cli_fail_error(io, &err);
 }
 
 int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
@@ -546,6 +320,9 @@ int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
     if (rc >= 0) {
         return rc;
     }
+    if (o.slurm.task) {
+        return run_slurm_task(&o, io);
+    }
     bo_error err;
     bo_error_clear(&err);
     job_batch baseline, batch;
@@ -553,29 +330,16 @@ int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
     job_batch_init(&batch);
     job_batch_eval ev;
     memset(&ev, 0, sizeof ev);
-    scene_list scenes = {NULL, 0, 0};
+    job__batch_scenes scenes = {NULL, 0, 0};
     bo_status st = BO_OK;
     if (o.baseline_path) {
         st = read_baseline(o.baseline_path, &baseline, &err);
     }
-    st = st == BO_OK ? list_scenes(o.dir, &scenes, &err) : st;
-    if (st == BO_OK && scenes.n == 0) {
-        st = bo_error_set(&err, BO_ERR_NOT_FOUND, "no .pov scenes in '%s'", o.dir);
-    }
-    for (size_t k = 0; st == BO_OK && k < scenes.n; ++k) {
-        size_t n = strlen(scenes.names[k]) - 4;
-        char stem[JOB_BATCH_NAME_SIZE];
-        (void)snprintf(stem, sizeof stem, "%.*s", (int)(n < sizeof stem ? n : sizeof stem - 1),
-                       scenes.names[k]);
-        st = n < sizeof stem ? job_batch_name_check(stem, &err)
-                             : bo_error_set(&err, BO_ERR_INVALID_ARG, "scene name too long");
-        if (st != BO_OK) {
-            bo_error_prefix(&err, "%s: ", o.dir);
-        }
-    }
-    st = st == BO_OK ? make_dirs(o.out_dir, &err) : st;
-    for (size_t k = 0; st == BO_OK && k < scenes.n; ++k) {
-        st = run_scene(&o, scenes.names[k], &batch, &err);
+    st = st == BO_OK ? job__batch_list_scenes(o.dir, &scenes, &err) : st;
+    st = st == BO_OK ? job__batch_make_dirs(o.out_dir, &err) : st;
+    if (st == BO_OK) {
+        st = o.slurm.enabled ? job__batch_slurm_run(&o, &scenes, &batch, &err)
+                             : run_in_process(&o, &scenes, &batch, &err);
     }
     st = st == BO_OK
              ? job_batch_evaluate(&batch, o.baseline_path ? &baseline : NULL, &o.th, &ev, &err)
@@ -593,7 +357,7 @@ int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
         rc = ev.overall == JOB_BATCH_FAIL ? JOB_CLI_EXIT_INPUT : JOB_CLI_EXIT_OK;
     }
     job_batch_eval_release(&ev);
-    scene_list_release(&scenes);
+    job__batch_scenes_release(&scenes);
     job_batch_release(&batch);
     job_batch_release(&baseline);
     return rc;
