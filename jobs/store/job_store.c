@@ -6,11 +6,12 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
-#include <pthread.h>
 #include <unistd.h>
 
 #define LIST_LIMIT_MAX 1000
@@ -247,6 +248,25 @@ static bo_status set_owner(job_store *store, bo_error *err) {
     return BO_OK;
 }
 
+/* True when location has a URI scheme (letters, digits, '+', '-', '.' before a ':') that
+ * starts with "postgres" in any case: a PostgreSQL location, well formed or not, which may
+ * hold a password and is never printed. "postgres.db" has none: a file name. */
+static bool has_postgres_scheme(const char *location) {
+    size_t n = 0;
+    while ((location[n] >= 'a' && location[n] <= 'z') ||
+           (location[n] >= 'A' && location[n] <= 'Z') ||
+           (location[n] >= '0' && location[n] <= '9') || location[n] == '+' || location[n] == '-' ||
+           location[n] == '.') {
+        ++n;
+    }
+    return location[n] == ':' && n >= 8 && strncasecmp(location, "postgres", 8) == 0;
+}
+
+/* The two spellings libpq reads as a connection URI. */
+static bool is_postgres_uri(const char *location) {
+    return strncmp(location, "postgresql://", 13) == 0 || strncmp(location, "postgres://", 11) == 0;
+}
+
 bo_status job_store_open(const char *location, const job_store_options *opts, job_store **out,
                          bo_error *err) {
     *out = NULL;
@@ -257,11 +277,20 @@ bo_status job_store_open(const char *location, const job_store_options *opts, jo
     }
     if (!location || !*location || o.busy_timeout_ms < 0 || o.max_attempts < 1 ||
         o.lease_ms < 1) {
+        bool secret = location && has_postgres_scheme(location);
         return bo_error_set(err, BO_ERR_INVALID_ARG,
-                            "job store: bad open arguments (location '%s', busy_timeout_ms %d, "
-                            "max_attempts %d, lease_ms %d)",
-                            location ? location : "(null)", o.busy_timeout_ms, o.max_attempts,
-                            o.lease_ms);
+                            "job store: bad open arguments (location '%.200s', busy_timeout_ms "
+                            "%d, max_attempts %d, lease_ms %d)",
+                            !location ? "(null)"
+                            : secret  ? "(a postgresql location, not shown)"
+                                      : location,
+                            o.busy_timeout_ms, o.max_attempts, o.lease_ms);
+    }
+    if (has_postgres_scheme(location) && !is_postgres_uri(location)) {
+        return bo_error_set(err, BO_ERR_INVALID_ARG,
+                            "job store: a PostgreSQL location starts with postgresql:// or "
+                            "postgres:// (a libpq connection URI; a socket folder goes in "
+                            "?host=/path), and this one does not");
     }
     job_store *store = calloc(1, sizeof *store);
     if (!store) {
@@ -270,8 +299,7 @@ bo_status job_store_open(const char *location, const job_store_options *opts, jo
     store->opts = o;
     bo_status st = set_owner(store, err);
     if (st == BO_OK) {
-        if (strncmp(location, "postgresql://", 13) == 0 ||
-            strncmp(location, "postgres://", 11) == 0) {
+        if (is_postgres_uri(location)) {
             st = job__pg_open(store, location, err);
         } else {
             st = job__sqlite_open(store, strncmp(location, "sqlite:", 7) == 0 ? location + 7
@@ -433,6 +461,13 @@ static bo_status recover_counts(job_store *store, bool expired_only, size_t *n_r
 bo_status job_store_requeue_expired(job_store *store, size_t *n_requeued, size_t *n_failed,
                                     size_t *n_canceled, bo_error *err) {
     return recover_counts(store, true, n_requeued, n_failed, n_canceled, err);
+}
+
+bo_status job_store_lock_node(job_store *store, bo_error *err) {
+    char node[JOB_OWNER_SIZE];
+    size_t n = strlen(store->owner_prefix); /* "NODE/" */
+    (void)snprintf(node, sizeof node, "%.*s", (int)(n > 0 ? n - 1 : 0), store->owner_prefix);
+    return store->be->lock_node(store, node, err);
 }
 
 bo_status job_store_recover(job_store *store, size_t *n_requeued, size_t *n_failed,

@@ -58,6 +58,9 @@ typedef struct job_store_backend {
                                   bo_error *err);
     bo_status (*is_expired)(job_store *store, const char *id, bool *expired, bo_error *err);
     bo_status (*scene_in_use)(job_store *store, const char *scene, bool *in_use, bo_error *err);
+    /* job_store_lock_node for node (the name alone, valid): BO_ERR_CONFLICT (with the
+     * message of JOB__NODE_LOCK_HELD) when another connection holds it. */
+    bo_status (*lock_node)(job_store *store, const char *node, bo_error *err);
 } job_store_backend;
 
 /* A claim this connection made: the job and the attempt it was claimed at. */
@@ -92,6 +95,10 @@ int job__store_claimed_attempt(const job_store *store, const char *id);
  * "postgresql://" URL. Fills store->impl and store->be on success. */
 bo_status job__sqlite_open(job_store *store, const char *location, bo_error *err);
 bo_status job__pg_open(job_store *store, const char *location, bo_error *err);
+
+/* The message of a node lock another connection holds (printf format, the node name). */
+#define JOB__NODE_LOCK_HELD                                                                        \
+    "another bvhoptd runs as node %s on this queue (give each daemon its own --node)"
 
 /* Milliseconds since the Unix epoch. */
 int64_t job__store_now_ms(void);

@@ -45,6 +45,7 @@ typedef struct svc_server {
     job_store_options store_opts;
     svc_tokens *tokens; /* NULL: no auth */
     svc_dbpool *db;
+    job_store *node_store; /* holds this node's lock (job_store_lock_node); closed last */
     svc_events *events;
     svc_waiters *waiters;
     svc_metrics *metrics;

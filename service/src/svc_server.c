@@ -1,5 +1,6 @@
 /* Start-up and shutdown of bvhoptd, in the order the design notes give: folders, store
- * (recover orphaned jobs), scene store, stale temp files, workers, HTTP. */
+ * (this node's lock, then recover orphaned jobs), scene store, stale temp files, workers,
+ * HTTP. */
 #include "service/svc_server.h"
 
 #include "jobs/job_pipeline.h"
@@ -10,6 +11,7 @@
 
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 /* Job resources kept rendered: about 1 KiB each. */
@@ -82,11 +84,43 @@ static bool job_in_use_elsewhere(void *ctx, const char *job_id) {
 /* Files an upload in progress on another daemon may be writing are younger than this. */
 #define SHARED_TMP_MIN_AGE_SECONDS 3600
 
-/* Recovery runs before any worker exists, as job_store_recover requires. */
+/* How long start-up waits for a PostgreSQL node lock that another connection holds: a
+ * daemon of this node killed just now holds it until the server ends its session, a
+ * moment later. (SQLite's flock goes with the dead process at once: no wait.) */
+#define NODE_LOCK_WAIT_MS 5000
+#define NODE_LOCK_STEP_MS 100
+
+/* job_store_lock_node, asked again every NODE_LOCK_STEP_MS for up to NODE_LOCK_WAIT_MS
+ * while another connection holds it (PostgreSQL); then its error stands. */
+static bo_status lock_node(job_store *store, bo_error *err) {
+    bool sqlite = strcmp(job_store_backend_name(store), "sqlite") == 0;
+    int wait_ms = sqlite ? 0 : NODE_LOCK_WAIT_MS;
+    for (int waited = 0;; waited += NODE_LOCK_STEP_MS) {
+        bo_error held;
+        bo_error_clear(&held);
+        bo_status st = job_store_lock_node(store, &held);
+        if (st != BO_ERR_CONFLICT || waited >= wait_ms) {
+            return st == BO_OK ? BO_OK : bo_error_set(err, st, "%s", held.message);
+        }
+        if (waited == 0) {
+            svc_log("info", "node_lock_wait", json_pack("{s:s}", "message", held.message));
+        }
+        struct timespec ts = {0, NODE_LOCK_STEP_MS * 1000000L};
+        (void)nanosleep(&ts, NULL);
+    }
+}
+
+/* Recovery runs before any worker exists, as job_store_recover requires, and after this
+ * daemon holds its node's lock: recovery takes every running job of the node, which must
+ * then be an earlier process's, not a live daemon's under the same --node. The store
+ * stays open (srv->node_store) for the daemon's lifetime, holding the lock. */
 static bo_status recover(svc_server *srv, bo_error *err) {
-    job_store *store = NULL;
-    bo_status st = job_store_open(srv->db_path, &srv->store_opts, &store, err);
+    bo_status st = job_store_open(srv->db_path, &srv->store_opts, &srv->node_store, err);
+    job_store *store = srv->node_store;
     size_t n_requeued = 0, n_failed = 0, n_canceled = 0, n_tmp = 0;
+    if (st == BO_OK) {
+        st = lock_node(store, err);
+    }
     if (st == BO_OK) {
         st = job_store_recover(store, &n_requeued, &n_failed, &n_canceled, err);
     }
@@ -112,7 +146,6 @@ static bo_status recover(svc_server *srv, bo_error *err) {
     if (st == BO_OK) {
         st = svc_remove_stale_tmp(srv->jobs_root, srv->uploads_root, filter, &n_tmp, err);
     }
-    job_store_close(store);
     if (st == BO_OK) {
         svc_log("info", "recovered",
                 json_pack("{s:I, s:I, s:I, s:I}", "requeued", (json_int_t)n_requeued, "failed",
@@ -304,5 +337,6 @@ void svc_server_destroy(svc_server *srv) {
     if (srv->scene_lock_made) {
         pthread_rwlock_destroy(&srv->scene_lock);
     }
+    job_store_close(srv->node_store); /* last: the node is ours until everything stopped */
     free(srv);
 }

@@ -2,7 +2,9 @@
 folder. 20 jobs (plus a burst submitted while a kill comes) are killed under 3-5 times at
 seeded random moments; in the end every accepted job succeeded exactly once, attempts
 count the crashes that interrupted each job (and nothing else), every artifact listed is
-on disk with its recorded size and SHA-256, and no temporary file is left.
+on disk with its recorded size and SHA-256, and no temporary file is left. A second
+daemon under the same node name is refused at start-up, before it could take the first
+one's running job.
 
 Usage: python3 test_recovery.py PATH/TO/bvhoptd SOURCE_DIR
 Environment: BVHOPT_RECOVERY_SEED (default 20261215)."""
@@ -129,6 +131,34 @@ class Recovery(unittest.TestCase):
                      if fnmatch.fnmatch(n, "*.tmp") or fnmatch.fnmatch(n, ".tmp-*")
                      or fnmatch.fnmatch(n, "*.tmp.*")]
         self.assertEqual(leftovers, [], "temporary files left after recovery")
+
+    def test_same_node_refused(self):
+        """A second bvhoptd on the same queue under the same node name (here both the
+        default, the host name) must not start: its recovery would requeue the first
+        one's running job. It fails naming the node and --node; the job runs on, attempt
+        1; with its own --node a second daemon starts."""
+        d = Daemon(workers=1)
+        self.addCleanup(d.close)
+        d.start()
+        jid = job_id_of(d.submit(daemon.long_spec(seconds=30)))
+        d.wait_state(jid, "running", timeout=30)
+        twin = Daemon(workers=1, data_dir=d.data)
+        self.addCleanup(twin.close)
+        with self.assertRaises(AssertionError) as refused:
+            twin.start()
+        self.assertIn("another bvhoptd runs as node", str(refused.exception))
+        self.assertIn("--node", str(refused.exception))
+        job = d.job(jid)
+        self.assertEqual((job["state"], job["attempt"]), ("running", 1), job)
+        other = Daemon(workers=0, data_dir=d.data, extra_args=["--node", "other-node"])
+        self.addCleanup(other.close)
+        other.start()
+        other.stop_checked()
+        job = d.job(jid)
+        self.assertEqual((job["state"], job["attempt"]), ("running", 1), job)
+        r = d.request("DELETE", "/v1/jobs/" + jid)
+        self.assertEqual(r.status, 202, r)
+        d.wait_state(jid, "canceled", timeout=60)
 
     def check_artifacts(self, d, job):
         arts = daemon.artifacts_of(job)

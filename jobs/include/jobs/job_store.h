@@ -151,9 +151,20 @@ void job_artifact_clear(job_artifact *art);
  *                                is on disk when it returns; NORMAL when !opts->sync_full),
  *                                busy_timeout, foreign keys on;
  *   postgresql://... postgres://...  a PostgreSQL database (a libpq connection URI; a
- *                                Unix socket folder goes in ?host=/path).
+ *                                Unix socket folder goes in ?host=/path). libpq's timeouts
+ *                                default to connect_timeout=10, keepalives=1,
+ *                                keepalives_idle=10, keepalives_interval=5,
+ *                                keepalives_count=3, tcp_user_timeout=30000 (ms), so that a
+ *                                silent network fails a statement within about 30 s; the
+ *                                URI's own values win. The session gets statement_timeout
+ *                                60 s (2 x busy_timeout_ms when longer) and the server's
+ *                                tcp_keepalives_* 10/5/3, each only where neither the server,
+ *                                the role, the database nor the URI (options=-c ...) set it.
+ * Any other location whose scheme starts with "postgres" ("postgresql:/db") is
+ * BO_ERR_INVALID_ARG, not an SQLite file of that name.
  * opts NULL means defaults; it is copied. On failure *out is NULL and err names the
- * location (without a password) and the database's error. */
+ * location (a PostgreSQL one by host, port, database and user only: never a password) and
+ * the database's error. */
 bo_status job_store_open(const char *location, const job_store_options *opts,
                          job_store **out /* out */, bo_error *err);
 
@@ -239,6 +250,25 @@ bo_status job_store_finish_with_artifacts(job_store *store, const char *id, job_
  * BO_ERR_CONFLICT, and *out_state is its state. */
 bo_status job_store_cancel(job_store *store, const char *id, job_state *out_state /* out */,
                            bo_error *err);
+
+/* Claims this connection's node name (opts.node, or the host name) on the queue while the
+ * connection stays open: start-up recovery (job_store_recover) takes every running job of
+ * "NODE/...", so a daemon takes the claim on a connection it keeps for its lifetime, before it
+ * recovers, and a second daemon started under the same name is refused instead of taking
+ * the first one's live jobs. BO_ERR_CONFLICT "another bvhoptd runs as node NAME on this
+ * queue (give each daemon its own --node)" while another connection holds it, in this
+ * process or another; BO_OK again on the connection that holds it. The claim ends with
+ * job_store_close or with the process, however it ends:
+ *   SQLite      an exclusive flock on "DBFILE.node-NAME.lock" beside the database file (the
+ *               file stays; the lock goes with the descriptor, which children do not
+ *               inherit); a temporary or in-memory database has nothing to claim;
+ *   PostgreSQL  a session advisory lock on the name in this database. The server frees it
+ *               when it ends the session: a moment after the connection closes (poll for
+ *               it after a restart), and within about 25 s of losing a daemon's machine
+ *               (the session's keepalives, see job_store_open). A session the server ended
+ *               is reset by the connection's next statement, which takes the claim again or
+ *               fails with BO_ERR_CONFLICT. */
+bo_status job_store_lock_node(job_store *store, bo_error *err);
 
 /* Start-up recovery, in one transaction, of the jobs an earlier process of this node left
  * (their owner starts with "NODE/") and of every job whose lease ran out: a running one

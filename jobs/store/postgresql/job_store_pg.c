@@ -1,7 +1,9 @@
-/* The job store's PostgreSQL back end: the connection (open, masked location, reset after a
- * lost connection), statement and column helpers, submit and get, and the back-end table.
+/* The job store's PostgreSQL back end: the connection (open with timeouts, session settings,
+ * the node lock, reset after a lost connection), statement and column helpers, submit and
+ * get, and the back-end table.
  * The schema is in job_store_pg_schema.c, the state transitions in job_store_pg_queue.c,
- * the read-only queries in job_store_pg_query.c, batches and retention in their own files.
+ * the read-only queries in job_store_pg_query.c, batches and retention in their own files,
+ * what a location may show of itself in job_store_pg_location.c.
  *
  * One connection per job_store, used by one thread at a time (as with SQLite); several
  * daemons on several machines share one database, so every decision that two connections
@@ -37,95 +39,11 @@ void job__pg_param_f64(job__pg_params *p, double v) {
     }
 }
 
-/* Where a location's passwords are, as written: the user info's ("user:PASSWORD@host")
- * and a password= parameter's ("?password=PASSWORD&..."). */
-typedef struct secret_span {
-    const char *at;
-    size_t len;
-} secret_span;
-
-static size_t find_secrets(const char *loc, secret_span spans[2]) {
-    size_t n = 0;
-    const char *scheme = strstr(loc, "://");
-    const char *auth = scheme ? scheme + 3 : loc;
-    const char *auth_end = auth + strcspn(auth, "/?");
-    const char *at = NULL;
-    for (const char *c = auth; c < auth_end; ++c) {
-        at = *c == '@' ? c : at; /* the last '@': a password may hold one */
-    }
-    const char *colon = at ? memchr(auth, ':', (size_t)(at - auth)) : NULL;
-    if (colon && at > colon + 1) {
-        spans[n++] = (secret_span){colon + 1, (size_t)(at - colon - 1)};
-    }
-    for (const char *q = strchr(auth_end, '?'); q && n < 2; q = strchr(q + 1, '&')) {
-        if (strncmp(q + 1, "password=", 9) == 0 && q[10] != '\0' && q[10] != '&') {
-            spans[n++] = (secret_span){q + 10, strcspn(q + 10, "&")};
-            break;
-        }
-    }
-    return n;
-}
-
-/* The location with every password of find_secrets replaced by "***", truncated to fit. */
-static void mask_location(const char *loc, char *out, size_t size) {
-    secret_span spans[2];
-    size_t n_spans = find_secrets(loc, spans), n = 0;
-    for (const char *s = loc; *s && n + 1 < size;) {
-        bool masked = false;
-        for (size_t i = 0; i < n_spans && !masked; ++i) {
-            if (s == spans[i].at) {
-                for (const char *m = "***"; *m && n + 1 < size; ++m) {
-                    out[n++] = *m;
-                }
-                s += spans[i].len;
-                masked = true;
-            }
-        }
-        if (!masked) {
-            out[n++] = *s++;
-        }
-    }
-    out[n] = '\0';
-}
-
-/* Copies a libpq message into dst (size bytes) with every occurrence of a password (as
- * the location writes it, and as libpq decoded it: pass, may be NULL) replaced by "***",
- * and the trailing newline dropped. libpq does not print passwords, but it does quote the
- * part of a URI it cannot parse, which may be one. */
-static void copy_scrubbed(char *dst, size_t size, const char *src, const char *loc,
-                          const char *pass) {
-    secret_span spans[3];
-    size_t n_spans = loc ? find_secrets(loc, spans) : 0;
-    if (pass && *pass) {
-        spans[n_spans++] = (secret_span){pass, strlen(pass)};
-    }
-    size_t n = 0;
-    for (const char *s = src ? src : ""; *s && n + 1 < size;) {
-        bool masked = false;
-        for (size_t i = 0; i < n_spans && !masked; ++i) {
-            if (strncmp(s, spans[i].at, spans[i].len) == 0) {
-                for (const char *m = "***"; *m && n + 1 < size; ++m) {
-                    dst[n++] = *m;
-                }
-                s += spans[i].len;
-                masked = true;
-            }
-        }
-        if (!masked) {
-            dst[n++] = *s++;
-        }
-    }
-    while (n > 0 && (dst[n - 1] == '\n' || dst[n - 1] == ' ' || dst[n - 1] == '\r')) {
-        --n;
-    }
-    dst[n] = '\0';
-}
-
 /* BO_ERR_IO "job store: <op>: <libpq's connection message>", without the password. */
 static bo_status conn_fail(job_store *store, const char *location, const char *op, bo_error *err) {
     PGconn *conn = JOB__PG(store)->conn;
     char msg[BO_ERROR_MESSAGE_MAX];
-    copy_scrubbed(msg, sizeof msg, PQerrorMessage(conn), location, PQpass(conn));
+    job__pg_scrub(msg, sizeof msg, PQerrorMessage(conn), location, PQpass(conn));
     return bo_error_set(err, BO_ERR_IO, "job store: %s: %s", op,
                         msg[0] ? msg : "the connection to the server was lost");
 }
@@ -137,7 +55,30 @@ static void ignore_notice(void *arg, const char *message) {
     (void)message;
 }
 
-/* The per-session settings, after a connect and after every reset (a new session). */
+/* A statement runs at most this long (unless the server or the URI say otherwise). */
+#define STATEMENT_TIMEOUT_MS 60000LL
+
+/* The session advisory lock on pg->node (job_store_lock_node). Its key is a hash of the
+ * name in the single-bigint key space the schema and submit locks use too: a clash would
+ * need one of 2^64 values. */
+static bo_status take_node_lock(job_store *store, bo_error *err) {
+    job__pg *pg = JOB__PG(store);
+    job__pg_params p = {0};
+    job__pg_param_text(&p, pg->node);
+    PGresult *res = NULL;
+    bo_status st = job__pg_run(store,
+                               "SELECT pg_try_advisory_lock(hashtextextended('bvhopt node ' || $1,"
+                               " 0))",
+                               &p, &res, "take the node lock", err);
+    if (st == BO_OK && !job__pg_bool(res, 0, 0)) {
+        st = bo_error_set(err, BO_ERR_CONFLICT, JOB__NODE_LOCK_HELD, pg->node);
+    }
+    PQclear(res);
+    return st;
+}
+
+/* The per-session settings, after a connect and after every reset (a new session): the
+ * node lock too, once taken. */
 static bo_status session_setup(job_store *store, bo_error *err) {
     if (PQsetClientEncoding(JOB__PG(store)->conn, "UTF8") != 0) {
         return conn_fail(store, NULL, "set client encoding", err);
@@ -159,6 +100,34 @@ static bo_status session_setup(job_store *store, bo_error *err) {
         job__pg_param_text(&p, ms);
         st = job__pg_run(store, "SELECT set_config('lock_timeout', $1, false)", &p, NULL,
                          "set lock_timeout", err);
+    }
+    /* Where nobody chose (source 'default': not the server's file, the role, the database,
+     * nor the URI's options=-c ...): statement_timeout, so that no statement holds a
+     * worker or the lease keeper for ever, and longer than a lock wait may take; and the
+     * server's keepalives, so that the session of a daemon whose machine is gone ends
+     * within about 25 s (with it, its node lock) instead of the system's two hours. */
+    if (st == BO_OK) {
+        long long busy2 = 2LL * store->opts.busy_timeout_ms;
+        job__pg_params p = {0};
+        char ms[32];
+        (void)snprintf(ms, sizeof ms, "%lldms",
+                       busy2 > STATEMENT_TIMEOUT_MS ? busy2 : STATEMENT_TIMEOUT_MS);
+        job__pg_param_text(&p, ms);
+        st = job__pg_run(store,
+                         "SELECT set_config(s.name, d.value, false) FROM pg_settings s"
+                         " JOIN (VALUES ('statement_timeout', $1), ('tcp_keepalives_idle', '10'),"
+                         "  ('tcp_keepalives_interval', '5'), ('tcp_keepalives_count', '3'))"
+                         "  AS d (name, value) ON s.name = d.name"
+                         " WHERE s.source = 'default'",
+                         &p, NULL, "set the session's timeouts", err);
+    }
+    if (st == BO_OK && JOB__PG(store)->node[0] != '\0') {
+        /* A new session: the old one's lock went with it. Lost to another daemon, the
+         * claim is no longer this connection's (job_store_lock_node may try again). */
+        st = take_node_lock(store, err);
+        if (st == BO_ERR_CONFLICT) {
+            JOB__PG(store)->node[0] = '\0';
+        }
     }
     return st;
 }
@@ -204,7 +173,7 @@ bo_status job__pg_run(job_store *store, const char *sql, const job__pg_params *p
     (void)snprintf(pg->sqlstate, sizeof pg->sqlstate, "%s", code ? code : "");
     const char *primary = res ? PQresultErrorField(res, PG_DIAG_MESSAGE_PRIMARY) : NULL;
     char msg[BO_ERROR_MESSAGE_MAX];
-    copy_scrubbed(msg, sizeof msg, primary && *primary ? primary : PQerrorMessage(pg->conn), NULL,
+    job__pg_scrub(msg, sizeof msg, primary && *primary ? primary : PQerrorMessage(pg->conn), NULL,
                   PQpass(pg->conn));
     PQclear(res);
     /* 53200: out_of_memory on the server; a NULL result: libpq could not allocate one or
@@ -227,6 +196,12 @@ bo_status job__pg_exec_count(job_store *store, const char *sql, const job__pg_pa
     return st;
 }
 
+/* Whether the session is inside a transaction block, or may be (a command in flight). */
+static bool in_transaction(const PGconn *conn) {
+    PGTransactionStatusType ts = PQtransactionStatus(conn);
+    return ts == PQTRANS_INTRANS || ts == PQTRANS_INERROR || ts == PQTRANS_ACTIVE;
+}
+
 bo_status job__pg_begin(job_store *store, bool snapshot, bo_error *err) {
     bo_status st =
         job__pg_run(store, snapshot ? "BEGIN ISOLATION LEVEL REPEATABLE READ, READ ONLY" : "BEGIN",
@@ -238,7 +213,10 @@ bo_status job__pg_begin(job_store *store, bool snapshot, bo_error *err) {
 bo_status job__pg_commit(job_store *store, bo_error *err) {
     PGresult *res = NULL;
     bo_status st = job__pg_run(store, "COMMIT", NULL, &res, "commit", err);
-    JOB__PG(store)->in_txn = false;
+    /* The session says whether the transaction ended: a COMMIT whose reply never came
+     * (not sent, or lost on a connection libpq still holds) may have left it open, and
+     * the caller's rollback must then end it. */
+    JOB__PG(store)->in_txn = in_transaction(JOB__PG(store)->conn);
     /* COMMIT of a transaction that had failed answers ROLLBACK: report it as the failure
      * it is (every caller rolls back on a failed statement, so this is a safety net). */
     if (st == BO_OK && strcmp(PQcmdStatus(res), "COMMIT") != 0) {
@@ -250,7 +228,7 @@ bo_status job__pg_commit(job_store *store, bo_error *err) {
 
 void job__pg_rollback(job_store *store) {
     job__pg *pg = JOB__PG(store);
-    if (pg->in_txn && PQstatus(pg->conn) == CONNECTION_OK) {
+    if ((pg->in_txn || in_transaction(pg->conn)) && PQstatus(pg->conn) == CONNECTION_OK) {
         PQclear(PQexec(pg->conn, "ROLLBACK"));
     }
     pg->in_txn = false;
@@ -507,13 +485,33 @@ bo_status job__pg_open(job_store *store, const char *location, bo_error *err) {
     if (pg == NULL) {
         return bo_error_set(err, BO_ERR_NOMEM, "job store: out of memory opening a store");
     }
-    mask_location(location, pg->where, sizeof pg->where);
+    job__pg_describe_location(location, pg->where, sizeof pg->where);
     store->impl = pg;
     store->be = &job__pg_backend;
-    /* expand_dbname: the location is a whole URI; the fallback names us in pg_stat_activity
-     * unless the URI says otherwise. */
-    const char *const keys[] = {"dbname", "fallback_application_name", NULL};
-    const char *const vals[] = {location, "bvhopt", NULL};
+    /* expand_dbname: the location is a whole URI, whose values win over the timeouts
+     * before it (libpq keeps a key's last value, and the URI's come where dbname is); the
+     * fallback names us in pg_stat_activity unless the URI says otherwise. Without them a
+     * silent network (no reset, no answer) holds a statement for as long as TCP retries
+     * (15 minutes and more), and a connect for ever. */
+    const char *keys[10], *vals[10];
+    size_t k = 0;
+    static const char *const timeouts[][2] = {
+        {"connect_timeout", "10"},    {"keepalives", "1"},       {"keepalives_idle", "10"},
+        {"keepalives_interval", "5"}, {"keepalives_count", "3"}, {"tcp_user_timeout", "30000"},
+    };
+    /* tcp_user_timeout (the last) came with libpq 12; an older one refuses a key it does
+     * not know. */
+    size_t n_timeouts = sizeof timeouts / sizeof timeouts[0] - (PQlibVersion() < 120000);
+    for (size_t i = 0; i < n_timeouts; ++i) {
+        keys[k] = timeouts[i][0];
+        vals[k++] = timeouts[i][1];
+    }
+    keys[k] = "dbname";
+    vals[k++] = location;
+    keys[k] = "fallback_application_name";
+    vals[k++] = "bvhopt";
+    keys[k] = NULL;
+    vals[k] = NULL;
     pg->conn = PQconnectdbParams(keys, vals, 1);
     bo_status st = BO_OK;
     if (pg->conn == NULL) {
@@ -532,6 +530,19 @@ bo_status job__pg_open(job_store *store, const char *location, bo_error *err) {
     if (st != BO_OK) {
         bo_error_prefix(err, "'%s': ", pg->where);
         job__pg_close(store);
+    }
+    return st;
+}
+
+bo_status job__pg_lock_node(job_store *store, const char *node, bo_error *err) {
+    job__pg *pg = JOB__PG(store);
+    if (pg->node[0] != '\0') {
+        return BO_OK; /* this session holds it (a reset takes it again) */
+    }
+    (void)snprintf(pg->node, sizeof pg->node, "%s", node);
+    bo_status st = take_node_lock(store, err);
+    if (st != BO_OK) {
+        pg->node[0] = '\0';
     }
     return st;
 }
@@ -571,4 +582,5 @@ const job_store_backend job__pg_backend = {
     .expire_artifacts = job__pg_expire_artifacts,
     .is_expired = job__pg_is_expired,
     .scene_in_use = job__pg_scene_in_use,
+    .lock_node = job__pg_lock_node,
 };

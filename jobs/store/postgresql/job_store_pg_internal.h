@@ -29,8 +29,10 @@ typedef struct job__pg {
     /* SQLSTATE of the last failed statement ("" when it succeeded or never reached the
      * server): callers tell a unique violation (an id collision) from other errors. */
     char sqlstate[6];
-    /* The location for messages, with any password masked. */
+    /* The location for messages (job__pg_describe_location: never a password). */
     char where[256];
+    /* The node whose lock this session holds (job_store_lock_node), or "". */
+    char node[JOB_OWNER_SIZE];
 } job__pg;
 
 #define JOB__PG(store) ((job__pg *)(store)->impl)
@@ -42,6 +44,17 @@ typedef struct job__pg_params {
     char buf[JOB__PG_MAX_PARAMS][32];
     int n;
 } job__pg_params;
+
+/* The location as messages may show it: postgresql://USER[:***]@HOST:PORT/DBNAME (a socket
+ * folder in ?host=), from what libpq parsed, so never a password however the URI spelt it;
+ * "(unparseable postgresql location)" when libpq cannot parse it. */
+void job__pg_describe_location(const char *location, char *out, size_t size);
+
+/* Copies a libpq message into dst (size bytes) with every occurrence of a password (as
+ * location writes them, every one of them; and as libpq decoded it: pass, may be NULL)
+ * replaced by "***", and the trailing newline dropped. libpq does not print passwords,
+ * but it does quote the part of a URI it cannot parse, which may be one. */
+void job__pg_scrub(char *dst, size_t size, const char *src, const char *location, const char *pass);
 
 void job__pg_param_text(job__pg_params *p, const char *s);
 void job__pg_param_i64(job__pg_params *p, int64_t v);
@@ -158,5 +171,6 @@ bo_status job__pg_expire_artifacts(job_store *store, const char *id, job_state *
                                    bo_error *err);
 bo_status job__pg_is_expired(job_store *store, const char *id, bool *expired, bo_error *err);
 bo_status job__pg_scene_in_use(job_store *store, const char *scene, bool *in_use, bo_error *err);
+bo_status job__pg_lock_node(job_store *store, const char *node, bo_error *err);
 
 #endif

@@ -21,6 +21,7 @@ typedef struct job__stmt_slot {
 typedef struct job__sqlite {
     sqlite3 *db;
     job__stmt_slot cache[JOB__STMT_CACHE_SIZE];
+    int node_lock_fd; /* the flocked node lock file (job_store_lock_node), or -1 */
 } job__sqlite;
 
 #define JOB__SQ(store) ((job__sqlite *)(store)->impl)
@@ -130,6 +131,7 @@ bo_status job__sq_expire_artifacts(job_store *store, const char *id, job_state *
 bo_status job__sq_is_expired(job_store *store, const char *id, bool *expired, bo_error *err);
 bo_status job__sq_scene_in_use(job_store *store, const char *scene, bool *in_use,
                                bo_error *err);
+bo_status job__sq_lock_node(job_store *store, const char *node, bo_error *err);
 
 /* Reads the state of job id into *out: BO_ERR_NOT_FOUND when it is not stored. */
 bo_status job__store_state_of(job_store *store, const char *id, job_state *out, bo_error *err);

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -142,6 +143,7 @@ bo_status job__sqlite_open(job_store *store, const char *path, bo_error *err) {
     if (!sq) {
         return bo_error_set(err, BO_ERR_NOMEM, "job store: out of memory opening '%s'", path);
     }
+    sq->node_lock_fd = -1;
     store->impl = sq;
     store->be = &job__sqlite_backend;
     bo_status st = BO_OK;
@@ -172,8 +174,57 @@ void job__sq_close(job_store *store) {
         sqlite3_finalize(sq->cache[i].st); /* NULL-safe; every other one is released */
     }
     (void)sqlite3_close_v2(sq->db);
+    if (sq->node_lock_fd >= 0) {
+        (void)close(sq->node_lock_fd); /* frees the lock; nothing was written to it */
+    }
     free(sq);
     store->impl = NULL;
+}
+
+/* One daemon per database file and node: an exclusive flock on a file beside the
+ * database. flock, not fcntl: its lock belongs to the open file, so a second store in the
+ * same process is refused too (fcntl's belong to the process), and it dies with the
+ * descriptor, which O_CLOEXEC keeps out of POV-Ray and other children. The file is never
+ * removed: unlinking a lock file lets two processes lock two different files. */
+bo_status job__sq_lock_node(job_store *store, const char *node, bo_error *err) {
+    job__sqlite *sq = JOB__SQ(store);
+    if (sq->node_lock_fd >= 0) {
+        return BO_OK;
+    }
+    const char *db = sqlite3_db_filename(sq->db, "main"); /* absolute */
+    if (db == NULL || db[0] == '\0') {
+        return BO_OK; /* temporary or in memory: no other connection sees it */
+    }
+    char path[4200];
+    int n = snprintf(path, sizeof path, "%s.node-%s.lock", db, node);
+    if (n < 0 || (size_t)n >= sizeof path) {
+        return bo_error_set(err, BO_ERR_LIMIT, "job store: '%.200s': lock file path too long", db);
+    }
+    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        int e = errno;
+        bo_status st = bo_error_set(err, BO_ERR_IO, "job store: cannot open lock file '%s': %s",
+                                    path, strerror(e));
+        if (err) {
+            err->saved_errno = e;
+        }
+        return st;
+    }
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        int e = errno;
+        (void)close(fd);
+        if (e == EWOULDBLOCK) {
+            return bo_error_set(err, BO_ERR_CONFLICT, JOB__NODE_LOCK_HELD, node);
+        }
+        bo_status st =
+            bo_error_set(err, BO_ERR_IO, "job store: cannot lock '%s': %s", path, strerror(e));
+        if (err) {
+            err->saved_errno = e;
+        }
+        return st;
+    }
+    sq->node_lock_fd = fd;
+    return BO_OK;
 }
 
 /* A copy of column col's text, or NULL for SQL NULL; *ok false when out of memory. */
@@ -429,4 +480,5 @@ const job_store_backend job__sqlite_backend = {
     .expire_artifacts = job__sq_expire_artifacts,
     .is_expired = job__sq_is_expired,
     .scene_in_use = job__sq_scene_in_use,
+    .lock_node = job__sq_lock_node,
 };

@@ -118,12 +118,14 @@ target_compile_definitions(test_jobs_povray_cancel PRIVATE _POSIX_C_SOURCE=20080
 # store_test_util.h):
 # - test_job_store: the queue's semantics: state machine, claim order, idempotency, limits,
 #   id validation, artifacts, counts, pagination, versions, batches;
-# - test_job_store_lease: leases between two nodes, and recovery (attempts, drain, renewal);
+# - test_job_store_lease: leases between two nodes, recovery (attempts, drain, renewal), and
+#   the node lock that keeps two daemons of one node apart;
 # - test_job_store_concurrency: several connections at once: claims, listing while others
 #   submit, opening a new database (threads);
 # - test_job_store_backend: each back end's own: SQLite's WAL mode, schema version and the
-#   migration of a version-1 file; PostgreSQL's schema table and a dropped connection; no
-#   password shown by a failed open;
+#   migration of a version-1 file; PostgreSQL's schema table, a dropped connection, its
+#   timeouts and a lost COMMIT reply; no password shown by a failed open, no misspelt
+#   postgresql:// location taken for a file;
 # - test_job_store_retention: which ended jobs still hold files, their expiry mark, and
 #   whether a kept job names an uploaded scene.
 # Each test NAME runs on SQLite; NAME_postgres runs the same executable on PostgreSQL (below).
@@ -147,6 +149,11 @@ foreach(t ${bo_job_store_tests})
 endforeach()
 target_compile_definitions(test_job_store_backend PRIVATE
     BO_JOBS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+if(BO_LIBPQ_FOUND)
+    # White-box: the PostgreSQL back end's connection (its session settings, a lost COMMIT).
+    target_include_directories(test_job_store_backend PRIVATE ${BO_JOBS_PRIVATE_DIRS}
+        ${CMAKE_SOURCE_DIR}/jobs/store/postgresql)
+endif()
 
 # Tests labelled postgres run against a throw-away PostgreSQL cluster (Unix socket only, in
 # the build folder) that the fixture "pg" starts and stops around them; they read its URI

@@ -3,18 +3,22 @@
  * lease's owner reports or finishes, a lease that ran out is requeued and claimed by the
  * other node (or by another connection of the same node: a lease is one claim), a restarted node
  * takes back its own jobs, a drain gives back only its own, used-up attempts fail the job, and
- * renewal keeps a node's leases alive. Without options on a temp SQLite file; with --store-url-file
- * FILE on the PostgreSQL database that FILE names (store_test_db.h). */
+ * renewal keeps a node's leases alive; a node's lock (job_store_lock_node) is held by one
+ * connection at a time and dies with its process. Without options on a temp SQLite file; with
+ * --store-url-file FILE on the PostgreSQL database that FILE names (store_test_db.h). */
 #include "check.h"
 #include "jobs/job_store.h"
 #include "store_test_db.h"
 #include "store_test_util.h"
 
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 /* Recovery in-process: attempts are counted on crash recovery, not on drain, and a job
  * whose attempts are used up fails with reason "crash". */
@@ -443,6 +447,111 @@ static void test_lease_renew(void) {
     job_store_close(a);
 }
 
+/* The node lock (job_store_lock_node) of a connection, taken before start-up recovery so
+ * that a second daemon started under a live one's node name cannot requeue its jobs. On
+ * SQLite it is the file "<database>.node-NAME.lock" (removed here so that the temp folder
+ * goes). */
+static void remove_lock_files(const char *loc, const char *const *nodes, size_t n) {
+    for (size_t i = 0; !store_on_pg() && i < n; ++i) {
+        char path[400];
+        (void)snprintf(path, sizeof path, "%s.node-%s.lock", loc, nodes[i]);
+        CHECK_EQ(unlink(path), 0);
+    }
+}
+
+/* job_store_lock_node until it stops answering BO_ERR_CONFLICT or about 5 s pass (a
+ * PostgreSQL server ends a closed connection's session, and frees its locks, a moment
+ * after the close). */
+static bo_status lock_node_within(job_store *s, bo_error *err) {
+    bo_status st = BO_ERR_CONFLICT;
+    for (int i = 0; i < 100 && st == BO_ERR_CONFLICT; ++i) {
+        bo_error_clear(err);
+        st = job_store_lock_node(s, err);
+        if (st == BO_ERR_CONFLICT) {
+            sleep_ms(50);
+        }
+    }
+    return st;
+}
+
+/* A node's lock is held by one connection: another connection of the same node, in this
+ * process too, is refused with BO_ERR_CONFLICT naming the node; another node is not; the
+ * holder may ask again; closing the holder frees it for the next. */
+static void test_node_lock(void) {
+    const char *loc = fresh_db();
+    job_store *a1 = open_node(loc, "a", LEASE_MS, 3);
+    job_store *a2 = open_node(loc, "a", LEASE_MS, 3);
+    job_store *b = open_node(loc, "b", LEASE_MS, 3);
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_OK(job_store_lock_node(a1, &err), &err);
+    CHECK_OK(job_store_lock_node(a1, &err), &err); /* the holder again */
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_lock_node(a2, &err), BO_ERR_CONFLICT);
+    CHECK_CONTAINS(err.message, "another bvhoptd runs as node a on this queue");
+    CHECK_CONTAINS(err.message, "--node");
+    bo_error_clear(&err);
+    CHECK_OK(job_store_lock_node(b, &err), &err);
+    /* Refused, a2 still works as a connection (a tool may read through it). */
+    char id[JOB_ID_SIZE];
+    submit(a2, 50, id);
+    CHECK_EQ(state_of(a1, id), JOB_STATE_QUEUED);
+
+    job_store_close(a1);
+    CHECK_OK(lock_node_within(a2, &err), &err);
+    job_store *a3 = open_node(loc, "a", LEASE_MS, 3);
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_lock_node(a3, &err), BO_ERR_CONFLICT); /* a2 holds it now */
+    job_store_close(a3);
+    job_store_close(b);
+    job_store_close(a2);
+    static const char *const nodes[] = {"a", "b"};
+    remove_lock_files(loc, nodes, 2);
+}
+
+/* A process that dies holding its node's lock (kill -9: nothing closed) does not keep
+ * it: the next daemon of the node starts. */
+static void test_node_lock_dies_with_process(void) {
+    const char *loc = fresh_db();
+    job_store_close(open_node(loc, "a", LEASE_MS, 3)); /* the schema, before the child */
+    int ready[2];
+    CHECK_EQ(pipe(ready), 0);
+    pid_t child = fork();
+    CHECK(child >= 0);
+    if (child == 0) {
+        job_store_options opts;
+        job_store_options_defaults(&opts);
+        (void)snprintf(opts.node, sizeof opts.node, "a");
+        job_store *s = NULL;
+        char ok =
+            job_store_open(loc, &opts, &s, NULL) == BO_OK && job_store_lock_node(s, NULL) == BO_OK
+                ? 'y'
+                : 'n';
+        if (write(ready[1], &ok, 1) != 1) {
+            _exit(2);
+        }
+        for (;;) {
+            pause(); /* until killed, holding the lock */
+        }
+    }
+    (void)close(ready[1]);
+    char ok = 0;
+    CHECK_EQ(read(ready[0], &ok, 1), 1);
+    (void)close(ready[0]);
+    CHECK_EQ(ok, 'y');
+    job_store *a = open_node(loc, "a", LEASE_MS, 3);
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(job_store_lock_node(a, &err), BO_ERR_CONFLICT); /* the child holds it */
+    CHECK_EQ(kill(child, SIGKILL), 0);
+    int status = 0;
+    CHECK_EQ(waitpid(child, &status, 0), child);
+    CHECK_OK(lock_node_within(a, &err), &err);
+    job_store_close(a);
+    static const char *const nodes[] = {"a"};
+    remove_lock_files(loc, nodes, 1);
+}
+
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {
         BO_TEST(test_recover_attempts),
@@ -452,6 +561,8 @@ int main(int argc, char **argv) {
         BO_TEST(test_lease_requeue_running_own),
         BO_TEST(test_lease_attempts_exhausted),
         BO_TEST(test_lease_renew),
+        BO_TEST(test_node_lock),
+        BO_TEST(test_node_lock_dies_with_process),
     };
     return store_test_main(argc, argv, cases, sizeof cases / sizeof cases[0], NULL, 0, NULL, 0);
 }
