@@ -107,6 +107,32 @@ void job__store_release(job_store *store, sqlite3_stmt *st) {
     sqlite3_finalize(st);
 }
 
+/* Switches the file to WAL. The switch of a new file needs it to itself, and SQLite does
+ * not call the busy handler for it: several connections opening one new file at once
+ * (a daemon's threads, several processes) get SQLITE_BUSY, so it is retried here for as
+ * long as busy_timeout_ms allows. */
+static bo_status set_wal(job_store *store, char *mode, size_t size, bo_error *err) {
+    const long step_ms = 5;
+    long waited = 0;
+    for (;;) {
+        bo_error local;
+        bo_error_clear(&local);
+        bo_status st = job__store_pragma_text(JOB__SQ(store)->db, "PRAGMA journal_mode = WAL", mode,
+                                              size, &local);
+        int code = sqlite3_errcode(JOB__SQ(store)->db);
+        bool busy = st != BO_OK && (code == SQLITE_BUSY || code == SQLITE_LOCKED);
+        if (!busy || waited >= store->opts.busy_timeout_ms) {
+            if (st != BO_OK) {
+                (void)bo_error_set(err, local.status, "%s", local.message);
+            }
+            return st;
+        }
+        struct timespec ts = {0, step_ms * 1000000L};
+        (void)nanosleep(&ts, NULL);
+        waited += step_ms;
+    }
+}
+
 /* The connection settings: busy timeout, WAL (checked), synchronous, foreign keys. */
 static bo_status configure(job_store *store, bo_error *err) {
     char mode[16];
@@ -115,8 +141,7 @@ static bo_status configure(job_store *store, bo_error *err) {
     if (rc != SQLITE_OK) {
         return job__store_sql_fail(err, JOB__SQ(store)->db, rc, "busy_timeout");
     }
-    bo_status st =
-        job__store_pragma_text(JOB__SQ(store)->db, "PRAGMA journal_mode = WAL", mode, sizeof mode, err);
+    bo_status st = set_wal(store, mode, sizeof mode, err);
     if (st == BO_OK && strcmp(mode, "wal") != 0) {
         st = bo_error_set(err, BO_ERR_IO, "job store: journal_mode is '%s', not 'wal'", mode);
     }
