@@ -25,7 +25,9 @@
 static char db_path[256];       /* SQLite: the current case's file */
 static char pg_url[1024];       /* PostgreSQL: this process's database; "" on SQLite */
 static char pg_admin_url[1024]; /* PostgreSQL: the fixture's database (creates ours) */
-static char pg_db_name[64];
+#ifdef BO_TEST_HAVE_LIBPQ
+static char pg_db_name[64]; /* this process's database in the cluster */
+#endif
 
 static inline bool store_on_pg(void) {
     return pg_url[0] != '\0';

@@ -5,6 +5,8 @@
  * attempt counted. */
 #include "check.h"
 #include "jobs/job_store.h"
+#include "store_test_db.h" /* fresh_db, store_db_teardown: a temp SQLite file per case */
+#include "store_test_util.h"
 
 #include <errno.h>
 #include <signal.h>
@@ -15,50 +17,6 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#define SPEC "{\"scene\":\"bunny\"}"
-
-static char db_path[256];
-
-/* Removes the database, its -wal and -shm files and its temp folder. */
-static void drop_db(const char *path) {
-    char buf[300];
-    const char *suffix[] = {"", "-wal", "-shm"};
-    for (int i = 0; i < 3; ++i) {
-        (void)snprintf(buf, sizeof buf, "%s%s", path, suffix[i]);
-        (void)unlink(buf);
-    }
-    (void)snprintf(buf, sizeof buf, "%s", path);
-    char *slash = strrchr(buf, '/');
-    if (slash) {
-        *slash = '\0';
-        (void)rmdir(buf);
-    }
-}
-
-static const char *fresh_db(void) {
-    if (db_path[0]) {
-        drop_db(db_path); /* the previous case closed its stores */
-    }
-    char tmpl[] = "/tmp/bo_job_crash_XXXXXX";
-    if (!mkdtemp(tmpl)) {
-        fprintf(stderr, "mkdtemp: %s\n", strerror(errno));
-        abort();
-    }
-    snprintf(db_path, sizeof db_path, "%s/jobs.db", tmpl);
-    return db_path;
-}
-
-static job_store *open_store(const char *path) {
-    job_store *s = NULL;
-    bo_error err;
-    bo_error_clear(&err);
-    CHECK_OK(job_store_open(path, NULL, &s, &err), &err);
-    if (!s) {
-        abort();
-    }
-    return s;
-}
 
 /* Submits n jobs into a fresh database and closes it (no connection crosses fork). */
 static void seed(const char *path, int n) {
@@ -325,8 +283,6 @@ int main(int argc, char **argv) {
         BO_TEST(test_kill_during_loop),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
-    if (db_path[0]) {
-        drop_db(db_path);
-    }
+    store_db_teardown();
     return rc;
 }
