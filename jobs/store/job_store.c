@@ -217,6 +217,10 @@ static bo_status key_args_ok(const char *key, const char *hash, bo_error *err) {
     return BO_OK;
 }
 
+bool job_store_node_is_valid(const char *node) {
+    return name_ok(node, JOB_OWNER_SIZE - 1);
+}
+
 /* The process's instance id: drawn once, so that every connection of one process (its
  * HTTP threads and workers) is the same owner, and a restarted process is a new one. */
 static char instance_id[17];
@@ -236,7 +240,7 @@ static bo_status set_owner(job_store *store, bo_error *err) {
         (void)snprintf(node, sizeof node, "localhost");
     }
     node[sizeof node - 1] = '\0';
-    if (!name_ok(node, JOB_OWNER_SIZE - 1)) {
+    if (!job_store_node_is_valid(node)) {
         return bo_error_set(err, BO_ERR_INVALID_ARG,
                             "job store: node name '%.64s' is not 1-63 characters of "
                             "[A-Za-z0-9._-]",

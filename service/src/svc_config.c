@@ -245,10 +245,7 @@ static bo_status parse_option(svc_config *cfg, const char *opt, const char *val,
     } else if (strcmp(opt, "--store") == 0) {
         return set_path(cfg->store, opt, val, err);
     } else if (strcmp(opt, "--node") == 0) {
-        if (val == NULL || *val == '\0' || strlen(val) >= sizeof cfg->node ||
-            strspn(val, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") !=
-                strlen(val) ||
-            val[0] == '.') {
+        if (!job_store_node_is_valid(val)) {
             return bo_error_set(err, BO_ERR_INVALID_ARG,
                                 "%s: expected 1-%zu characters of [A-Za-z0-9._-], got '%.80s'", opt,
                                 sizeof cfg->node - 1, val ? val : "");

@@ -161,10 +161,10 @@ bool svc_is_attempt_dir(const char *name) {
     return true;
 }
 
-/* clean_dir on a job folder and on the folders of its later attempts. */
-static void clean_job_dirs(const char *dir, long min_age, size_t *n_removed) {
-    clean_dir(dir, false, min_age, n_removed);
-    DIR *d = opendir(dir);
+void svc_for_each_run_dir(const char *job_dir, void (*fn)(const char *run_dir, void *ctx),
+                          void *ctx) {
+    fn(job_dir, ctx);
+    DIR *d = opendir(job_dir);
     if (d == NULL) {
         return;
     }
@@ -172,11 +172,21 @@ static void clean_job_dirs(const char *dir, long min_age, size_t *n_removed) {
     while ((e = readdir(d)) != NULL) {
         char path[4096];
         if (svc_is_attempt_dir(e->d_name) &&
-            svc_path_join(path, sizeof path, dir, e->d_name, NULL) == BO_OK) {
-            clean_dir(path, false, min_age, n_removed);
+            svc_path_join(path, sizeof path, job_dir, e->d_name, NULL) == BO_OK) {
+            fn(path, ctx);
         }
     }
     closedir(d);
+}
+
+typedef struct clean_ctx {
+    long min_age;
+    size_t *n_removed;
+} clean_ctx;
+
+static void clean_run_dir(const char *run_dir, void *ctx) {
+    clean_ctx *c = ctx;
+    clean_dir(run_dir, false, c->min_age, c->n_removed);
 }
 
 bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
@@ -193,7 +203,8 @@ bo_status svc_remove_stale_tmp(const char *jobs_root, const char *uploads,
         char path[4096];
         if (e->d_name[0] != '.' && !(filter && filter->in_use(filter->ctx, e->d_name)) &&
             svc_path_join(path, sizeof path, jobs_root, e->d_name, NULL) == BO_OK) {
-            clean_job_dirs(path, min_age, &n);
+            clean_ctx c = {.min_age = min_age, .n_removed = &n};
+            svc_for_each_run_dir(path, clean_run_dir, &c);
         }
     }
     closedir(d);

@@ -28,6 +28,11 @@ bo_status svc_job_run_dir(char *buf, size_t size, const char *jobs_root, const c
 /* Whether name is the folder of a later attempt ("attempt-N") inside a job folder. */
 bool svc_is_attempt_dir(const char *name);
 
+/* Calls fn on job_dir, then on each of its later attempts' folders (svc_job_run_dir):
+ * every folder a run of the job may have written. */
+void svc_for_each_run_dir(const char *job_dir, void (*fn)(const char *run_dir, void *ctx),
+                          void *ctx);
+
 /* Which job folders another daemon may be writing now (a queue shared by daemons on one
  * data folder): a start-up sweep leaves them alone. */
 typedef struct svc_job_filter {

@@ -19,12 +19,6 @@ struct svc_lease_keeper {
     bool stopping; /* under mu */
 };
 
-static long long mono_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (long long)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
-}
-
 /* Waits ms or until stopped; true when stopping. */
 static bool sleep_or_stop(svc_lease_keeper *k, long ms) {
     struct timespec ts;
@@ -72,7 +66,7 @@ static void *keeper_main(void *arg) {
         if (job_store_renew_leases(k->store, NULL, &err) != BO_OK) {
             svc_log("warn", "lease_renew_failed", json_pack("{s:s}", "error", err.message));
         }
-        long long now = mono_ms();
+        long long now = svc_mono_ms();
         if (now >= next_requeue) {
             requeue_expired(k);
             next_requeue = now + k->lease_ms / 2;

@@ -204,17 +204,23 @@ bo_status svc_orphans_clean_job_dir(const char *job_dir, size_t *n_removed, bo_e
     return BO_OK;
 }
 
+typedef struct sweep_ctx {
+    const char *job_id;
+    size_t n_killed, n_tmp;
+} sweep_ctx;
+
 /* One run's folder: its POV-Ray first (a live one may still be writing its temp files),
  * then the temp files. */
-static void sweep_run_dir(const char *job_id, const char *dir, size_t *n_killed, size_t *n_tmp) {
-    *n_killed += sweep_pid_file(job_id, dir) ? 1u : 0u;
+static void sweep_run_dir(const char *dir, void *ctx) {
+    sweep_ctx *c = ctx;
+    c->n_killed += sweep_pid_file(c->job_id, dir) ? 1u : 0u;
     size_t n = 0;
     bo_error cerr;
     bo_error_clear(&cerr);
     if (svc_orphans_clean_job_dir(dir, &n, &cerr) != BO_OK) {
         svc_log("error", "tmp_not_removed", json_pack("{s:s}", "error", cerr.message));
     }
-    *n_tmp += n;
+    c->n_tmp += n;
 }
 
 bo_status svc_orphans_sweep(const char *jobs_root, const svc_job_filter *filter, bo_error *err) {
@@ -234,20 +240,10 @@ bo_status svc_orphans_sweep(const char *jobs_root, const svc_job_filter *filter,
             (filter != NULL && filter->in_use(filter->ctx, ent->d_name))) {
             continue;
         }
-        sweep_run_dir(ent->d_name, dir, &n_killed, &n_tmp);
-        /* The folders of the job's later attempts (svc_job_run_dir). */
-        DIR *sub = opendir(dir);
-        struct dirent *se;
-        while (sub != NULL && (se = readdir(sub)) != NULL) {
-            char run[4096];
-            if (svc_is_attempt_dir(se->d_name) &&
-                svc_path_join(run, sizeof run, dir, se->d_name, NULL) == BO_OK) {
-                sweep_run_dir(ent->d_name, run, &n_killed, &n_tmp);
-            }
-        }
-        if (sub != NULL) {
-            (void)closedir(sub);
-        }
+        sweep_ctx c = {.job_id = ent->d_name};
+        svc_for_each_run_dir(dir, sweep_run_dir, &c);
+        n_killed += c.n_killed;
+        n_tmp += c.n_tmp;
     }
     (void)closedir(d);
     if (n_killed > 0 || n_tmp > 0) {

@@ -85,6 +85,10 @@ bool job_state_is_terminal(job_state state);
 /* True when id is exactly JOB_ID_LEN characters of [0-9a-f]. NULL-safe (false). */
 bool job_id_is_valid(const char *id);
 
+/* True when node is a node name job_store_options.node takes: 1 to JOB_OWNER_SIZE - 1
+ * characters of [A-Za-z0-9._-], not starting with '.'. NULL-safe (false). */
+bool job_store_node_is_valid(const char *node);
+
 typedef struct job_store_options {
     /* How long a statement waits for another connection's lock (PostgreSQL: the
      * session's lock_timeout; 0 leaves the server's default). */
