@@ -134,6 +134,61 @@ def time_to_fraction(trace, frac):
     return trace[-1]["seconds"]
 
 
+def read_trace_csv(path):
+    """(batch, seconds, cost) rows of a file written by write_plot_data."""
+    with open(path) as f:
+        return [(int(b), float(t), float(c)) for b, t, c in csv.reader(f)]
+
+
+def first_batch_seconds(path):
+    """When the first batch ended (the first point a log time axis can show), or None."""
+    return next((t for b, t, _ in read_trace_csv(path) if b >= 1 and t > 0), None)
+
+
+def start_cost(path):
+    """The start tree's cost (batch 0), or None."""
+    return next((c for b, _, c in read_trace_csv(path) if b == 0), None)
+
+
+def plot_script(name, traces, xcol, png):
+    """The gnuplot commands of one plot: cost over "batch" or over "seconds"."""
+    cmds = [
+        "set terminal pngcairo size 900,540 noenhanced",
+        f"set output '{png}'",
+        f"set title '{name}: SAH cost after leaf collapse (C_T=3, C_I=2, max 8 per leaf)'",
+        f"set xlabel '{xcol}'",
+        "set ylabel 'SAH cost'",
+        "set grid",
+        "set datafile separator ','",
+        "set key top right",
+    ]
+    series = []
+    if xcol == "seconds":
+        # Log time from the first batch: batch 0 (t = 0) is the start tree, which a log
+        # axis cannot place; it is drawn as a dashed level instead of a line from an
+        # invented time to the first sample.
+        firsts = [first_batch_seconds(path) for _, path in traces]
+        firsts = [t for t in firsts if t is not None]
+        cmds.append("set logscale x")
+        if firsts:
+            cmds.append(f"set xrange [{min(firsts):.9g}:*]")
+        for i, (start, path) in enumerate(traces):
+            series.append(f"'{path}' using ($1 >= 1 ? $2 : NaN):3 with lines lt {i + 1} "
+                          f"lw 2 title '{start} start'")
+        for i, (start, path) in enumerate(traces):
+            c0 = start_cost(path)
+            if c0 is not None:
+                series.append(f"{c0:.9g} with lines lt {i + 1} dt 2 "
+                              f"title '{start} start tree (batch 0)'")
+        cmds.append("set offsets 0, 0, graph 0.05, 0")
+    else:
+        for i, (start, path) in enumerate(traces):
+            series.append(f"'{path}' using 1:3 with lines lt {i + 1} lw 2 "
+                          f"title '{start} start'")
+    cmds.append("plot " + ", ".join(series))
+    return cmds
+
+
 def plot(name, traces, plots_dir):
     """Two PNGs through gnuplot; skipped with a message when gnuplot is missing."""
     gp = shutil.which("gnuplot")
@@ -141,28 +196,10 @@ def plot(name, traces, plots_dir):
         print("bench/optimizer.py: gnuplot not found; plots skipped")
         return []
     out = []
-    for xcol, xlabel, suffix in (("batch", "batch", "batches"), ("seconds", "seconds", "seconds")):
+    for xcol, suffix in (("batch", "batches"), ("seconds", "seconds")):
         png = os.path.join(plots_dir, f"{name}_{suffix}.png")
-        cmds = [
-            "set terminal pngcairo size 900,540 noenhanced",
-            f"set output '{png}'",
-            f"set title '{name}: SAH cost after leaf collapse (C_T=3, C_I=2, max 8 per leaf)'",
-            f"set xlabel '{xlabel}'",
-            "set ylabel 'SAH cost'",
-            "set grid",
-            "set datafile separator ','",
-            "set key top right",
-        ]
-        if xcol == "seconds":
-            cmds.append("set logscale x")
-        series = []
-        for start, path in traces:
-            col = 1 if xcol == "batch" else 2
-            xexpr = f"(${col} > 0 ? ${col} : 1e-4)" if xcol == "seconds" else f"{col}"
-            series.append(f"'{path}' using {xexpr}:3 with lines lw 2 "
-                          f"title '{start} start'")
-        cmds.append("plot " + ", ".join(series))
-        subprocess.run([gp], input="\n".join(cmds) + "\n", text=True, check=True)
+        subprocess.run([gp], input="\n".join(plot_script(name, traces, xcol, png)) + "\n",
+                       text=True, check=True)
         out.append(os.path.relpath(png, RESULTS))
     return out
 
