@@ -5,6 +5,8 @@ add_library(bvhopt_core STATIC
     src/mesh.c
     src/bvh.c
     src/bvh_validate.c
+    src/bvh_file.c
+    src/bvh_file_decode.c
     src/build.c
     src/build_select.c
     src/build_median.c

@@ -2,6 +2,9 @@ foreach(t aabb mesh build build_binned cost degenerate scene optimize_checkpoint
     bo_add_test(test_core_${t} SOURCES test_${t}.c LIBS bvhopt_core LABELS unit TIMEOUT 120)
 endforeach()
 
+# The tree as a file: round trips of every builder and corruption at every byte.
+bo_add_test(test_core_bvh_file SOURCES test_bvh_file.c LIBS bvhopt_core LABELS unit TIMEOUT 60)
+
 # White-box: the optimizer test also checks the reinsertion search against an
 # exhaustive one, through core's private header.
 bo_add_test(test_core_optimize SOURCES test_optimize.c LIBS bvhopt_core LABELS unit threads TIMEOUT 300)
