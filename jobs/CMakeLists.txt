@@ -20,13 +20,17 @@ add_library(bvhopt_jobs STATIC
     # cli/: the bvhopt command line: one file per command
     cli/cli.c
     cli/cli_build.c
+    cli/cli_bvh.c
     cli/cli_check.c
     cli/cli_convert.c
     cli/cli_generate.c
+    cli/cli_help.c
     cli/cli_inspect.c
+    cli/cli_interrupt.c
     cli/cli_json.c
     cli/cli_main.c
     cli/cli_optimize.c
+    cli/cli_progress.c
     cli/cli_render.c
     # pipeline/: one job from spec to report: build, optimize, judge, render
     pipeline/build_run.c
@@ -42,6 +46,7 @@ add_library(bvhopt_jobs STATIC
     images/compare.c
     images/compare_explain.c
     images/compare_explain_json.c
+    images/compare_png.c
     images/img.c
     # povray/: POV-Ray: reference renders, mesh conversion and .pov writing
     povray/mesh_weld.c
@@ -60,7 +65,8 @@ add_library(bvhopt_jobs STATIC
     generate/pov_gen_sharedvert.c
     generate/pov_gen_smoothnormals.c
     generate/pov_generate.c
-    # files/: atomic file writes
+    # files/: atomic file writes, tree files
+    files/bvh_io.c
     files/file_atomic.c
 )
 set_target_properties(bvhopt_jobs PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON

@@ -1,5 +1,6 @@
 /* The bvhopt command table and dispatch, help and version, and the option-parsing and
  * diagnostic helpers the subcommands share. */
+#include "cli_help.h"
 #include "cli_internal.h"
 
 #include <ctype.h>
@@ -18,16 +19,17 @@ static const job__cli_command commands[] = {
      "parse a POV-Ray scene and summarise it, or print its first error", job__cli_check},
     {"build",
      "FILE [--builder median|sweep|binned] [--bins N] [--collapse [--max-leaf N]] [--ct X] "
-     "[--ci Y] [--repeat N] [--json] [-L DIR]... [--confine]",
+     "[--ci Y] [--repeat N] [-o TREE.bvh] [--json] [-L DIR]... [--confine]",
      "read a mesh or .pov scene, build a BVH and report its SAH cost", job__cli_build},
     {"optimize",
      "FILE [--builder median|sweep|binned] [--bins N] [--select combined|area|random] "
      "[--batch F] [--time-limit S] [--max-batches N] [--target-cost C] [--converge N] "
      "[--random-after N] [--seed N] [--collapse [--max-leaf N]] [--ct X] [--ci Y] "
-     "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--json] [-L DIR]... [--confine]",
+     "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--start TREE.bvh] [-o TREE.bvh] "
+     "[--json] [-L DIR]... [--confine]",
      "build a BVH, improve it with the insertion optimizer, report the SAH cost",
      job__cli_optimize},
-    {"main", "[--scene FILE] [-L DIR]... [--confine]",
+    {"main", "[--scene FILE] [--out DIR] [--reference povray|none] [-L DIR]... [--confine]",
      "the main job: bundled scene, sweep SAH, optimize (max 10 s), collapse (max 8)",
      job__cli_main},
     {"convert", "MESH -o SCENE.pov [--normals] [--width W] [--height H] [-L DIR]... [--confine]",
@@ -38,6 +40,7 @@ static const job__cli_command commands[] = {
     {"render",
      "SCENE.pov -o OUT.exr [--width W] [--height H] [--threads N] "
      "[--intersect watertight|povray] [--inspect X,Y] [build and optimize options] "
+     "[--bvh TREE.bvh] "
      "[--reference povray|REF.exr] [--report FILE.json] [-L DIR]... [--confine]",
      "ray-trace a scene as POV-Ray does (EXR + PNG preview), optionally against a reference "
      "(every differing pixel explained)",
@@ -49,114 +52,27 @@ static const job__cli_command commands[] = {
      "[--confine] [--slurm [--slurm-partition P] [--slurm-time MIN] [--sbatch PATH]]",
      "run every DIR/*.pov as a job (or a Slurm array task) and judge the batch (pass/warn/fail)",
      job__cli_batch},
-    {"help", "", "show this help", cli_help},
+    {"help", "[COMMAND]", "show this help, or a command's full help", cli_help},
     {"version", "", "show the version", cli_version},
 };
 
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
-/* In parts: C11 compilers need only take string literals of up to 4095 characters. */
-static const char *const help_details[] = {
-    "\n"
-    "check options:\n"
-    "  -L DIR           also search DIR for #include files (after the scene's folder;\n"
-    "                   repeatable, in order). build, optimize, main and convert take it too\n"
-    "  --confine        read includes only from the scene's own folder, as bvhoptd does:\n"
-    "                   an absolute name, '..' or a symlink out is an error at the\n"
-    "                   #include (for scripts that run scenes they did not write; no -L).\n"
-    "                   Every command that takes -L takes it\n"
-    "  --json           print one JSON object: counts, the resolved camera, warnings\n"
-    "  A scene error is one line on stderr, \"bvhopt: file:line:column: message\", exit 1.\n"
-    "\n"
-    "build options:\n"
-    "  --builder NAME   median (spatial median), sweep (full-sweep SAH, default) or\n"
-    "                   binned (binned SAH)\n"
-    "  --bins N         bins for --builder binned, 2..256 (default 32)\n"
-    "  --collapse       SAH-collapse subtrees into multi-triangle leaves after building\n"
-    "  --max-leaf N     largest leaf the collapse may make (default 8)\n"
-    "  --ct X, --ci Y   SAH traversal and intersection costs (default 3 and 2)\n"
-    "  --repeat N       build N times from scratch and report the median build time\n"
-    "  --threads N      build on N threads, 1..64 (default 1; render builds on its own\n"
-    "                   threads); the tree is the same for any N\n"
-    "  --json           print one JSON object instead of the text report\n"
-    "\n"
-    "optimize options (and --builder, --bins, --ct, --ci, --json as for build):\n"
-    "  --select NAME    how batches are picked: combined (default; M_sum * M_min * M_area),\n"
-    "                   area (largest surface area) or random\n"
-    "  --batch F        share of the inner nodes per batch, in (0, 1] (default 0.01)\n"
-    "  --converge N     stop after N batches without a new best cost; 0 = off, which needs\n"
-    "                   --time-limit or --max-batches (default 20)\n"
-    "  --random-after N switch to random selection after N batches without a new best;\n"
-    "                   0 = never (default 5)\n"
-    "  --time-limit S   stop after S seconds; 0 = no limit (default)\n"
-    "  --max-batches N  stop after N batches; 0 = no limit (default)\n"
-    "  --target-cost C  stop once the SAH cost is at or below C\n"
-    "  --seed N         seed of the random selection (default 1); same seed, same tree\n"
-    "  --collapse       SAH-collapse the optimized tree (cap --max-leaf, default 8). The\n"
-    "                   optimizer then also tracks the collapsed cost of every batch,\n"
-    "                   --target-cost is compared with that collapsed cost, the tree with\n"
-    "                   the best collapsed cost is the one kept, and the reported costs are\n"
-    "                   collapsed costs (before = the built tree, collapsed)\n"
-    "  --trace FILE     write every batch (batch,seconds,cost,best_cost,collapsed_cost,\n"
-    "                   nodes_moved) as CSV, or as a JSON array for a .json name\n"
-    "  --json           the report as one JSON object, with a trace of at most 300 points\n"
-    "  --parallel       the batch-parallel optimizer: each batch's searches run on the\n"
-    "                   tree as it was at the batch's start, then the moves are applied in\n"
-    "                   order (a conflicting one is searched again); not the default\n"
-    "  --threads N      threads for it, 1..64 (default 1); N >= 2 implies --parallel. The\n"
-    "                   tree never depends on N: --parallel --threads 1 and --threads 2 give\n"
-    "                   the same result (the sequential default gives another)\n",
-    "\n"
-    "convert options:\n"
-    "  -o SCENE.pov     the scene to write (written to SCENE.pov.tmp, then renamed)\n"
-    "  --normals        add area-weighted vertex normals (smooth shading)\n"
-    "  --width W, --height H  the image the camera is framed for (default 640 x 480)\n"
-    "\n"
-    "generate options (kinds: room, far, far6, slivers, coplanar, hairball, axis, contact,\n"
-    "  nearlight, sharedvert, scaledclose, coplanarcolor, smoothnormals, distant,\n"
-    "  deepunion, random; far is at 1e5 from the origin, far6 at 1e6):\n"
-    "  -o SCENE.pov     the scene to write\n"
-    "  --seed N         seed of the random placement (default 1); same seed, same file\n"
-    "  --size N         detail: sphere segments (room), grid cells per side (far, far6,\n"
-    "                   nearlight, sharedvert, scaledclose, smoothnormals, distant),\n"
-    "                   triangles (slivers, coplanar, hairball), corridor segments\n"
-    "                   (axis), objects (contact), quads (coplanarcolor), nesting depth\n"
-    "                   (deepunion), shape detail (random)\n"
-    "\n"
-    "render options (and the build and optimize options; builder binned unless optimizing,\n"
-    "then sweep; when optimizing, the initial tree renders too, for an identical image):\n"
-    "  -o OUT.exr       the image: half RGB, ZIP, linear; OUT.png next to it is an sRGB\n"
-    "                   preview\n"
-    "  --width W, --height H  image size (default 320 x 240; the camera sets the aspect)\n"
-    "  --threads N      render threads (default: all cores); the image never depends on N\n"
-    "  --reference R    compare with POV-Ray (R = povray: rendered to OUT_povray.exr with\n"
-    "                   the reference command) or an image file; writes diff.exr next to\n"
-    "                   OUT and exits 1 when the comparison FAILs\n"
-    "  --report FILE    timings, ray counts, tree and comparison as JSON\n"
-    "  --objective O    what the optimizer aims at: rays (default: the SAH's moves, and the\n"
-    "                   tree kept is the checkpoint whose sampled ray cost is lowest), sah\n"
-    "                   (the lowest SAH cost) or sah-ep (the SAH mixed with where the\n"
-    "                   sampled rays end). Checkpoints: batches 0-4, 6, 8, 16, 32, ... and\n"
-    "                   the last. Whatever the objective, the initial and the optimized tree\n"
-    "                   are priced on the sample and the cheaper one is traced for the\n"
-    "                   output (tree_used in the report)\n"
-    "  --sample-stride N  the sampled rays: every Nth pixel in x and y and their shadow\n"
-    "                   rays (default 8)\n"
-    "  --render-repeat N  render each tree N times, in the order A B B A ...; the median\n"
-    "                   times count (default 3 when optimizing: one render each puts the\n"
-    "                   first about 7% behind; else 1)\n"
-    "\n"
-    "batch options: see 'bvhopt batch --help'\n"
-    "\n"
-    "Scene files: a POV-Ray 3.7 scene (NAME.pov: its triangles in world space), or OBJ,\n"
-    "PLY, glTF and the other formats assimp reads, optionally gzipped (NAME.obj.gz).\n"
-    "Exit status: 0 ok, 1 bad input file, 2 bad command line, 3 internal\n"
-    "error. Errors are one line on stderr, starting with \"bvhopt: \".\n",
-};
-
+/* `bvhopt help` / `--help`: the commands, their synopses and the notes all share.
+ * `bvhopt help COMMAND`: that command's full help, as `bvhopt COMMAND --help`. */
 static int cli_help(int argc, char **argv, const job_cli_io *io) {
-    (void)argc;
-    (void)argv;
+    if (argc >= 2) {
+        for (size_t c = 0; c < N_COMMANDS; ++c) {
+            if (strcmp(argv[1], commands[c].name) == 0) {
+                job__cli_print_usage(io, argv[1]);
+                return JOB_CLI_EXIT_OK;
+            }
+        }
+        return job__cli_fail(io, JOB_CLI_EXIT_USAGE,
+                             "help: unknown command '%s' (try 'bvhopt "
+                             "--help')",
+                             argv[1]);
+    }
     job__cli_print(io, "usage: bvhopt COMMAND [ARGS]\n\ncommands:\n");
     for (size_t c = 0; c < N_COMMANDS; ++c) {
         job__cli_print(io, "  %-9s %s\n", commands[c].name, commands[c].summary);
@@ -166,9 +82,9 @@ static int cli_help(int argc, char **argv, const job_cli_io *io) {
         job__cli_print(io, "  bvhopt %s%s%s\n", commands[c].name, *commands[c].synopsis ? " " : "",
                        commands[c].synopsis);
     }
-    for (size_t i = 0; i < sizeof help_details / sizeof help_details[0]; ++i) {
-        job__cli_print(io, "%s", help_details[i]);
-    }
+    job__cli_print(io, "\nEvery command's options, explained: 'bvhopt COMMAND --help' (or "
+                       "'bvhopt help COMMAND').\n");
+    job__cli_print(io, "%s", job__cli_help_footer);
     return JOB_CLI_EXIT_OK;
 }
 
@@ -181,9 +97,18 @@ static int cli_version(int argc, char **argv, const job_cli_io *io) {
 
 void job__cli_print_usage(const job_cli_io *io, const char *name) {
     for (size_t c = 0; c < N_COMMANDS; ++c) {
-        if (strcmp(commands[c].name, name) == 0) {
-            job__cli_print(io, "usage: bvhopt %s %s\n  %s (see 'bvhopt --help')\n", name,
-                           commands[c].synopsis, commands[c].summary);
+        if (strcmp(commands[c].name, name) != 0) {
+            continue;
+        }
+        job__cli_print(io, "usage: bvhopt %s%s%s\n  %s\n", name, *commands[c].synopsis ? " " : "",
+                       commands[c].synopsis, commands[c].summary);
+        const char *const *text = job__cli_help_text(name);
+        if (text != NULL) {
+            job__cli_print(io, "\n");
+            for (size_t k = 0; text[k] != NULL; ++k) {
+                job__cli_print(io, "%s", text[k]);
+            }
+            job__cli_print(io, "%s", job__cli_help_footer);
         }
     }
 }

@@ -10,9 +10,13 @@
 #include "cli_batch.h"
 
 #include "cli_internal.h"
+#include "cli_interrupt.h"
+#include "cli_progress.h"
 #include "jobs/batch_eval.h"
+#include "jobs/job_pipeline.h"
 #include "jobs/job_spec.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,51 +53,6 @@ static const struct {
     {"--wall-seconds", "wall_seconds"},
     {"--reference", "reference"},
 };
-
-static const char *const batch_help =
-    "\n"
-    "Every DIR/*.pov (sorted by name, not recursive) runs through the job pipeline, its\n"
-    "artifacts in OUT/<scene>/; then the rows are judged against the baseline and the\n"
-    "Markdown summary is printed. Exit 0 when the verdict is pass or warn, 1 on fail, 2 on\n"
-    "a bad command line. A scene that fails fails its row and the batch goes on.\n"
-    "\n"
-    "  --baseline FILE        judge against the rows a previous --write-baseline (or --json)\n"
-    "                         wrote; a scene in it that did not run fails, a new one warns\n"
-    "  --write-baseline FILE  write this run's rows as the next baseline\n"
-    "  --json FILE            the rows with their verdicts and reasons, and the summary\n"
-    "  --markdown FILE        the summary printed on stdout\n"
-    "  --junit FILE           JUnit XML: testsuite bvhopt-batch, one testcase per scene\n"
-    "  --out DIR              the artifacts folder (default ./batch-out)\n"
-    "  -L DIR                 also search DIR for #include files (repeatable)\n"
-    "  --confine              includes only from each scene's own folder (no -L)\n"
-    "\n"
-    "Thresholds (a row fails or warns when a number is strictly above its threshold):\n"
-    "  --threshold-cost-fail PCT   SAH cost (built or optimized) worse than the baseline's\n"
-    "                              by more than PCT percent fails (default 1)\n"
-    "  --threshold-cost-warn PCT   ... warns (default 0.2)\n"
-    "  --threshold-mean-error X    a compared image's mean error above X fails (1e-4)\n"
-    "  --threshold-comparison fail|ignore  whether the comparison's FAIL fails (fail)\n"
-    "  --threshold-render-warn PCT render_seconds slower by more than PCT percent warns\n"
-    "                              (default 25; timing never fails a row)\n"
-    "  --threshold-render-min S    ... and by more than S seconds (default 0.05)\n"
-    "\n"
-    "Job settings (job_spec; batch defaults 320 x 240 and --time-limit 2):\n"
-    "  --width W --height H --threads N --builder median|sweep|binned --bins N --ct X --ci Y\n"
-    "  --optimize true|false --select combined|area|random --batch F --converge N --seed N\n"
-    "  --collapse true|false --max-leaf N --time-limit S --max-batches N --target-cost C\n"
-    "  --wall-seconds S --reference povray|none\n"
-    "\n"
-    "Slurm (the scenes as one job array, a task each, instead of one after another here):\n"
-    "  --slurm                 submit one array job (sbatch --wait), wait for it, then judge\n"
-    "                          and write exactly what a run here would; each row's ran_on is\n"
-    "                          slurm:NODE/JOB_TASK. DIR, OUT and this program must have the\n"
-    "                          same paths on the nodes (a shared file system). A task that\n"
-    "                          leaves no row (crashed, killed, out of time) fails its scene\n"
-    "                          with reason slurm, naming its output in OUT/.slurm/\n"
-    "  --sbatch PATH           the sbatch to run (default: sbatch on PATH)\n"
-    "  --slurm-partition NAME  the partition (default: the cluster's default one)\n"
-    "  --slurm-time MINUTES    each task's time limit (default: the partition's)\n"
-    "  Slurm's own settings come from its environment (SLURM_CONF and the like).\n";
 
 /* The parsed command line; shared with the Slurm executor, hence in cli_batch.h. */
 typedef job__batch_options batch_options;
@@ -216,8 +175,7 @@ static int parse_batch_options(int argc, char **argv, const job_cli_io *io, batc
             continue;
         }
         if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
-            job__cli_print_usage(io, CMD);
-            job__cli_print(io, "%s", batch_help);
+            job__cli_print_usage(io, CMD); /* the full help (cli_help.c) */
             return JOB_CLI_EXIT_OK;
         }
         if (arg[0] == '-' && arg[1] != '\0') {
@@ -290,14 +248,89 @@ static bo_status write_outputs(const batch_options *o, const job_batch *batch,
     return st;
 }
 
-/* The scenes one after another in this process. */
+/* The in-process batch's progress line (cli_progress.h): the scene and its phase, the
+ * optimizer's cost, and the time left from the share done (the scenes finished and the
+ * current one's phase progress, as the pipeline reports it). */
+typedef struct batch_progress {
+    job__cli_progress line;
+    size_t k, n;      /* scene k (0-based) of n */
+    const char *name; /* its file name */
+    const char *phase;
+    double share;      /* of the current scene, 0-1 */
+    double cost, best; /* the optimizer's (best: the lowest so far); NaN outside the
+                          optimizing phase */
+} batch_progress;
+
+static void draw_batch_progress(batch_progress *bp) {
+    char elapsed[32], left[32], cost[64] = "";
+    double t = job__cli_progress_elapsed(&bp->line);
+    double done = ((double)bp->k + bp->share) / (double)bp->n;
+    if (!isnan(bp->cost)) {
+        /* The pipeline does not tell the cost before the first batch: no reduction. */
+        (void)snprintf(cost, sizeof cost, ", cost %.6g", bp->best);
+    }
+    job__cli_progress_draw(
+        &bp->line, CMD ": %zu/%zu %s: %s%s, %s elapsed, %s left%s", bp->k + 1, bp->n, bp->name,
+        bp->phase, cost, job__cli_progress_time(t, elapsed, sizeof elapsed),
+        job__cli_progress_time(job__cli_progress_eta(t, done), left, sizeof left),
+        job__cli_interrupted() ? "; interrupted, stopping" : "");
+}
+
+static void on_phase(void *user, const char *phase, double progress) {
+    batch_progress *bp = user;
+    bool changed = bp->phase == NULL || strcmp(bp->phase, phase) != 0;
+    if (changed) {
+        bp->cost = bp->best = NAN;
+    }
+    bp->phase = phase;
+    bp->share = progress >= 0.0 && progress <= 1.0 ? progress : bp->share;
+    if (job__cli_progress_due(&bp->line)) {
+        draw_batch_progress(bp);
+    }
+}
+
+static void on_sample(void *user, double seconds, uint32_t batch, double cost, double best) {
+    (void)seconds;
+    (void)batch;
+    batch_progress *bp = user;
+    bp->cost = cost;
+    bp->best = best;
+    if (job__cli_progress_due(&bp->line)) {
+        draw_batch_progress(bp);
+    }
+}
+
+/* The scenes one after another in this process; Ctrl-C stops the scene that runs (its
+ * pipeline cancels) and the batch (BO_ERR_CANCELLED). */
 static bo_status run_in_process(const batch_options *o, const job__batch_scenes *scenes,
-                                job_batch *batch, bo_error *err) {
+                                job_batch *batch, const job_cli_io *io, bo_error *err) {
+    batch_progress bp;
+    memset(&bp, 0, sizeof bp);
+    job__cli_progress_start(&bp.line, io->err);
+    bp.n = scenes->n;
+    job_pipeline_hooks hooks = {&bp, on_phase, on_sample, job__cli_interrupt_cancel};
+    batch_options with_hooks = *o;
+    with_hooks.hooks = &hooks;
     bo_status st = BO_OK;
-    for (size_t k = 0; st == BO_OK && k < scenes->n; ++k) {
+    size_t k = 0;
+    for (; st == BO_OK && k < scenes->n && !job__cli_interrupted(); ++k) {
+        bp.k = k;
+        bp.name = scenes->names[k];
+        bp.phase = "starting";
+        bp.share = 0.0;
+        bp.cost = bp.best = NAN;
+        draw_batch_progress(&bp);
         job_batch_row row;
-        job__batch_run_scene(o, scenes->names[k], &row);
+        job__batch_run_scene(&with_hooks, scenes->names[k], &row);
         st = job_batch_add(batch, &row, err);
+    }
+    job__cli_progress_finish(&bp.line);
+    if (st == BO_OK && job__cli_interrupted()) {
+        size_t finished = k > 0 ? k - 1 : 0; /* the last one started was cut short */
+        st = bo_error_set(err, BO_ERR_CANCELLED,
+                          "interrupted during scene %zu of %zu (%s); no summary or report "
+                          "written",
+                          finished + 1, scenes->n, scenes->names[finished]);
     }
     return st;
 }
@@ -337,9 +370,16 @@ int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
     }
     st = st == BO_OK ? job__batch_list_scenes(o.dir, &scenes, &err) : st;
     st = st == BO_OK ? job__batch_make_dirs(o.out_dir, &err) : st;
-    if (st == BO_OK) {
-        st = o.slurm.enabled ? job__batch_slurm_run(&o, &scenes, &batch, &err)
-                             : run_in_process(&o, &scenes, &batch, &err);
+    if (st == BO_OK && o.slurm.enabled) {
+        st = job__batch_slurm_run(&o, &scenes, &batch, &err);
+    } else if (st == BO_OK) {
+        job__cli_interrupt_install();
+        st = run_in_process(&o, &scenes, &batch, io, &err);
+        job__cli_interrupt_restore();
+        if (st == BO_ERR_CANCELLED && job__cli_interrupted()) {
+            rc = job__cli_fail(io, JOB__CLI_EXIT_INTERRUPTED, CMD ": %s", err.message);
+            goto done;
+        }
     }
     st = st == BO_OK
              ? job_batch_evaluate(&batch, o.baseline_path ? &baseline : NULL, &o.th, &ev, &err)
@@ -356,6 +396,7 @@ int job__cli_batch(int argc, char **argv, const job_cli_io *io) {
     } else {
         rc = ev.overall == JOB_BATCH_FAIL ? JOB_CLI_EXIT_INPUT : JOB_CLI_EXIT_OK;
     }
+done:
     job_batch_eval_release(&ev);
     job__batch_scenes_release(&scenes);
     job_batch_release(&batch);

@@ -55,6 +55,9 @@ typedef struct job__batch_options {
      * so that they run with exactly the options of the submitting run. */
     int argc;
     char **argv;
+    /* The in-process run's progress line and Ctrl-C (cli_batch.c), given to each scene's
+     * job_pipeline_run; NULL (a Slurm task): none. */
+    const struct job_pipeline_hooks *hooks;
 } job__batch_options;
 
 typedef struct job__batch_scenes {

@@ -239,7 +239,7 @@ static bo_status run_pipeline(const job__batch_options *o, const job_spec *spec,
         in.n_include_dirs = o->lib.n;
         in.confined = o->lib.confined;
         in.out_dir = out_dir;
-        st = job_pipeline_run(&in, NULL, res, err);
+        st = job_pipeline_run(&in, o->hooks, res, err);
     }
     if (st == BO_OK && !numbers_ok(res)) {
         st = bo_error_set(err, BO_ERR_INTERNAL,

@@ -1,6 +1,7 @@
 /* `bvhopt build FILE [options]`: import, build (optionally collapse), validate, report as
  * text or as one JSON object. Also the text report that `bvhopt main` prints. */
 #include "build_run.h"
+#include "cli_bvh.h"
 #include "cli_internal.h"
 
 #include <jansson.h>
@@ -13,6 +14,7 @@ typedef struct build_options {
     job__build_spec spec;
     job__cli_build_flags flags;
     bool json;
+    const char *tree_path; /* -o: write the tree there; NULL = no file */
 } build_options;
 
 static int usage_fail(const job_cli_io *io, const char *cmd, const char *msg, const char *arg) {
@@ -127,7 +129,10 @@ static int parse_build_options(int argc, char **argv, const job_cli_io *io, buil
             rc = job__cli_parse_u32(v, 1, JOB_BUILD_MAX_REPEAT, &o->spec.repeat)
                      ? 0
                      : usage_fail(io, "build", "--repeat must be an integer in 1..10000", v);
-        } else if (rc < 0 && job__cli_option(argc, argv, &i, "--threads", &v)) {
+        } else if (rc < 0) {
+            rc = job__cli_tree_file_option("build", argc, argv, &i, io, "-o", &o->tree_path);
+        }
+        if (rc < 0 && job__cli_option(argc, argv, &i, "--threads", &v)) {
             if (!v) {
                 return missing_value(io, "build", "--threads");
             }
@@ -258,6 +263,9 @@ int job__cli_build(int argc, char **argv, const job_cli_io *io) {
     }
     if (st == BO_OK) {
         st = job__build_collapse(&o.spec, &res, &err);
+    }
+    if (st == BO_OK && o.tree_path) {
+        st = job__cli_tree_file_save(o.tree_path, &o.spec, &res, false, &err);
     }
     if (st != BO_OK) {
         rc = job__cli_fail_error(io, &err);

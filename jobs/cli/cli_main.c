@@ -52,8 +52,7 @@ static int parse_main_options(int argc, char **argv, const job_cli_io *io, main_
                 return rc;
             }
         } else if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
-            job__cli_print_usage(io, CMD);
-            job__cli_print(io, "  default scene: %s\n", BO_BUNDLED_SCENE);
+            job__cli_print_usage(io, CMD); /* names the default scene (cli_help.c) */
             return JOB_CLI_EXIT_OK;
         } else {
             return job__cli_fail(io, JOB_CLI_EXIT_USAGE,

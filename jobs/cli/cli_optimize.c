@@ -2,7 +2,10 @@
  * bvh_optimize, optionally SAH-collapse, validate, and report as text or as one JSON
  * object; --trace writes the full cost-over-time series. Also the optimizer summary
  * that `bvhopt main` prints. */
+#include "cli_bvh.h"
 #include "cli_internal.h"
+#include "cli_interrupt.h"
+#include "cli_progress.h"
 #include "optimize_run.h"
 #include "trace_file.h"
 
@@ -24,6 +27,9 @@ typedef struct optimize_options {
     bvh_optimize_config cfg; /* the user's settings; cost and collapse come from spec */
     const char *trace_path;  /* NULL: no --trace */
     bool json;
+    const char *tree_path;  /* -o: write the final tree there; NULL = no file */
+    const char *start_path; /* --start: optimize this stored tree instead of building */
+    bool builder_given;     /* --builder, which --start excludes */
 } optimize_options;
 
 static int usage_fail(const job_cli_io *io, const char *msg, const char *arg) {
@@ -120,9 +126,16 @@ static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
     bvh_optimize_config_defaults(&o->cfg);
     for (int i = 1; i < argc; ++i) {
         const char *arg = argv[i];
+        o->builder_given |= strcmp(arg, "--builder") == 0 || strncmp(arg, "--builder=", 10) == 0;
         int rc = job__cli_build_option(CMD, argc, argv, &i, io, &o->spec, &o->flags);
         if (rc < 0) {
             rc = parse_optimizer_option(argc, argv, &i, io, o);
+        }
+        if (rc < 0) {
+            rc = job__cli_tree_file_option(CMD, argc, argv, &i, io, "-o", &o->tree_path);
+        }
+        if (rc < 0) {
+            rc = job__cli_tree_file_option(CMD, argc, argv, &i, io, "--start", &o->start_path);
         }
         if (rc >= 0) {
             if (rc != 0) {
@@ -152,6 +165,15 @@ static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
                              CMD ": --converge 0 needs --time-limit or --max-batches, else the "
                                  "run never stops");
     }
+    if (o->start_path) {
+        rc = job__cli_tree_file_conflicts(CMD, io, "--start", o->builder_given, o->flags.bins_set);
+        /* The stored tree's header, checked before the scene is read; its builder goes into
+         * the report. */
+        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->start_path, &o->spec);
+        if (rc >= 0) {
+            return rc;
+        }
+    }
     return -1;
 }
 
@@ -174,7 +196,7 @@ void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec
                    run->sah_cost_before, run->sah_cost_after, change, spec->cost.ct, spec->cost.ci,
                    policy);
     job__cli_print(io, "stopped:    %s after %u batches in %.4f s, %llu of %llu moves kept",
-                   bvh_stop_reason_name(r->stop_reason), r->batches, r->seconds,
+                   job__optimize_stop_name(run), r->batches, r->seconds,
                    (unsigned long long)r->moves_kept, (unsigned long long)r->moves_tried);
     if (r->switched_to_random) {
         job__cli_print(io, ", random selection from batch %u", r->switch_batch + 1);
@@ -349,7 +371,7 @@ static json_t *report_json(const optimize_options *opt, const job__build_result 
     ok = ok && put(o, "optimizer_mode", json_string(r->parallel ? "parallel" : "sequential"));
     ok = ok && put(o, "threads", json_integer(r->threads));
     ok = ok && put(o, "moves_redone", json_integer((json_int_t)r->moves_redone));
-    ok = ok && put(o, "stop_reason", json_string(bvh_stop_reason_name(r->stop_reason)));
+    ok = ok && put(o, "stop_reason", json_string(job__optimize_stop_name(run)));
     ok = ok && put(o, "switched_to_random", json_boolean(r->switched_to_random));
     ok = ok && put(o, "switch_batch", json_integer(r->switch_batch));
     ok = ok && put(o, "nodes", json_integer(st->n_nodes));
@@ -376,7 +398,8 @@ static bo_status run_pipeline(const optimize_options *o, job__build_result *res,
                               job__optimize_run *run, bo_error *err) {
     bo_status st = job__build_import(&o->spec, res, err);
     if (st == BO_OK) {
-        st = job__build_tree(&o->spec, res, err);
+        st = o->start_path ? job__cli_tree_file_load(o->start_path, res, true, err)
+                           : job__build_tree(&o->spec, res, err);
     }
     if (st == BO_OK) {
         st = job__optimize_tree(&o->spec, res, run, err);
@@ -393,6 +416,9 @@ static bo_status run_pipeline(const optimize_options *o, job__build_result *res,
             }
         }
     }
+    if (st == BO_OK && o->tree_path) {
+        st = job__cli_tree_file_save(o->tree_path, &o->spec, res, true, err);
+    }
     return st;
 }
 
@@ -408,15 +434,31 @@ int job__cli_optimize(int argc, char **argv, const job_cli_io *io) {
     job__optimize_run run;
     job__optimize_run_init(&run);
     run.cfg = o.cfg;
+    /* Ctrl-C stops the optimizer after its current batch (the callback says stop); the
+     * best tree so far is reported as usual, with stop reason "interrupted", exit 130. */
+    job__cli_progress line;
+    job__cli_progress_start(&line, io->err);
+    job__cli_optimize_progress op = {&line, CMD, &run};
+    run.cfg.progress = job__cli_optimize_progress_fn;
+    run.cfg.progress_user = &op;
+    job__cli_interrupt_install();
+    job__cli_progress_draw(&line, CMD ": reading %s and preparing the tree", o.spec.path);
     bo_error err;
     bo_error_clear(&err);
-    if (run_pipeline(&o, &res, &run, &err) != BO_OK) {
+    bo_status st = run_pipeline(&o, &res, &run, &err);
+    run.interrupted = job__cli_interrupted();
+    job__cli_interrupt_restore();
+    job__cli_progress_finish(&line);
+    if (st != BO_OK) {
         rc = job__cli_fail_error(io, &err);
     } else if (o.json) {
         rc = print_json(io, &o, &res, &run);
     } else {
         print_text(io, &o, &res, &run);
         rc = JOB_CLI_EXIT_OK;
+    }
+    if (run.interrupted && rc == JOB_CLI_EXIT_OK) {
+        rc = JOB__CLI_EXIT_INTERRUPTED;
     }
     job__optimize_run_release(&run);
     job__build_result_release(&res);

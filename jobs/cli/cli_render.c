@@ -7,7 +7,10 @@
  * diff.exr next to OUT and exit 1 on FAIL; --report writes the JSON report. When
  * optimizing, the initial tree renders the image too, and the two images must be
  * bit-identical ("identical" in the report). */
+#include "cli_bvh.h"
 #include "cli_internal.h"
+#include "cli_interrupt.h"
+#include "cli_progress.h"
 #include "compare.h"
 #include "compare_explain.h"
 #include "core/render.h"
@@ -38,7 +41,8 @@ typedef struct render_options {
     const char *out_path;
     const char *reference; /* NULL, "povray" or an image path */
     const char *report_path;
-    bool inspect;            /* --inspect X,Y */
+    const char *bvh_path; /* --bvh: render with this stored tree instead of building */
+    bool inspect;         /* --inspect X,Y */
     uint32_t inspect_x, inspect_y;
     render_config rc;
     job_objective objective; /* --objective; default JOB_OBJECTIVE_DEFAULT */
@@ -46,6 +50,17 @@ typedef struct render_options {
     uint32_t render_repeat;  /* --render-repeat: renders of each tree; the median time. 0
                                 (default): 3 when optimizing, else 1 */
 } render_options;
+
+/* The progress line (cli_progress.h) through the phases; during the renders, the
+ * renderer's cancel hook redraws it and stops the render on Ctrl-C. */
+typedef struct render_progress {
+    job__cli_progress line;
+    job__cli_optimize_progress opt; /* the optimizer's line */
+    const char *phase;
+    uint32_t renders_total, renders_done; /* of the render_repeat renders of each tree */
+    double render_start, render_seconds;  /* the current render's start; the finished
+                                             renders' time */
+} render_progress;
 
 /* Ranks the trees the sample prices and traces the cheaper one: the job's own rays. */
 #define JOB_OBJECTIVE_DEFAULT JOB_OBJECTIVE_RAYS
@@ -73,6 +88,7 @@ typedef struct render_outcome {
     char ref_path[4200];
     char diff_path[4200];
     char png_path[4200];
+    render_progress *progress;
 } render_outcome;
 
 static int parse_render_options(int argc, char **argv, const job_cli_io *io, render_options *o) {
@@ -96,6 +112,9 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
             if (rc == 0) {
                 o->optimize = true;
             }
+        }
+        if (rc < 0) {
+            rc = job__cli_tree_file_option(CMD, argc, argv, &i, io, "--bvh", &o->bvh_path);
         }
         if (rc >= 0) {
             if (rc != 0) {
@@ -213,6 +232,14 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
                              CMD ": --inspect %u,%u is outside the %u x %u image", o->inspect_x,
                              o->inspect_y, o->rc.width, o->rc.height);
     }
+    if (o->bvh_path) {
+        rc = job__cli_tree_file_conflicts(CMD, io, "--bvh", o->builder_given, o->flags.bins_set);
+        /* Checked before the scene is parsed; its builder goes into the report. */
+        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->bvh_path, &o->spec);
+        if (rc >= 0) {
+            return rc;
+        }
+    }
     return -1;
 }
 
@@ -237,10 +264,68 @@ static void next_to(const char *path, const char *name, char *dst, size_t size) 
     }
 }
 
+/* What is left of the renders, once one has finished (their mean time); else -1. */
+static double renders_left(const render_progress *rp) {
+    if (rp->renders_done == 0 || rp->renders_done >= rp->renders_total) {
+        return -1.0;
+    }
+    double mean = rp->render_seconds / rp->renders_done;
+    double left = mean * (rp->renders_total - rp->renders_done) -
+                  (job__build_now_seconds() - rp->render_start);
+    return left > 0.0 ? left : 0.0;
+}
+
+static void draw_progress(render_progress *rp) {
+    char elapsed[32], left[32];
+    bool rendering = rp->renders_total > 0 && rp->renders_done < rp->renders_total;
+    double remaining = rendering ? renders_left(rp) : -1.0;
+    if (rendering) {
+        job__cli_progress_draw(
+            &rp->line, CMD ": rendering %u of %u, %s elapsed, %s left%s", rp->renders_done + 1,
+            rp->renders_total,
+            job__cli_progress_time(job__cli_progress_elapsed(&rp->line), elapsed, sizeof elapsed),
+            job__cli_progress_time(remaining, left, sizeof left),
+            job__cli_interrupted() ? "; interrupted, stopping" : "");
+    } else {
+        job__cli_progress_draw(
+            &rp->line, CMD ": %s, %s elapsed, ? left", rp->phase,
+            job__cli_progress_time(job__cli_progress_elapsed(&rp->line), elapsed, sizeof elapsed));
+    }
+}
+
+/* A new phase: drawn at once. Then a Ctrl-C that came meanwhile stops the run here. */
+static bo_status enter_phase(render_outcome *out, const char *phase, bo_error *err) {
+    out->progress->phase = phase;
+    draw_progress(out->progress);
+    if (job__cli_interrupted()) {
+        return bo_error_set(err, BO_ERR_CANCELLED, "interrupted before %s", phase);
+    }
+    return BO_OK;
+}
+
+/* render_config.cancel: asked after each block of the calling thread. */
+static bool render_cancel(void *user) {
+    render_progress *rp = user;
+    if (job__cli_progress_due(&rp->line)) {
+        draw_progress(rp);
+    }
+    return job__cli_interrupted();
+}
+
 static bo_status render_tree(const render_options *o, render_outcome *out, const bvh_tree *tree,
                              const job__render_price *price, float **img, render_stats *stats,
                              bo_error *err) {
-    return job__render_tree(out->s, out->res.mesh, tree, &o->rc, price, img, stats, err);
+    render_progress *rp = out->progress;
+    rp->render_start = job__build_now_seconds();
+    draw_progress(rp);
+    bo_status st = job__render_tree(out->s, out->res.mesh, tree, &o->rc, price, img, stats, err);
+    rp->render_seconds += job__build_now_seconds() - rp->render_start;
+    rp->renders_done += 1;
+    if (st == BO_ERR_CANCELLED && job__cli_interrupted()) {
+        bo_error_clear(err);
+        st = bo_error_set(err, BO_ERR_CANCELLED, "interrupted while rendering");
+    }
+    return st;
 }
 
 static bo_status compare_reference(const render_options *o, render_outcome *out, bo_error *err) {
@@ -248,8 +333,13 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
     const char *ref = o->reference;
     if (strcmp(ref, "povray") == 0) {
         with_extension(o->out_path, "_povray.exr", out->ref_path, sizeof out->ref_path);
+        /* Ctrl-C kills POV-Ray's process group (it runs in a group of its own, which the
+         * terminal's SIGINT does not reach). */
+        job__povray_options po;
+        job__povray_options_defaults(&po);
+        po.cancel = job__cli_interrupt_cancel;
         bo_status st =
-            job__povray_render(o->spec.path, out->ref_path, o->rc.width, o->rc.height, NULL, err);
+            job__povray_render(o->spec.path, out->ref_path, o->rc.width, o->rc.height, &po, err);
         if (st != BO_OK) {
             return st;
         }
@@ -306,7 +396,16 @@ static bo_status optimize(const render_options *o, render_outcome *out, bo_error
     }
     out->run.cfg = o->opt_cfg;
     job__ray_judge_attach(out->judge, &out->run.cfg);
+    out->progress->opt =
+        (job__cli_optimize_progress){&out->progress->line, CMD " (optimizing)", &out->run};
+    out->run.cfg.progress = job__cli_optimize_progress_fn;
+    out->run.cfg.progress_user = &out->progress->opt;
     st = job__optimize_tree(&o->spec, &out->res, &out->run, err);
+    out->run.interrupted = job__cli_interrupted();
+    if (st == BO_OK && out->run.interrupted) {
+        /* The optimizer stopped early; the renders after it would take long. */
+        st = bo_error_set(err, BO_ERR_CANCELLED, "interrupted while optimizing");
+    }
     if (st == BO_OK) {
         st = job__ray_judge_checkpoint_status(out->judge, err);
     }
@@ -366,8 +465,12 @@ static bo_status render_trees(const render_options *o, render_outcome *out, bo_e
 
 static bo_status run_pipeline(const render_options *o, render_outcome *out, img_preload **preload,
                               bo_error *err) {
+    bo_status st = enter_phase(out, "reading the scene", err);
+    if (st != BO_OK) {
+        return st;
+    }
     double t0 = job__build_now_seconds();
-    bo_status st = job__scene_load(o->spec.path, &o->spec.lib, &out->s, NULL, err);
+    st = job__scene_load(o->spec.path, &o->spec.lib, &out->s, NULL, err);
     out->parse_seconds = job__build_now_seconds() - t0;
     if (st != BO_OK) {
         return st;
@@ -380,18 +483,29 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         return st;
     }
     out->res.n_degenerate = mesh_count_degenerate(out->res.mesh);
+    if ((st = enter_phase(out, "building the tree", err)) != BO_OK) {
+        return st;
+    }
     /* The build's threads would wait for the image module's load (img_preload_done):
      * while it runs, the build takes one core and the load the other. */
     job__build_spec spec = o->spec;
     if (!img_preload_done(*preload)) {
         spec.build.n_threads = 1;
     }
-    st = job__build_tree(&spec, &out->res, err);
+    /* --bvh: the stored tree in place of the build (one triangle per leaf to optimize). */
+    st = o->bvh_path ? job__cli_tree_file_load(o->bvh_path, &out->res, o->optimize, err)
+                     : job__build_tree(&spec, &out->res, err);
     /* The sample's threads, like the optimizer's and the renderer's, start after the
      * load. */
     finish_preload(preload);
     if (st == BO_OK) {
+        st = enter_phase(out, "sampling the job's rays", err);
+    }
+    if (st == BO_OK) {
         st = make_judge(o, out, err);
+    }
+    if (st == BO_OK && o->optimize) {
+        st = enter_phase(out, "optimizing", err);
     }
     if (st == BO_OK && o->optimize) {
         st = optimize(o, out, err);
@@ -407,6 +521,10 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
     } else {
         job__build_measure(&o->spec, &out->res);
     }
+    out->progress->renders_total = o->render_repeat * (o->optimize ? 2u : 1u);
+    if ((st = enter_phase(out, "rendering", err)) != BO_OK) {
+        return st;
+    }
     /* Without optimizing, the render prices the one tree (render_trees). */
     st = render_trees(o, out, err);
     if (st != BO_OK) {
@@ -419,12 +537,18 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
          * go to the optimized tree. The images are the same either way. */
         out->used_initial = out->ray_cost_initial.total < out->ray_cost.total;
     }
+    if ((st = enter_phase(out, "writing the image", err)) != BO_OK) {
+        return st;
+    }
     t0 = job__build_now_seconds();
     with_extension(o->out_path, ".png", out->png_path, sizeof out->png_path);
     st = img_write_exr_png(o->out_path, out->png_path,
                            out->used_initial ? out->img_initial : out->img, o->rc.width,
                            o->rc.height, err);
     out->write_seconds = job__build_now_seconds() - t0;
+    if (st == BO_OK && o->reference != NULL) {
+        st = enter_phase(out, "comparing with the reference", err);
+    }
     if (st == BO_OK && o->reference != NULL) {
         st = compare_reference(o, out, err);
     }
@@ -452,8 +576,7 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
     ok = ok && put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
     ok = ok && put(j, "optimize_seconds", json_real(out->run.result.seconds));
     ok = ok && put(j, "batches", json_integer(out->run.result.batches));
-    ok =
-        ok && put(j, "stop_reason", json_string(bvh_stop_reason_name(out->run.result.stop_reason)));
+    ok = ok && put(j, "stop_reason", json_string(job__optimize_stop_name(&out->run)));
     ok = ok && put(j, "kept_checkpoint", json_boolean(out->took_checkpoint));
     ok = ok && put(j, "render_repeat", json_integer(o->render_repeat));
     ok = ok && put(j, "render_seconds_initial", json_real(a));
@@ -668,17 +791,33 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
      * cannot start they load on the first write, as without it. */
     img_preload *preload = NULL;
     (void)img_preload_async(&preload, NULL);
+    /* Ctrl-C stops the run at its next check (the optimizer's batch, the renderer's
+     * block, POV-Ray, or between phases); the command then exits 130 having written no
+     * image it had not finished. */
+    render_progress rp;
+    memset(&rp, 0, sizeof rp);
+    job__cli_progress_start(&rp.line, io->err);
+    out->progress = &rp;
+    o.rc.cancel = render_cancel;
+    o.rc.cancel_user = &rp;
+    job__cli_interrupt_install();
     bo_error err;
     bo_error_clear(&err);
     bo_status st = run_pipeline(&o, out, &preload, &err);
     img_preload_join(preload);
+    bool interrupted = job__cli_interrupted();
     if (st == BO_OK && o.report_path != NULL) {
         st = write_report(&o, out, &err);
         if (st != BO_OK) {
             bo_error_prefix(&err, "--report: ");
         }
     }
-    if (st != BO_OK) {
+    job__cli_interrupt_restore();
+    job__cli_progress_finish(&rp.line);
+    if (interrupted && st != BO_OK) {
+        rc = job__cli_fail(io, JOB__CLI_EXIT_INTERRUPTED, CMD ": %s",
+                           st == BO_ERR_CANCELLED ? err.message : "interrupted");
+    } else if (st != BO_OK) {
         rc = job__cli_fail_error(io, &err);
     } else {
         print_summary(io, &o, out);
@@ -694,6 +833,9 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
                                (unsigned long long)out->cmp.allowed_fail,
                                (unsigned long long)out->ex.nwarn,
                                (unsigned long long)out->cmp.allowed_warn, out->ex.mean_error);
+        }
+        if (interrupted && rc == JOB_CLI_EXIT_OK) {
+            rc = JOB__CLI_EXIT_INTERRUPTED; /* it finished, but the user asked to stop */
         }
     }
     job__explain_release(&out->ex);

@@ -1,9 +1,10 @@
 /* One job from scene to report: the phases of job_pipeline.h in order, each timed and
  * marked run or skipped, limits and cancellation checked between phases and after every
  * optimizer batch, every artifact written under a temporary name and published whole. */
-#include "job_pipeline_internal.h"
-
+#include "compare_png.h"
 #include "file_atomic.h"
+#include "job_pipeline_internal.h"
+#include "jobs/bvh_io.h"
 #include "jobs/img.h"
 #include "jobs/sha256.h"
 #include "pov_convert.h"
@@ -498,10 +499,31 @@ static bo_status do_render(pipe_state *ps, bo_error *err) {
     return st;
 }
 
+/* artifacts.bvh_bin: the tree the image was traced with, as a tree file (jobs/bvh_io.h),
+ * in the job's leaf policy and costs. */
+static bo_status write_tree(pipe_state *ps, bo_error *err) {
+    const job_spec *sp = ps->spec;
+    bvh_file_meta meta;
+    bvh_file_meta_defaults(&meta);
+    meta.builder = (uint32_t)sp->builder;
+    meta.n_bins = sp->builder == BVH_BUILDER_BINNED ? sp->bins : 0;
+    meta.cost = sp->cost;
+    meta.collapsed = sp->collapse;
+    meta.max_leaf_size = sp->collapse ? sp->max_leaf : 1;
+    meta.optimized = ps->opt.trace != NULL && !ps->used_initial;
+    char path[JOB_PIPELINE_PATH_SIZE + 16];
+    out_path(ps, "bvh.bin", path, sizeof path);
+    bo_status st = job_bvh_write_file(path, traced_tree(ps), ps->build.mesh, &meta, err);
+    return st == BO_OK ? add_artifact(ps, "bvh.bin", err) : st;
+}
+
 static bo_status do_encode(pipe_state *ps, bo_error *err) {
     double t0 = job__build_now_seconds();
     phase_begin(ps, PHASE_ENCODING);
     bo_status st = write_images(ps, ps->img, err);
+    if (st == BO_OK && ps->spec->artifact_bvh) {
+        st = write_tree(ps, err);
+    }
     if (st == BO_OK) {
         phase_run(ps, PHASE_ENCODING, t0);
     }
@@ -569,6 +591,10 @@ static bo_status do_compare(pipe_state *ps, bo_error *err) {
         (void)remove(tmp);
     }
     st = st == BO_OK ? add_artifact(ps, "diff.exr", err) : st;
+    /* PNG copies of the reference and a heat map of the difference, for browsers. */
+    st = st == BO_OK ? job__compare_write_pngs(ps->in->out_dir, err) : st;
+    st = st == BO_OK ? add_artifact(ps, "reference.png", err) : st;
+    st = st == BO_OK ? add_artifact(ps, "diff.png", err) : st;
     for (int c = JOB_PIXEL_ARTEFACT; c < JOB_PIXEL_CLASSES && st == BO_OK; ++c) {
         if (ps->ex.image_written[c]) {
             st = add_artifact(ps, job__explain_image_name((job__pixel_class)c), err);

@@ -60,11 +60,12 @@ static const field fields[] = {
     {"limits", "wall_seconds", F_DOUBLE, OFF(wall_seconds), 0, 604800, false},
     {"", "reference", F_REFERENCE, OFF(reference_povray), 0, 0, false},
     {"", "priority", F_INT, OFF(priority), 0, 100, false},
+    {"artifacts", "bvh_bin", F_BOOL, OFF(artifact_bvh), 0, 0, false},
 };
 
 #define N_FIELDS (sizeof fields / sizeof fields[0])
 
-static const char *const groups[] = {"render", "bvh", "limits"};
+static const char *const groups[] = {"render", "bvh", "limits", "artifacts"};
 
 void job_spec_defaults(job_spec *spec) {
     memset(spec, 0, sizeof *spec);

@@ -76,3 +76,10 @@ double job__optimize_reduction_pct(const job__optimize_run *run) {
     }
     return 100.0 * (run->sah_cost_before - run->sah_cost_after) / run->sah_cost_before;
 }
+
+const char *job__optimize_stop_name(const job__optimize_run *run) {
+    if (run->interrupted && run->result.stop_reason == BVH_STOP_CANCELLED) {
+        return "interrupted";
+    }
+    return bvh_stop_reason_name(run->result.stop_reason);
+}

@@ -22,6 +22,10 @@ typedef struct job__optimize_run {
      * else the one-triangle-per-leaf costs before and after optimizing. */
     double sah_cost_before;
     double sah_cost_after;
+    /* Set by the caller when the progress callback stopped the run because the user
+     * asked to (Ctrl-C in bvhopt): a cancel then reports as "interrupted". Core has no
+     * such reason; it only knows that its callback said stop (BVH_STOP_CANCELLED). */
+    bool interrupted;
 } job__optimize_run;
 
 /* cfg = bvh_optimize_config_defaults, the rest zero. */
@@ -38,6 +42,10 @@ bo_status job__optimize_tree(const job__build_spec *spec, job__build_result *res
 /* After job__build_collapse: job__build_measure, and run->sah_cost_after from it. */
 void job__optimize_measure(const job__build_spec *spec, job__build_result *res,
                            job__optimize_run *run);
+
+/* The stop reason's name for reports: bvh_stop_reason_name, except "interrupted" for a
+ * BVH_STOP_CANCELLED run with run->interrupted set. */
+const char *job__optimize_stop_name(const job__optimize_run *run);
 
 /* 100 * (before - after) / before for the spec's leaf policy; 0 when before is 0. */
 double job__optimize_reduction_pct(const job__optimize_run *run);

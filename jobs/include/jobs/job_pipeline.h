@@ -5,9 +5,10 @@
  *               built tree already meets target_cost
  *   collapsing  SAH leaf collapse (skipped when collapse is off)
  *   rendering   primary rays, and shadow rays only for lights that cast them
- *   encoding    image.exr and preview.png
+ *   encoding    image.exr and preview.png; bvh.bin (the traced tree) when artifact_bvh
  *   reference   POV-Ray renders reference.exr (skipped unless reference_povray)
- *   comparing   the section 9 metric, diff.exr (skipped without a reference)
+ *   comparing   the section 9 metric, diff.exr, and reference.png and diff.png for
+ *               browsers (skipped without a reference)
  *   reporting   report.json and convergence.json
  * Every artifact is written to a temporary name in out_dir, fsynced and renamed (a
  * reader never sees a torn file); the result lists the artifacts written, with sizes and
@@ -37,7 +38,7 @@
 extern "C" {
 #endif
 
-#define JOB_PIPELINE_MAX_ARTIFACTS 8
+#define JOB_PIPELINE_MAX_ARTIFACTS 16
 #define JOB_PIPELINE_PATH_SIZE     4200
 
 typedef struct job_pipeline_hooks {
@@ -73,7 +74,8 @@ typedef struct job_pipeline_input {
 } job_pipeline_input;
 
 typedef struct job_pipeline_artifact {
-    char name[64]; /* "image.exr", "preview.png", "reference.exr", "diff.exr",
+    char name[64]; /* "image.exr", "preview.png", "bvh.bin", "reference.exr",
+                      "reference.png", "diff.exr", "diff.png", the class images,
                       "report.json", "convergence.json" */
     char path[JOB_PIPELINE_PATH_SIZE];
     int64_t bytes;

@@ -14,10 +14,13 @@
  *            "collapse": true, "max_leaf": 8},
  *    "limits": {"time_limit": 10, "max_batches": 0, "target_cost": 0, "wall_seconds": 600},
  *    "reference": "povray" | "none",
- *    "priority": 50}
+ *    "priority": 50,
+ *    "artifacts": {"bvh_bin": false}}
  * Query form: the same leaves by their own names (width, height, threads, intersect, builder, bins,
  * ct, ci, optimize, select, objective, batch, converge, seed, collapse, max_leaf, time_limit,
- * max_batches, target_cost, wall_seconds, reference, priority, scene). */
+ * max_batches, target_cost, wall_seconds, reference, priority, bvh_bin, scene).
+ * artifacts.bvh_bin asks for the traced tree as the artifact bvh.bin (core/bvh_file.h's
+ * format, read back with jobs/bvh_io.h over the job's scene); off by default. */
 #ifndef JOBS_JOB_SPEC_H
 #define JOBS_JOB_SPEC_H
 
@@ -78,6 +81,8 @@ typedef struct job_spec {
                                (render_config.intersect) */
     bool reference_povray;  /* false */
     int priority;           /* 0..100; 50 */
+    /* artifacts */
+    bool artifact_bvh; /* bvh_bin; false. true: the traced tree is written as bvh.bin */
 } job_spec;
 
 /* The defaults above, scene "". */

@@ -1,7 +1,7 @@
 # Run the built bvhopt program as a child process and check its output, JSON included
 # (helpers in cli_run.h). bvhopt_core only for check.h, which includes core/status.h;
 # the scene tests also read what bvhopt wrote with the parser (bvhopt_scenes).
-foreach(t cli cli_optimize cli_check cli_convert cli_generate)
+foreach(t cli cli_optimize cli_check cli_convert cli_generate cli_bvh)
     bo_add_test(test_jobs_${t} SOURCES test_${t}.c LIBS bvhopt_scenes PkgConfig::BO_JANSSON
         LABELS integration TIMEOUT 120)
     # posix_spawn, waitpid and mkdtemp are POSIX.
@@ -22,6 +22,10 @@ add_dependencies(test_jobs_cli_convert_povray bvhopt)
 # The section 9 image metric and the half rounding: white-box, on synthetic images.
 bo_add_test(test_jobs_compare SOURCES test_compare.c LIBS bvhopt_jobs LABELS unit TIMEOUT 60)
 target_include_directories(test_jobs_compare PRIVATE ${BO_JOBS_PRIVATE_DIRS})
+# The heat map of diff.png, on single pixels.
+bo_add_test(test_jobs_compare_png SOURCES test_compare_png.c LIBS bvhopt_jobs LABELS unit
+    TIMEOUT 60)
+target_include_directories(test_jobs_compare_png PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 
 # bvhopt render against POV-Ray references rendered during the run (section 9 metric),
 # thread counts 1 and 2 and the optimized tree giving the same image. One executable,
@@ -203,3 +207,24 @@ bo_add_test(test_job_rays SOURCES test_job_rays.c LIBS bvhopt_jobs PkgConfig::BO
     LABELS integration TIMEOUT 180)
 target_compile_definitions(test_job_rays PRIVATE _POSIX_C_SOURCE=200809L)
 target_include_directories(test_job_rays PRIVATE ${BO_JOBS_PRIVATE_DIRS})
+# The tree as a job artifact (artifacts.bvh_bin -> bvh.bin), read back over the scene.
+bo_add_test(test_job_bvh SOURCES test_job_bvh.c LIBS bvhopt_jobs PkgConfig::BO_JANSSON
+    LABELS integration TIMEOUT 120)
+target_compile_definitions(test_job_bvh PRIVATE _POSIX_C_SOURCE=200809L)
+target_include_directories(test_job_bvh PRIVATE ${BO_JOBS_PRIVATE_DIRS})
+
+# bvhopt's progress line on a terminal (a pty), Ctrl-C (SIGINT: exit 130, stop reason
+# "interrupted"), no progress output without a terminal, and every command's own --help
+# naming every option its parser takes (test_cli_progress.py).
+find_package(Python3 COMPONENTS Interpreter QUIET)
+set(_bo_progress_python python3)
+if(Python3_Interpreter_FOUND)
+    set(_bo_progress_python ${Python3_EXECUTABLE})
+endif()
+foreach(what interrupt quiet help)
+    add_test(NAME test_jobs_cli_progress_${what} COMMAND ${_bo_progress_python}
+        ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_progress.py --bvhopt $<TARGET_FILE:bvhopt>
+        --source ${CMAKE_SOURCE_DIR} ${what})
+    set_tests_properties(test_jobs_cli_progress_${what} PROPERTIES TIMEOUT 120
+        LABELS integration)
+endforeach()

@@ -499,17 +499,18 @@ static void test_optimize_text_report(void) {
 }
 
 static void test_optimize_help(void) {
-    const char *args[] = {"--help", NULL};
+    /* The options are explained in the command's own help; the overview lists synopses. */
+    const char *args[] = {"optimize", "--help", NULL};
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
     CHECK_CONTAINS(r.out, "bvhopt optimize FILE [--builder median|sweep|binned]");
-    CHECK_CONTAINS(r.out, "[--trace FILE.csv|FILE.json] [--parallel] [--threads N] [--json]");
+    CHECK_CONTAINS(r.out, "[--trace FILE.csv|FILE.json] [--parallel] [--threads N]");
     CHECK_CONTAINS(r.out,
                    "the tree with\n                   the best collapsed cost is the one kept");
     CHECK_CONTAINS(r.out, "--threads N      threads for it, 1..64");
     CHECK_CONTAINS(r.out, "--parallel --threads 1 and --threads 2 give\n");
     run_free(&r);
-    const char *sub[] = {"optimize", "--help", NULL};
+    const char *sub[] = {"help", "optimize", NULL};
     r = run_bvhopt(sub);
     CHECK_EQ(r.status, 0);
     CHECK_CONTAINS(r.out, "usage: bvhopt optimize FILE");

@@ -159,10 +159,11 @@ static void test_full_with_reference(void) {
     CHECK_OK(run(&s, SCENES "a_flat_mesh2_shadows.pov", dir, NULL, lim, &res, &err), &err);
     CHECK(res.fail_reason == NULL);
     CHECK(res.compared && res.pass);
-    CHECK_EQ(res.n_artifacts, 6);
-    static const char *const names[] = {"image.exr", "preview.png", "reference.exr", "diff.exr",
+    CHECK_EQ(res.n_artifacts, 8);
+    static const char *const names[] = {"image.exr",   "preview.png",     "reference.exr",
+                                        "diff.exr",    "reference.png",   "diff.png",
                                         "report.json", "convergence.json"};
-    for (size_t i = 0; i < 6; ++i) {
+    for (size_t i = 0; i < 8; ++i) {
         CHECK(listed(&res, names[i]));
     }
     check_artifacts(&res, dir);
