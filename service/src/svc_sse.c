@@ -29,30 +29,39 @@ void svc_sse_free(svc_sse *sse) {
     free(sse);
 }
 
-/* Appends "event: T\ndata: JSON\n\n" for every event of arr to the pending text. */
+/* Appends "event: T\ndata: JSON\n\n" for every event of arr to the pending text. The
+ * room for all of arr is made first, in one realloc: growing it event by event copied the
+ * text once per event, quadratic in a stream opened on a job with thousands of samples
+ * (for minutes under AddressSanitizer, whose realloc always copies). */
 static bool format_events(svc_sse *sse, json_t *arr) {
-    size_t i;
+    const size_t flags = JSON_COMPACT | JSON_REAL_PRECISION(12);
+    size_t i, room = 0;
     json_t *ev;
     json_array_foreach(arr, i, ev) {
-        char *data = json_dumps(ev, JSON_COMPACT | JSON_REAL_PRECISION(12));
         const char *type = json_string_value(json_object_get(ev, "type"));
-        if (data == NULL) {
+        /* 16: "event: ", "\ndata: ", "\n\n" around the type and the data */
+        room += json_dumpb(ev, NULL, 0, flags) + strlen(type ? type : "message") + 16;
+    }
+    char *p = realloc(sse->pending, sse->pending_len + room + 1);
+    if (p == NULL) {
+        return false;
+    }
+    sse->pending = p;
+    size_t left = room + 1;
+    json_array_foreach(arr, i, ev) {
+        const char *type = json_string_value(json_object_get(ev, "type"));
+        char *end = p + sse->pending_len;
+        int n = snprintf(end, left, "event: %s\ndata: ", type ? type : "message");
+        if (n < 0 || (size_t)n >= left) {
             return false;
         }
-        size_t need = strlen(data) + 32;
-        char *p = realloc(sse->pending, sse->pending_len + need);
-        if (p == NULL) {
-            free(data);
+        size_t d = json_dumpb(ev, end + n, left - (size_t)n, flags);
+        if (d == 0 || (size_t)n + d + 2 >= left) {
             return false;
         }
-        sse->pending = p;
-        int n = snprintf(p + sse->pending_len, need, "event: %s\ndata: %s\n\n",
-                         type ? type : "message", data);
-        free(data);
-        if (n < 0 || (size_t)n >= need) {
-            return false;
-        }
-        sse->pending_len += (size_t)n;
+        memcpy(end + n + d, "\n\n", 2);
+        sse->pending_len += (size_t)n + d + 2;
+        left -= (size_t)n + d + 2;
     }
     return true;
 }
