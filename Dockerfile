@@ -7,7 +7,7 @@ FROM debian:12-slim
 
 COPY .ci/packages.txt /tmp/bvhopt-packages.txt
 RUN apt-get update \
-    && sed -e 's/#.*//' /tmp/bvhopt-packages.txt | xargs apt-get install -y --no-install-recommends \
+    && sed -e '/# *test-only/d' -e 's/#.*//' /tmp/bvhopt-packages.txt | xargs apt-get install -y --no-install-recommends \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /opt/bvhopt

@@ -11,6 +11,17 @@ add_custom_command(OUTPUT "${bo_openapi_c}"
     DEPENDS openapi.yaml embed.cmake
     COMMENT "Embedding service/openapi.yaml")
 
+# The dashboard's pages (/ui/), compiled in the same way (svc_ui.h).
+set(bo_ui_files index.html job.html batch.html ui.css ui.js jobs.js job.js batch.js)
+set(bo_ui_c "${CMAKE_CURRENT_BINARY_DIR}/svc_ui_data.c")
+list(TRANSFORM bo_ui_files PREPEND "ui/" OUTPUT_VARIABLE bo_ui_deps)
+string(REPLACE ";" "," bo_ui_names "${bo_ui_files}")
+add_custom_command(OUTPUT "${bo_ui_c}"
+    COMMAND ${CMAKE_COMMAND} -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/ui -DNAMES=${bo_ui_names}
+            -DOUT=${bo_ui_c} -P ${CMAKE_CURRENT_SOURCE_DIR}/ui/embed_ui.cmake
+    DEPENDS ${bo_ui_deps} ui/embed_ui.cmake
+    COMMENT "Embedding service/ui/")
+
 add_library(bvhopt_service STATIC
     src/svc_auth.c
     src/svc_batch_rows.c
@@ -40,11 +51,13 @@ add_library(bvhopt_service STATIC
     src/svc_server.c
     src/svc_sse.c
     src/svc_status.c
+    src/svc_ui.c
     src/svc_waiters.c
     src/svc_lease_keeper.c
     src/svc_worker_run.c
     src/svc_workers.c
     "${bo_openapi_c}"
+    "${bo_ui_c}"
 )
 set_target_properties(bvhopt_service PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
     C_EXTENSIONS OFF)

@@ -16,7 +16,9 @@ info:
     - Auth: when the daemon was started with `--tokens FILE`, every route except
       `/healthz` and `/readyz` needs `Authorization: Bearer <token>`; otherwise 401 with
       `WWW-Authenticate: Bearer`. Without `--tokens` nothing is checked (the daemon then
-      only listens on loopback addresses).
+      only listens on loopback addresses). A browser (the dashboard, `/ui/`) uses the
+      cookie `bvhopt_ui` instead, which `/ui/...?token=<token>` sets (see `/ui/`); it
+      authorizes GET and HEAD only, on every route.
     - Job ids are 16 lowercase hex characters. A malformed job id in a path is answered
       404 (`not-found`) without touching the store, exactly like an unknown id.
     - Unknown paths are 404; a known path with another method is 405 with `Allow`.
@@ -105,6 +107,59 @@ paths:
             application/yaml:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
+  /ui/:
+    get:
+      summary: The read-only dashboard (HTML); also /ui (308 to /ui/).
+      description: |
+        Static pages compiled into the daemon (service/ui/), plain scripts without a build
+        step: `/ui/` (`index.html`) the job list, live (states from GET /v1/jobs every few
+        seconds, running jobs followed through their event streams), filtered by state and
+        batch (`?state=...&batch=...`); `/ui/job.html?id=ID` a job's phases and times, its
+        convergence plots (SAH cost, collapsed cost, sampled ray cost; over seconds and over
+        batches, logarithmic from the first batch), image, reference, difference heat map,
+        an image/reference slider and the comparison verdict with its worst pixels;
+        `/ui/batch.html?id=ID` a batch's verdict table. Other files: `ui.js`, `jobs.js`,
+        `job.js`, `batch.js`, `ui.css`, and `lib/dygraph.min.js`, `lib/dygraph.min.css`
+        (the charting library, read at request time from
+        `/usr/share/javascript/dygraphs/`, Debian's libjs-dygraphs: 404 naming the package
+        when it is not installed, and the job page then says so). Any other path under
+        `/ui/` is 404; only GET and HEAD (405 otherwise).
+
+        Every file is sent with its `Content-Type` (`text/html`, `text/javascript`,
+        `text/css`, charset utf-8), `Cache-Control: no-cache` (the library: `private,
+        max-age=3600`), `X-Content-Type-Options: nosniff`, `X-Frame-Options: DENY`,
+        `Referrer-Policy: no-referrer` and `Content-Security-Policy: default-src 'none';
+        script-src 'self'; style-src 'self' 'unsafe-hashes' 'sha256-MJyOH6...'; img-src
+        'self'; connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors
+        'none'` (no inline script; no inline style but the one style attribute dygraphs
+        sets, allowed by its hash).
+
+        Auth: as the API. A browser cannot send a bearer token with a page load, an image
+        or an EventSource, so any `/ui/` page with `?token=<token>` (a valid token) answers
+        303 to the same page without the token and sets the session cookie
+        `bvhopt_ui=<the token in hex>; Path=/; HttpOnly; SameSite=Strict`. The cookie
+        authorizes GET and HEAD on every route (the dashboard only reads); a POST or
+        DELETE with the cookie alone is 401. A wrong token is 401. Without `--tokens`,
+        `?token=` is dropped by the same 303 and no cookie is set. The token is in the
+        address once: give it on loopback, or behind a TLS proxy.
+      parameters:
+        - name: token
+          in: query
+          description: A bearer token, traded for the `bvhopt_ui` cookie (303).
+          schema: {type: string}
+      responses:
+        "200":
+          description: The page.
+          content:
+            text/html: {schema: {type: string}}
+        "303":
+          description: The token traded for the cookie.
+          headers:
+            Location: {schema: {type: string}}
+            Set-Cookie: {schema: {type: string}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "405": {$ref: "#/components/responses/Problem"}
   /v1/scenes:
     post:
       summary: Upload a scene (content-addressed by the SHA-256 of the bytes sent).
@@ -193,7 +248,7 @@ paths:
            `application/gzip`) and the settings are query parameters named like the JobSpec
            leaves: `width, height, threads, intersect, builder, bins, ct, ci, optimize, select, objective, batch,
            converge, seed, collapse, max_leaf, time_limit, max_batches, target_cost,
-           wall_seconds, reference, priority` (booleans `true|false`). The scene is stored
+           wall_seconds, reference, priority, bvh_bin` (booleans `true|false`). The scene is stored
            (as POST /v1/scenes would) and the job queued on it.
 
         `Idempotency-Key` (1-200 printable ASCII characters): the body hash is the SHA-256
@@ -413,7 +468,12 @@ paths:
         required: true
         description: |
           An artifact name as listed in the job (`image.exr`, `preview.png`,
-          `reference.exr`, `diff.exr`, `report.json`, `convergence.json`, `error.json`, and
+          `reference.exr`, `diff.exr`, `report.json`, `convergence.json`, `error.json`,
+          with a reference also `reference.png` (the reference, encoded as preview.png is:
+          clamped to [0, 1], sRGB, 8 bits) and `diff.png` (a heat map of the per-pixel
+          difference: the largest channel difference of diff.exr, black up to 0.001, then
+          a log scale over three decades to 1, dark purple, red, orange, pale yellow),
+          `bvh.bin` when the spec asked for it (artifacts.bvh_bin), and
           when the comparison found such pixels `class_artefact.png`, `class_tie.png`,
           `class_unexplained.png`):
           1-63 of [A-Za-z0-9._-], not starting with '.'. Anything else, or a name not
@@ -587,6 +647,11 @@ components:
     bearer:
       type: http
       scheme: bearer
+    dashboard_cookie:
+      type: apiKey
+      in: cookie
+      name: bvhopt_ui
+      description: The dashboard's cookie (GET and HEAD only; see /ui/).
   headers:
     RetryAfter:
       description: Seconds.
@@ -724,6 +789,21 @@ components:
                            description: "seconds for the whole job; 0 = no limit"}
         reference: {type: string, enum: [povray, none], default: none}
         priority: {type: integer, minimum: 0, maximum: 100, default: 50}
+        artifacts:
+          type: object
+          additionalProperties: false
+          properties:
+            bvh_bin:
+              type: boolean
+              default: false
+              description: >-
+                Also publish the tree the image was traced with as the artifact `bvh.bin`
+                (application/octet-stream): bvhopt's tree file, version 1, little-endian,
+                CRC-32 checked, with the job's builder, C_T, C_I, leaf policy, SAH cost and
+                a fingerprint of the scene's flattened mesh (layout: core/bvh_file.h).
+                `bvhopt render SCENE.pov --bvh bvh.bin` renders with it, and
+                `bvhopt optimize SCENE.pov --start bvh.bin` continues from it when the job
+                did not collapse its leaves.
     Artifact:
       type: object
       required: [name, url]

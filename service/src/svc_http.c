@@ -5,6 +5,7 @@
 
 #include "svc_log.h"
 #include "svc_problem.h"
+#include "svc_ui.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
@@ -271,7 +272,8 @@ static bool is_authorized(svc_request *req) {
     if (srv->tokens == NULL || svc_route_is_public(req->route.id)) {
         return true;
     }
-    return svc_tokens_check(srv->tokens, svc_header(req, MHD_HTTP_HEADER_AUTHORIZATION));
+    return svc_tokens_check(srv->tokens, svc_header(req, MHD_HTTP_HEADER_AUTHORIZATION)) ||
+           svc_ui_is_authorized(req); /* the dashboard's cookie: GET and HEAD only */
 }
 
 /* Opens the sink of a body route: a JSON buffer or a temp file in DATA/uploads. */
@@ -323,8 +325,12 @@ static bool media_ok(svc_route_id id, svc_media m) {
 static bool refuse_route(svc_request *req, enum MHD_Result *r) {
     svc_route *rt = &req->route;
     if (!is_authorized(req)) {
-        *r =
-            svc_respond_problem(req, 401, "unauthorized", "a valid bearer token is required", NULL);
+        *r = svc_respond_problem(req, 401, "unauthorized",
+                                 rt->id == SVC_ROUTE_UI
+                                     ? "a valid bearer token is required (a browser: open "
+                                       "/ui/?token=TOKEN once)"
+                                     : "a valid bearer token is required",
+                                 NULL);
     } else if (rt->id == SVC_ROUTE_NONE) {
         *r = svc_respond_problem(req, 404, "not-found", "no such resource", NULL);
     } else if (!rt->method_allowed) {
@@ -474,6 +480,8 @@ enum MHD_Result svc_http__dispatch(svc_request *req) {
             return svc_handle_get_batch(req);
         case SVC_ROUTE_BATCH_REPORT:
             return svc_handle_batch_report(req);
+        case SVC_ROUTE_UI:
+            return svc_handle_ui(req);
         case SVC_ROUTE_NONE:
             break;
     }

@@ -4,6 +4,7 @@
 
 #include "jobs/job_spec.h"
 #include "svc_query.h"
+#include "svc_ui.h"
 
 #include <string.h>
 
@@ -158,6 +159,12 @@ void svc_route_match(const char *method, const char *path, svc_route *out) {
         match_job(path + 9, out);
     } else if (strncmp(path, "/v1/batches/", 12) == 0) {
         match_batch(path + 12, out);
+    } else if (strcmp(path, "/ui") == 0 ||
+               (strncmp(path, "/ui/", 4) == 0 && strlen(path) < sizeof out->ui_path &&
+                svc_ui_path_is_known(path + 4))) {
+        svc_copy(out->ui_path, sizeof out->ui_path, path);
+        out->id = SVC_ROUTE_UI;
+        set_allow(out, allow_get);
     } else if (strncmp(path, "/v1/scenes/", 11) == 0 && job_spec_scene_is_id(path + 11)) {
         svc_copy(out->scene_id, sizeof out->scene_id, path + 11);
         out->id = SVC_ROUTE_SCENE;

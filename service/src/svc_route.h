@@ -24,6 +24,7 @@ typedef enum svc_route_id {
     SVC_ROUTE_BATCHES,      /* POST /v1/batches */
     SVC_ROUTE_BATCH,        /* GET /v1/batches/{id} (id in job_id: the same form) */
     SVC_ROUTE_BATCH_REPORT, /* GET /v1/batches/{id}/report */
+    SVC_ROUTE_UI,           /* GET /ui and the dashboard's files under /ui/ (svc_ui.h) */
 } svc_route_id;
 
 typedef enum svc_method {
@@ -44,6 +45,7 @@ typedef struct svc_route {
     char job_id[JOB_ID_SIZE]; /* for the job routes */
     char artifact[SVC_ARTIFACT_NAME_SIZE];
     char scene_id[65];
+    char ui_path[32]; /* SVC_ROUTE_UI: "/ui" or "/ui/<file>" as requested */
 } svc_route;
 
 svc_method svc_method_parse(const char *method);

@@ -13,6 +13,14 @@ need() {
 }
 need "FROM debian:12" "Debian 12 base, as the set-up command assumes"
 need ".ci/packages.txt" "the one package list"
+need "/# *test-only/d" "the service image leaves the list's test-only packages out"
+# What the image would install: the list without its test-only lines. The daemon's own
+# run-time needs must not be marked test-only.
+image_pkgs=$(sed -e '/# *test-only/d' -e 's/#.*//' "$root/.ci/packages.txt")
+for pkg in libmicrohttpd-dev libpq-dev povray libjs-dygraphs libopenimageio-dev; do
+    echo "$image_pkgs" | grep -qx "$pkg" ||
+        { echo "packages.txt: $pkg is needed by the service image but marked test-only"; fail=1; }
+done
 need "CMAKE_BUILD_TYPE=Release" "the Release build of 'setup.sh main'"
 need "USER " "runs unprivileged"
 need "lib/bvhopt/libbvhopt_imageio.so" "the image module where bvhopt looks for it (../lib/bvhopt)"

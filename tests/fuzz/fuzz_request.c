@@ -31,6 +31,7 @@
 #include "jobs/job_store.h"
 #include "svc_query.h"
 #include "svc_route.h"
+#include "svc_ui.h"
 
 #include <errno.h>
 #include <inttypes.h>
@@ -144,6 +145,21 @@ static bool is_scene_id(const char *s) {
 }
 
 /* An independent reading of the OpenAPI paths, segment by segment. */
+/* A dashboard file: an embedded page (the generated table) or one of the two library
+ * files; nothing else under /ui/. */
+static bool is_ui_file(const char *s) {
+    if (s[0] == '\0' || strcmp(s, "lib/dygraph.min.js") == 0 ||
+        strcmp(s, "lib/dygraph.min.css") == 0) {
+        return true;
+    }
+    for (size_t i = 0; i < svc_ui_n_files; i++) {
+        if (strcmp(svc_ui_files[i].name, s) == 0) {
+            return true;
+        }
+    }
+    return false;
+}
+
 static expect_route ref_route(const char *path) {
     static const struct {
         const char *path;
@@ -167,6 +183,10 @@ static expect_route ref_route(const char *path) {
     }
     const char *rest;
     bool batch = false;
+    if (strcmp(path, "/ui") == 0 || (strncmp(path, "/ui/", 4) == 0 && is_ui_file(path + 4))) {
+        expect_route r = {SVC_ROUTE_UI, "GET, HEAD"};
+        return r;
+    }
     if (strncmp(path, "/v1/scenes/", 11) == 0) {
         expect_route r = {SVC_ROUTE_SCENE, "GET, HEAD"};
         return is_scene_id(path + 11) ? r : none;
@@ -247,6 +267,9 @@ static void route_path(const svc_route *r, char *buf, size_t size) {
             return;
         case SVC_ROUTE_BATCH_REPORT:
             (void)snprintf(buf, size, "/v1/batches/%s/report", r->job_id);
+            return;
+        case SVC_ROUTE_UI:
+            (void)snprintf(buf, size, "%s", r->ui_path);
             return;
     }
     if (!fixed) {
@@ -424,7 +447,9 @@ static bool spec_same(const job_spec *a, const job_spec *b) {
            dbl_same(a->time_limit, b->time_limit) && a->max_batches == b->max_batches &&
            dbl_same(a->target_cost, b->target_cost) && dbl_same(a->wall_seconds, b->wall_seconds) &&
            a->width == b->width && a->height == b->height && a->threads == b->threads &&
-           a->reference_povray == b->reference_povray && a->priority == b->priority;
+           a->reference_povray == b->reference_povray && a->priority == b->priority &&
+           a->objective == b->objective && a->intersect_povray == b->intersect_povray &&
+           a->artifact_bvh == b->artifact_bvh;
 }
 
 static bool finite_nonneg(double d) {

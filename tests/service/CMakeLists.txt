@@ -36,6 +36,10 @@ bo_add_service_test(scene_safety 120)
 bo_add_service_test(batches 120 threads)
 bo_add_service_test(retention 180 threads)
 bo_add_service_test(slow_clients 120 threads)
+# The dashboard (/ui/) in headless Chromium: pages, cookie auth, PNG artifacts. Exits 77
+# (skipped) without chromium or povray, unless CI=true (then it fails).
+bo_add_service_test(ui 120 needs_povray)
+set_tests_properties(test_service_ui PROPERTIES SKIP_RETURN_CODE 77)
 # The README's curl examples; exits 77 (skipped) until README.md has the section.
 bo_add_service_test(readme 180)
 set_tests_properties(test_service_readme PROPERTIES SKIP_RETURN_CODE 77)
