@@ -252,7 +252,9 @@ paths:
            (as POST /v1/scenes would) and the job queued on it.
 
         `Idempotency-Key` (1-200 printable ASCII characters): the body hash is the SHA-256
-        of the canonical spec JSON (so for one-shot it covers the scene bytes). The same key
+        of the canonical JSON of the spec's scene and of its members that differ from their
+        defaults (so for one-shot it covers the scene bytes, and a member a later version
+        adds, left at its default, does not change it). The same key
         with the same spec returns the first job (200, header `Idempotent-Replayed: true`);
         the same key with another spec is 422 (`idempotency-key-reused`).
 

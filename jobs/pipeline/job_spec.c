@@ -164,24 +164,24 @@ static bo_status set_number(job_spec *spec, const field *f, double v, bool integ
     }
     char *p = (char *)spec + f->offset;
     switch (f->kind) {
-    case F_U32: {
-        uint32_t u = (uint32_t)v;
-        memcpy(p, &u, sizeof u);
-        break;
-    }
-    case F_U64: {
-        uint64_t u = (uint64_t)v;
-        memcpy(p, &u, sizeof u);
-        break;
-    }
-    case F_INT: {
-        int i = (int)v;
-        memcpy(p, &i, sizeof i);
-        break;
-    }
-    default:
-        memcpy(p, &v, sizeof v);
-        break;
+        case F_U32: {
+            uint32_t u = (uint32_t)v;
+            memcpy(p, &u, sizeof u);
+            break;
+        }
+        case F_U64: {
+            uint64_t u = (uint64_t)v;
+            memcpy(p, &u, sizeof u);
+            break;
+        }
+        case F_INT: {
+            int i = (int)v;
+            memcpy(p, &i, sizeof i);
+            break;
+        }
+        default:
+            memcpy(p, &v, sizeof v);
+            break;
     }
     return BO_OK;
 }
@@ -195,51 +195,51 @@ static bo_status set_bool(job_spec *spec, const field *f, bool v) {
 static bo_status set_text(job_spec *spec, const field *f, const char *s, bo_error *err) {
     char *p = (char *)spec + f->offset;
     switch (f->kind) {
-    case F_SCENE:
-        if (!job_spec_scene_name_is_valid(s)) {
-            return bad(f, err,
-                       "a scene id (64 hex characters) or a bundled scene name ([a-z0-9_-], "
-                       "at most 63)",
-                       s);
+        case F_SCENE:
+            if (!job_spec_scene_name_is_valid(s)) {
+                return bad(f, err,
+                           "a scene id (64 hex characters) or a bundled scene name ([a-z0-9_-], "
+                           "at most 63)",
+                           s);
+            }
+            (void)snprintf(spec->scene, sizeof spec->scene, "%s", s);
+            return BO_OK;
+        case F_BUILDER: {
+            bvh_builder b;
+            if (!bvh_builder_parse(s, &b)) {
+                return bad(f, err, "one of median, sweep, binned", s);
+            }
+            memcpy(p, &b, sizeof b);
+            return BO_OK;
         }
-        (void)snprintf(spec->scene, sizeof spec->scene, "%s", s);
-        return BO_OK;
-    case F_BUILDER: {
-        bvh_builder b;
-        if (!bvh_builder_parse(s, &b)) {
-            return bad(f, err, "one of median, sweep, binned", s);
+        case F_SELECT: {
+            bvh_select_measure m;
+            if (!bvh_select_measure_parse(s, &m)) {
+                return bad(f, err, "one of combined, area, random", s);
+            }
+            memcpy(p, &m, sizeof m);
+            return BO_OK;
         }
-        memcpy(p, &b, sizeof b);
-        return BO_OK;
-    }
-    case F_SELECT: {
-        bvh_select_measure m;
-        if (!bvh_select_measure_parse(s, &m)) {
-            return bad(f, err, "one of combined, area, random", s);
+        case F_OBJECTIVE: {
+            job_objective o;
+            if (!job_objective_parse(s, &o)) {
+                return bad(f, err, "one of sah, sah-ep, rays", s);
+            }
+            memcpy(p, &o, sizeof o);
+            return BO_OK;
         }
-        memcpy(p, &m, sizeof m);
-        return BO_OK;
-    }
-    case F_OBJECTIVE: {
-        job_objective o;
-        if (!job_objective_parse(s, &o)) {
-            return bad(f, err, "one of sah, sah-ep, rays", s);
-        }
-        memcpy(p, &o, sizeof o);
-        return BO_OK;
-    }
-    case F_REFERENCE:
-        if (strcmp(s, "povray") != 0 && strcmp(s, "none") != 0) {
-            return bad(f, err, "povray or none", s);
-        }
-        return set_bool(spec, f, strcmp(s, "povray") == 0);
-    case F_INTERSECT:
-        if (strcmp(s, "povray") != 0 && strcmp(s, "watertight") != 0) {
-            return bad(f, err, "watertight or povray", s);
-        }
-        return set_bool(spec, f, strcmp(s, "povray") == 0);
-    default:
-        return BO_ERR_INTERNAL;
+        case F_REFERENCE:
+            if (strcmp(s, "povray") != 0 && strcmp(s, "none") != 0) {
+                return bad(f, err, "povray or none", s);
+            }
+            return set_bool(spec, f, strcmp(s, "povray") == 0);
+        case F_INTERSECT:
+            if (strcmp(s, "povray") != 0 && strcmp(s, "watertight") != 0) {
+                return bad(f, err, "watertight or povray", s);
+            }
+            return set_bool(spec, f, strcmp(s, "povray") == 0);
+        default:
+            return BO_ERR_INTERNAL;
     }
 }
 
@@ -261,8 +261,7 @@ static const field *find_field(const char *group, const char *name) {
 bo_status job_spec_set(job_spec *spec, const char *key, const char *value, bo_error *err) {
     const field *f = key != NULL ? find_field(NULL, key) : NULL;
     if (f == NULL) {
-        return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown job setting '%.64s'",
-                            key ? key : "");
+        return bo_error_set(err, BO_ERR_INVALID_ARG, "unknown job setting '%.64s'", key ? key : "");
     }
     if (value == NULL) {
         value = "";
@@ -376,52 +375,65 @@ bo_status job_spec_from_json(const char *json, size_t len, job_spec *out, bo_err
 static json_t *field_json(const job_spec *spec, const field *f) {
     const char *p = (const char *)spec + f->offset;
     switch (f->kind) {
-    case F_SCENE:
-        return json_string(spec->scene);
-    case F_U32: {
-        uint32_t u;
-        memcpy(&u, p, sizeof u);
-        return json_integer((json_int_t)u);
-    }
-    case F_U64: {
-        uint64_t u;
-        memcpy(&u, p, sizeof u);
-        return json_integer((json_int_t)u);
-    }
-    case F_INT: {
-        int i;
-        memcpy(&i, p, sizeof i);
-        return json_integer(i);
-    }
-    case F_DOUBLE: {
-        double d;
-        memcpy(&d, p, sizeof d);
-        return json_real(d);
-    }
-    case F_BOOL: {
-        bool b;
-        memcpy(&b, p, sizeof b);
-        return json_boolean(b);
-    }
-    case F_BUILDER:
-        return json_string(bvh_builder_name(spec->builder));
-    case F_SELECT:
-        return json_string(bvh_select_measure_name(spec->select));
-    case F_OBJECTIVE:
-        return json_string(job_objective_name(spec->objective));
-    case F_REFERENCE:
-        return json_string(spec->reference_povray ? "povray" : "none");
-    case F_INTERSECT:
-        return json_string(spec->intersect_povray ? "povray" : "watertight");
+        case F_SCENE:
+            return json_string(spec->scene);
+        case F_U32: {
+            uint32_t u;
+            memcpy(&u, p, sizeof u);
+            return json_integer((json_int_t)u);
+        }
+        case F_U64: {
+            uint64_t u;
+            memcpy(&u, p, sizeof u);
+            return json_integer((json_int_t)u);
+        }
+        case F_INT: {
+            int i;
+            memcpy(&i, p, sizeof i);
+            return json_integer(i);
+        }
+        case F_DOUBLE: {
+            double d;
+            memcpy(&d, p, sizeof d);
+            return json_real(d);
+        }
+        case F_BOOL: {
+            bool b;
+            memcpy(&b, p, sizeof b);
+            return json_boolean(b);
+        }
+        case F_BUILDER:
+            return json_string(bvh_builder_name(spec->builder));
+        case F_SELECT:
+            return json_string(bvh_select_measure_name(spec->select));
+        case F_OBJECTIVE:
+            return json_string(job_objective_name(spec->objective));
+        case F_REFERENCE:
+            return json_string(spec->reference_povray ? "povray" : "none");
+        case F_INTERSECT:
+            return json_string(spec->intersect_povray ? "povray" : "watertight");
     }
     return NULL;
 }
 
-char *job_spec_to_json(const job_spec *spec) {
+/* The canonical JSON of spec: every field, or (sparse) the scene and the fields whose
+ * value is not the default's. */
+static char *spec_json(const job_spec *spec, bool sparse) {
+    job_spec defaults;
+    job_spec_defaults(&defaults);
     json_t *root = json_object();
     bool ok = root != NULL;
     for (size_t i = 0; ok && i < N_FIELDS; ++i) {
         const field *f = &fields[i];
+        if (sparse && f->kind != F_SCENE) {
+            json_t *mine = field_json(spec, f), *dflt = field_json(&defaults, f);
+            bool same = mine != NULL && dflt != NULL && json_equal(mine, dflt);
+            json_decref(mine);
+            json_decref(dflt);
+            if (same) {
+                continue;
+            }
+        }
         json_t *dst = root;
         if (f->group[0] != '\0') {
             dst = json_object_get(root, f->group);
@@ -435,4 +447,12 @@ char *job_spec_to_json(const job_spec *spec) {
     char *text = ok ? json_dumps(root, JSON_COMPACT | JSON_PRESERVE_ORDER) : NULL;
     json_decref(root);
     return text;
+}
+
+char *job_spec_to_json(const job_spec *spec) {
+    return spec_json(spec, false);
+}
+
+char *job_spec_identity_json(const job_spec *spec) {
+    return spec_json(spec, true);
 }

@@ -178,11 +178,19 @@ static enum MHD_Result respond_submitted(svc_request *req, job_store *store, con
 static enum MHD_Result submit(svc_request *req, const job_spec *spec, const char *key) {
     svc_server *srv = req->srv;
     char *canonical = job_spec_to_json(spec);
-    if (canonical == NULL) {
+    /* The key's hash: what the request asked for beyond the defaults, so a retry after
+     * an upgrade that added a field still replays (job_spec_identity_json). */
+    char *identity = key != NULL ? job_spec_identity_json(spec) : NULL;
+    if (canonical == NULL || (key != NULL && identity == NULL)) {
+        free(canonical);
+        free(identity);
         return svc_respond_problem(req, 503, "out-of-memory", "out of memory", NULL);
     }
-    char hash[65];
-    job_sha256_hex(canonical, strlen(canonical), hash);
+    char hash[65] = "";
+    if (identity != NULL) {
+        job_sha256_hex(identity, strlen(identity), hash);
+        free(identity);
+    }
     char id[JOB_ID_SIZE] = "";
     bo_error err;
     bo_error_clear(&err);

@@ -64,16 +64,16 @@ typedef struct job_spec {
     bool optimize; /* true */
     bvh_select_measure select;
     job_objective objective; /* rays */
-    double batch_fraction; /* (0, 1]; 0.01 */
-    uint32_t converge;     /* batches without a new best; 20; 0 = off */
-    uint64_t seed;         /* 1 */
-    bool collapse;         /* true */
-    uint32_t max_leaf;     /* 1..64; 8 */
+    double batch_fraction;   /* (0, 1]; 0.01 */
+    uint32_t converge;       /* batches without a new best; 20; 0 = off */
+    uint64_t seed;           /* 1 */
+    bool collapse;           /* true */
+    uint32_t max_leaf;       /* 1..64; 8 */
     /* limits */
-    double time_limit;   /* optimizer seconds; 10; 0 = none */
+    double time_limit;    /* optimizer seconds; 10; 0 = none */
     uint32_t max_batches; /* 0 = none */
-    double target_cost;  /* 0 = none; compared with the cost in the leaf policy */
-    double wall_seconds; /* the whole job; 600; 0 = none. Exceeding it fails the job */
+    double target_cost;   /* 0 = none; compared with the cost in the leaf policy */
+    double wall_seconds;  /* the whole job; 600; 0 = none. Exceeding it fails the job */
     /* render */
     uint32_t width, height; /* 640 x 480, 1..16384 each */
     uint32_t threads;       /* 0 = all cores */
@@ -106,6 +106,12 @@ bo_status job_spec_set(job_spec *spec, const char *key, const char *value, bo_er
 
 /* The canonical JSON text (malloc'd, caller frees); NULL when out of memory. */
 char *job_spec_to_json(const job_spec *spec);
+
+/* What the spec asks for beyond the defaults: the canonical JSON of the scene and of the
+ * fields whose value differs from job_spec_defaults' (malloc'd; NULL when out of memory).
+ * The Idempotency-Key hash is taken over it, so that a field added in a later version,
+ * left at its default, does not turn a retry of the same request into a conflict. */
+char *job_spec_identity_json(const job_spec *spec);
 
 #ifdef __cplusplus
 }

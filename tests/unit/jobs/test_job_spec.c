@@ -76,8 +76,7 @@ static void test_json_rejects(void) {
                "render.width: expected an integer in [1, 16384]");
     expect_bad("{\"scene\":\"a\",\"render\":{\"width\":16385}}", BO_ERR_INVALID_ARG,
                "render.width");
-    expect_bad("{\"scene\":\"a\",\"render\":{\"width\":64.5}}", BO_ERR_INVALID_ARG,
-               "render.width");
+    expect_bad("{\"scene\":\"a\",\"render\":{\"width\":64.5}}", BO_ERR_INVALID_ARG, "render.width");
     expect_bad("{\"scene\":\"a\",\"render\":{\"width\":\"64\"}}", BO_ERR_INVALID_ARG,
                "render.width: expected a number");
     expect_bad("{\"scene\":\"a\",\"bvh\":{\"batch\":0}}", BO_ERR_INVALID_ARG,
@@ -114,10 +113,14 @@ static void test_query_set(void) {
     CHECK(!s.optimize && s.reference_povray);
     CHECK_STR_EQ(s.scene, "room");
     static const char *const bad[][3] = {
-        {"width", "64px", "render.width"}, {"width", "", "render.width"},
-        {"width", "1e2", "render.width"},  {"height", "-1", "render.height"},
-        {"nope", "1", "unknown job setting 'nope'"}, {"collapse", "yes", "true or false"},
-        {"time_limit", "nan", "limits.time_limit"},  {"seed", "1.5", "bvh.seed"},
+        {"width", "64px", "render.width"},
+        {"width", "", "render.width"},
+        {"width", "1e2", "render.width"},
+        {"height", "-1", "render.height"},
+        {"nope", "1", "unknown job setting 'nope'"},
+        {"collapse", "yes", "true or false"},
+        {"time_limit", "nan", "limits.time_limit"},
+        {"seed", "1.5", "bvh.seed"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         bo_error_clear(&err);
@@ -148,6 +151,40 @@ static void test_canonical_round_trip(void) {
     free(tc);
 }
 
+/* The idempotency identity names only what differs from the defaults: a request that
+ * leaves a field out and one that gives its default value are the same request, and a
+ * field a later version adds (at its default) does not change it. */
+static void test_identity(void) {
+    job_spec a, b, c;
+    bo_error err;
+    CHECK_OK(from_json("{\"scene\":\"x\",\"render\":{\"height\":10}}", &a, &err), &err);
+    CHECK_OK(from_json("{\"scene\":\"x\",\"render\":{\"height\":10,\"width\":640},"
+                       "\"artifacts\":{\"bvh_bin\":false},\"priority\":50}",
+                       &b, &err),
+             &err);
+    CHECK_OK(from_json("{\"scene\":\"x\",\"render\":{\"height\":10},"
+                       "\"artifacts\":{\"bvh_bin\":true}}",
+                       &c, &err),
+             &err);
+    char *ia = job_spec_identity_json(&a), *ib = job_spec_identity_json(&b);
+    char *ic = job_spec_identity_json(&c);
+    CHECK(ia != NULL && ib != NULL && ic != NULL);
+    CHECK_STR_EQ(ia, "{\"scene\":\"x\",\"render\":{\"height\":10}}");
+    CHECK_STR_EQ(ia, ib);
+    CHECK_STR_EQ(ic, "{\"scene\":\"x\",\"render\":{\"height\":10},"
+                     "\"artifacts\":{\"bvh_bin\":true}}");
+    /* Defaults alone: the scene only. */
+    job_spec d;
+    job_spec_defaults(&d);
+    (void)snprintf(d.scene, sizeof d.scene, "y");
+    char *id = job_spec_identity_json(&d);
+    CHECK_STR_EQ(id, "{\"scene\":\"y\"}");
+    free(ia);
+    free(ib);
+    free(ic);
+    free(id);
+}
+
 static void test_scene_names(void) {
     CHECK(job_spec_scene_name_is_valid("demo_gem_trio"));
     CHECK(job_spec_scene_name_is_valid("a"));
@@ -168,8 +205,9 @@ static void test_scene_names(void) {
 
 int main(int argc, char **argv) {
     const bo_test_case cases[] = {
-        BO_TEST(test_defaults),   BO_TEST(test_json_every_member), BO_TEST(test_json_rejects),
-        BO_TEST(test_query_set),  BO_TEST(test_canonical_round_trip), BO_TEST(test_scene_names),
+        BO_TEST(test_defaults),    BO_TEST(test_json_every_member),    BO_TEST(test_json_rejects),
+        BO_TEST(test_query_set),   BO_TEST(test_canonical_round_trip), BO_TEST(test_identity),
+        BO_TEST(test_scene_names),
     };
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
