@@ -8,6 +8,7 @@
  * submission. The end-to-end run on a real cluster is test_cli_batch_slurm.py. */
 #include "check.h"
 #include "cli_batch.h"
+#include "temp_tree.h"
 
 #include <dirent.h>
 #include <stdio.h>
@@ -65,27 +66,6 @@ static job_batch_row ok_row(const char *name, const char *ran_on) {
 }
 
 /* Removes path and everything under it. */
-static void remove_tree(const char *path) {
-    struct stat st;
-    if (lstat(path, &st) != 0) {
-        return;
-    }
-    if (S_ISDIR(st.st_mode)) {
-        DIR *d = opendir(path);
-        const struct dirent *e = NULL;
-        while (d && (e = readdir(d)) != NULL) {
-            if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) {
-                char child[900];
-                snprintf(child, sizeof child, "%s/%s", path, e->d_name);
-                remove_tree(child);
-            }
-        }
-        if (d) {
-            closedir(d);
-        }
-    }
-    CHECK_EQ(remove(path), 0);
-}
 
 static void check_slurm_failure(const job_batch_row *r, const char *name, const char *task,
                                 const char *what) {
@@ -166,7 +146,7 @@ static void test_gather(void) {
         CHECK_STR_EQ(g[6].ran_on, "slurm:node-2/77_6");
     }
     job_batch_release(&batch);
-    remove_tree(out_dir);
+    CHECK(bo_test_remove_tree(out_dir));
 }
 
 static void test_task_refusals(void) {

@@ -12,6 +12,7 @@
 #include "check.h"
 #include "cli_run.h"
 #include "need_povray.h"
+#include "temp_tree.h"
 
 #include <dirent.h>
 #include <sys/stat.h>
@@ -21,28 +22,6 @@ static const char *const scene_files[] = {"a_flat_mesh2_shadows.pov", "demo_gem_
 static char scenes_dir[600], out_dir[600];
 
 /* Removes path and, for a folder, everything under it. */
-static void remove_tree(const char *path) {
-    struct stat st;
-    if (lstat(path, &st) != 0) {
-        return;
-    }
-    if (S_ISDIR(st.st_mode)) {
-        DIR *d = opendir(path);
-        const struct dirent *e = NULL;
-        while (d && (e = readdir(d)) != NULL) {
-            if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0) {
-                continue;
-            }
-            char child[1200];
-            snprintf(child, sizeof child, "%s/%s", path, e->d_name);
-            remove_tree(child);
-        }
-        if (d) {
-            closedir(d);
-        }
-    }
-    CHECK_EQ(remove(path), 0);
-}
 
 static void copy_file(const char *from, const char *to) {
     char *text = slurp(from);
@@ -323,8 +302,8 @@ int main(int argc, char **argv) {
         test_failed_scene();
         test_usage();
     }
-    remove_tree(scenes_dir);
-    remove_tree(out_dir);
+    CHECK(bo_test_remove_tree(scenes_dir));
+    CHECK(bo_test_remove_tree(out_dir));
     cli_run_teardown();
     return bo_test_failures ? 1 : 0;
 }

@@ -8,6 +8,7 @@
 #include "jobs/bvh_io.h"
 #include "jobs/job_pipeline.h"
 #include "scene_load.h"
+#include "temp_tree.h"
 
 #include <dirent.h>
 #include <jansson.h>
@@ -21,23 +22,6 @@
 #define SCENE BO_SOURCE_DIR "/scenes/files/a_flat_mesh2_shadows.pov"
 
 static char tmp_root[256];
-
-static void remove_dir(const char *dir) {
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        return;
-    }
-    struct dirent *e;
-    char path[600];
-    while ((e = readdir(d)) != NULL) {
-        if (e->d_name[0] != '.' &&
-            snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path) {
-            remove(path);
-        }
-    }
-    closedir(d);
-    rmdir(dir);
-}
 
 static const job_pipeline_artifact *find_artifact(const job_pipeline_result *res,
                                                   const char *name) {
@@ -130,7 +114,7 @@ static void test_job_writes_tree(void) {
         snprintf(tmp, sizeof tmp, "%s/bvh.bin.tmp", dir);
         CHECK(access(tmp, F_OK) != 0); /* published whole, no temp left */
         job_pipeline_result_release(&res);
-        remove_dir(dir);
+        (void)bo_test_remove_tree(dir);
     }
 }
 
@@ -148,7 +132,7 @@ static void test_job_default_writes_no_tree(void) {
     snprintf(path, sizeof path, "%s/bvh.bin", dir);
     CHECK(access(path, F_OK) != 0);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 static void test_spec_field(void) {

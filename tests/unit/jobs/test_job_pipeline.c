@@ -9,6 +9,7 @@
 #include "jobs/sha256.h"
 #include "need_povray.h"
 #include "pov_generate.h"
+#include "temp_tree.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -35,24 +36,6 @@ static int n_dirs;
 static void fresh_dir(char *buf, size_t size) {
     snprintf(buf, size, "%s/run%d", tmp_root, n_dirs++);
     CHECK_EQ(mkdir(buf, 0755), 0);
-}
-
-static void remove_dir(const char *dir) {
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        return;
-    }
-    struct dirent *e;
-    char path[600];
-    while ((e = readdir(d)) != NULL) {
-        if (e->d_name[0] != '.') {
-            if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path) {
-                remove(path);
-            }
-        }
-    }
-    closedir(d);
-    rmdir(dir);
 }
 
 /* Set when the POV-Ray case found no povray: the test then ends skipped (or failed under
@@ -169,9 +152,9 @@ static void test_full_with_reference(void) {
     check_artifacts(&res, dir);
     json_t *rep = json_loads(res.report_json, 0, NULL);
     CHECK(rep != NULL);
-    static const char *const phases[] = {"parsing",   "building",  "optimizing",
+    static const char *const phases[] = {"parsing",    "building",  "optimizing",
                                          "collapsing", "rendering", "encoding",
-                                         "reference", "comparing", "reporting"};
+                                         "reference",  "comparing", "reporting"};
     for (size_t i = 0; i < 9; ++i) {
         CHECK_STR_EQ(phase_status(rep, phases[i]), "run");
     }
@@ -186,7 +169,7 @@ static void test_full_with_reference(void) {
     CHECK(json_is_string(json_object_get(json_object_get(rep, "scene"), "sha256")));
     json_decref(rep);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 /* A scene far from the origin, where POV-Ray's float numerics speckle the image: the
@@ -225,14 +208,14 @@ static void test_far_scene_explained(void) {
         json_t *rep = json_loads(res.report_json, 0, NULL);
         json_t *cmp = json_object_get(rep, "comparison");
         json_t *ex = json_object_get(cmp, "explained");
-        long long art = json_integer_value(json_object_get(json_object_get(ex, "artefacts"),
-                                                           "count"));
+        long long art =
+            json_integer_value(json_object_get(json_object_get(ex, "artefacts"), "count"));
         printf("far, %s: raw %s, %lld artefacts\n", mode ? "povray" : "watertight",
                json_string_value(json_object_get(cmp, "raw_verdict")), art);
         CHECK_STR_EQ(json_string_value(json_object_get(rep, "verdict")), "PASS");
-        CHECK_STR_EQ(json_string_value(json_object_get(json_object_get(rep, "render"),
-                                                       "intersect")),
-                     mode ? "povray" : "watertight");
+        CHECK_STR_EQ(
+            json_string_value(json_object_get(json_object_get(rep, "render"), "intersect")),
+            mode ? "povray" : "watertight");
         if (mode == 0) {
             CHECK_STR_EQ(json_string_value(json_object_get(cmp, "raw_verdict")), "FAIL");
             CHECK_GT(art, 100);
@@ -244,9 +227,9 @@ static void test_far_scene_explained(void) {
         check_artifacts(&res, out);
         json_decref(rep);
         job_pipeline_result_release(&res);
-        remove_dir(out);
+        (void)bo_test_remove_tree(out);
     }
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 /* The job does only what it needs: the built tree meets the target, no reference was
@@ -273,7 +256,7 @@ static void test_phases_skipped_with_reasons(void) {
     check_artifacts(&res, dir);
     json_decref(rep);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 
     /* Collapse and optimization off: both skipped, each with its reason. */
     fresh_dir(dir, sizeof dir);
@@ -287,7 +270,7 @@ static void test_phases_skipped_with_reasons(void) {
     CHECK_DBL_EQ(res.sah_cost_before, res.sah_cost_after);
     json_decref(rep);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 static void test_no_shadow_casting_light(void) {
@@ -317,7 +300,7 @@ static void test_no_shadow_casting_light(void) {
     CHECK_EQ(json_integer_value(json_object_get(r, "cache_tests")), 0);
     json_decref(rep);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 static void test_failures(void) {
@@ -357,7 +340,7 @@ static void test_failures(void) {
     CHECK_STR_EQ(res.fail_reason, "limit");
     CHECK_CONTAINS(err.message, "3072 pixels");
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 typedef struct hook_log {
@@ -427,7 +410,7 @@ static void test_hooks_cancel_and_timeout(void) {
     CHECK_STR_EQ(h.phases[2], "optimizing");
     CHECK_STR_EQ(h.phases[h.n_phases - 1], "reporting");
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 
     /* Cancel from inside the optimizer: stops there, reason canceled, no report. */
     fresh_dir(dir, sizeof dir);
@@ -483,7 +466,7 @@ static void test_hooks_cancel_and_timeout(void) {
     job_pipeline_result_release(&res);
     CHECK_DBL_LT(cancel_seconds, 0.5 * full_seconds);
     CHECK_DBL_LT(timeout_seconds, 0.5 * full_seconds + 0.3);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 static void test_mesh_file_framed(void) {
@@ -501,7 +484,7 @@ static void test_mesh_file_framed(void) {
     CHECK(access(scene, R_OK) == 0);
     CHECK_DBL_LE(res.sah_cost_after, res.sah_cost_before);
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 typedef struct thread_job {
@@ -538,7 +521,7 @@ static void test_two_threads(void) {
     CHECK_STR_EQ(t[0].res.artifacts[0].sha256, t[1].res.artifacts[0].sha256);
     for (int i = 0; i < 2; ++i) {
         job_pipeline_result_release(&t[i].res);
-        remove_dir(t[i].dir);
+        (void)bo_test_remove_tree(t[i].dir);
     }
 }
 
@@ -565,7 +548,7 @@ static void test_same_bytes_a_second_later(void) {
     CHECK_STR_EQ(res[0].artifacts[0].sha256, res[1].artifacts[0].sha256);
     for (int i = 0; i < 2; ++i) {
         job_pipeline_result_release(&res[i]);
-        remove_dir(dir[i]);
+        (void)bo_test_remove_tree(dir[i]);
     }
 }
 
@@ -576,11 +559,15 @@ int main(int argc, char **argv) {
         return 1;
     }
     const bo_test_case cases[] = {
-        BO_TEST(test_full_with_reference), BO_TEST(test_far_scene_explained),
+        BO_TEST(test_full_with_reference),
+        BO_TEST(test_far_scene_explained),
         BO_TEST(test_phases_skipped_with_reasons),
-        BO_TEST(test_no_shadow_casting_light), BO_TEST(test_failures),
-        BO_TEST(test_hooks_cancel_and_timeout), BO_TEST(test_mesh_file_framed),
-        BO_TEST(test_two_threads), BO_TEST(test_same_bytes_a_second_later),
+        BO_TEST(test_no_shadow_casting_light),
+        BO_TEST(test_failures),
+        BO_TEST(test_hooks_cancel_and_timeout),
+        BO_TEST(test_mesh_file_framed),
+        BO_TEST(test_two_threads),
+        BO_TEST(test_same_bytes_a_second_later),
     };
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     rmdir(tmp_root);

@@ -7,6 +7,7 @@
 #include "check.h"
 #include "jobs/job_pipeline.h"
 #include "pov_generate.h"
+#include "temp_tree.h"
 
 #include <dirent.h>
 #include <jansson.h>
@@ -25,23 +26,6 @@ static int n_dirs;
 static void fresh_dir(char *buf, size_t size) {
     snprintf(buf, size, "%s/run%d", tmp_root, n_dirs++);
     CHECK_EQ(mkdir(buf, 0755), 0);
-}
-
-static void remove_dir(const char *dir) {
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        return;
-    }
-    struct dirent *e;
-    char path[700];
-    while ((e = readdir(d)) != NULL) {
-        if (e->d_name[0] != '.' &&
-            snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path) {
-            remove(path);
-        }
-    }
-    closedir(d);
-    rmdir(dir);
 }
 
 static json_t *get(json_t *o, const char *path) {
@@ -98,7 +82,7 @@ static void run_job(const char *scene, job_objective obj, bool optimize, job_out
     }
     CHECK(out->image_sha[0] != '\0');
     job_pipeline_result_release(&res);
-    remove_dir(dir);
+    (void)bo_test_remove_tree(dir);
 }
 
 static void free_out(job_out *o) {
@@ -316,10 +300,9 @@ static void test_spec_objective(void) {
 int main(int argc, char **argv) {
     snprintf(tmp_root, sizeof tmp_root, "/tmp/bo_test_job_rays_%d", (int)getpid());
     CHECK_EQ(mkdir(tmp_root, 0755), 0);
-    static const bo_test_case cases[] = {BO_TEST(test_spec_objective),
-                                         BO_TEST(test_not_optimized_and_no_shadows),
-                                         BO_TEST(test_camera_sees_nothing),
-                                         BO_TEST(test_objectives_on_generated_scenes)};
+    static const bo_test_case cases[] = {
+        BO_TEST(test_spec_objective), BO_TEST(test_not_optimized_and_no_shadows),
+        BO_TEST(test_camera_sees_nothing), BO_TEST(test_objectives_on_generated_scenes)};
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     DIR *d = opendir(tmp_root);
     if (d != NULL) {

@@ -5,6 +5,7 @@
 #include "check.h"
 #include "jobs/scene_store.h"
 #include "jobs/sha256.h"
+#include "temp_tree.h"
 
 #include <archive.h>
 #include <archive_entry.h>
@@ -27,32 +28,6 @@ typedef struct fixture {
     char upload[96]; /* base/upload.bin */
 } fixture;
 
-static void rm_rf(const char *path) {
-    struct stat sb;
-    if (lstat(path, &sb) != 0) {
-        return;
-    }
-    if (S_ISDIR(sb.st_mode)) {
-        DIR *d = opendir(path);
-        struct dirent *de;
-        while (d && (de = readdir(d)) != NULL) {
-            if (strcmp(de->d_name, ".") == 0 || strcmp(de->d_name, "..") == 0) {
-                continue;
-            }
-            char child[1024];
-            if (snprintf(child, sizeof child, "%s/%s", path, de->d_name) < (int)sizeof child) {
-                rm_rf(child);
-            }
-        }
-        if (d) {
-            (void)closedir(d);
-        }
-        (void)rmdir(path);
-    } else {
-        (void)unlink(path);
-    }
-}
-
 static void fixture_open(fixture *f) {
     (void)snprintf(f->base, sizeof f->base, "/tmp/bo_scene_store_XXXXXX");
     if (!mkdtemp(f->base)) {
@@ -67,7 +42,7 @@ static void fixture_open(fixture *f) {
 }
 
 static void fixture_close(fixture *f) {
-    rm_rf(f->base);
+    (void)bo_test_remove_tree(f->base);
 }
 
 static void write_bytes(const char *path, const void *data, size_t n) {
