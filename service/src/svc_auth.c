@@ -8,8 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
-#define MAX_TOKENS    256
-#define MAX_TOKEN_LEN 512
+#define MAX_TOKENS 256
 
 struct svc_tokens {
     size_t n;
@@ -30,6 +29,9 @@ void svc_tokens_destroy(svc_tokens *tokens) {
 static bo_status add_token(svc_tokens *t, const char *s, size_t n, bo_error *err) {
     if (t->n == MAX_TOKENS) {
         return bo_error_set(err, BO_ERR_LIMIT, "more than %d tokens", MAX_TOKENS);
+    }
+    if (n > SVC_TOKEN_MAX_LEN) {
+        return bo_error_set(err, BO_ERR_LIMIT, "a token longer than %d bytes", SVC_TOKEN_MAX_LEN);
     }
     char *copy = malloc(n + 1);
     if (copy == NULL) {
@@ -88,14 +90,14 @@ bo_status svc_tokens_load(const char *path, svc_tokens **out, bo_error *err) {
         return bo_error_set(err, BO_ERR_NOMEM, "out of memory for tokens");
     }
     bo_status st = BO_OK;
-    char line[MAX_TOKEN_LEN + 2];
+    char line[SVC_TOKEN_MAX_LEN + 2];
     unsigned lineno = 0;
     while (st == BO_OK && fgets(line, sizeof line, f) != NULL) {
         lineno++;
         size_t n = strlen(line);
         if (n == sizeof line - 1 && line[n - 1] != '\n') {
             st = bo_error_set(err, BO_ERR_INVALID_ARG, "%s:%u: token longer than %d bytes", path,
-                              lineno, MAX_TOKEN_LEN);
+                              lineno, SVC_TOKEN_MAX_LEN);
             break;
         }
         const char *tok = trim(line, &n);

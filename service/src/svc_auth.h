@@ -9,6 +9,9 @@
 
 typedef struct svc_tokens svc_tokens;
 
+/* The longest token accepted, in bytes (a file line or a list entry). */
+#define SVC_TOKEN_MAX_LEN 512
+
 /* Loads tokens, one per line (surrounding blanks trimmed; empty lines and lines starting
  * with '#' skipped). A file without any token is BO_ERR_INVALID_ARG: an empty list would
  * lock everyone out, or worse be read as "no auth". */

@@ -1,6 +1,7 @@
 /* The dashboard's routes and its browser credential (svc_ui.h). */
 #include "svc_ui.h"
 
+#include "svc_auth.h"
 #include "svc_internal.h"
 
 #include <errno.h>
@@ -21,8 +22,8 @@
     "img-src 'self'; connect-src 'self'; base-uri 'none'; form-action 'none'; "                    \
     "frame-ancestors 'none'"
 
-/* The longest token svc_auth accepts is 512 bytes: its hex is twice that. */
-#define TOKEN_MAX 512
+/* The longest token svc_auth accepts; the cookie holds its hex, twice that. */
+#define TOKEN_MAX SVC_TOKEN_MAX_LEN
 
 typedef struct ui_lib {
     const char *name; /* under /ui/ */

@@ -32,6 +32,24 @@ static void test_check_header(void) {
     svc_tokens_destroy(t);
 }
 
+/* The same length limit holds for a list as for a file: a token the dashboard's cookie
+ * could not carry is refused when the set is made, not ignored later. */
+static void test_list_token_length(void) {
+    static char longest[SVC_TOKEN_MAX_LEN + 1], too_long[SVC_TOKEN_MAX_LEN + 2];
+    memset(longest, 'a', SVC_TOKEN_MAX_LEN);
+    memset(too_long, 'b', SVC_TOKEN_MAX_LEN + 1);
+    const char *ok_list[] = {longest}, *bad_list[] = {"short", too_long};
+    svc_tokens *t = NULL;
+    CHECK_OK(svc_tokens_from_list(ok_list, 1, &t, NULL), NULL);
+    svc_tokens_destroy(t);
+    t = NULL;
+    bo_error err;
+    bo_error_clear(&err);
+    CHECK_EQ(svc_tokens_from_list(bad_list, 2, &t, &err), BO_ERR_LIMIT);
+    CHECK(t == NULL);
+    CHECK_CONTAINS(err.message, "longer than 512");
+}
+
 static void test_load_file(void) {
     char path[] = "/tmp/bvhoptd-tokens-XXXXXX";
     int fd = mkstemp(path);
@@ -65,6 +83,6 @@ static void test_load_file(void) {
 
 int main(int argc, char **argv) {
     static const bo_test_case cases[] = {BO_TEST(test_ct_equal), BO_TEST(test_check_header),
-                                         BO_TEST(test_load_file)};
+                                         BO_TEST(test_load_file), BO_TEST(test_list_token_length)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
