@@ -32,6 +32,8 @@ add_library(bvhopt_jobs STATIC
     cli/cli_optimize.c
     cli/cli_progress.c
     cli/cli_render.c
+    cli/cli_render_progress.c
+    cli/cli_render_report.c
     # pipeline/: one job from spec to report: build, optimize, judge, render
     pipeline/build_run.c
     pipeline/job_pipeline.c

@@ -300,8 +300,40 @@ static void on_sample(void *user, double seconds, uint32_t batch, double cost, d
     }
 }
 
-/* The scenes one after another in this process; Ctrl-C stops the scene that runs (its
- * pipeline cancels) and the batch (BO_ERR_CANCELLED). */
+/* True when the scene's pipeline stopped because the user asked (its cancel hook said
+ * so), not when it finished before the hook was asked again. */
+static bool row_cut_short(const job_batch_row *row) {
+    return row->failed && strcmp(row->fail_reason, "canceled") == 0;
+}
+
+/* The one-line error of a Ctrl-C that stops the batch: which scene it cut short, or
+ * between which scenes it came, and how many scenes had finished. */
+static bo_status interrupted_error(const job__batch_scenes *scenes, size_t n_finished,
+                                   bool cut_short, bo_error *err) {
+    const size_t n = scenes->n;
+    if (cut_short) {
+        return bo_error_set(err, BO_ERR_CANCELLED,
+                            "interrupted during scene %zu of %zu (%s), %zu finished before it; "
+                            "no summary or report written",
+                            n_finished + 1, n, scenes->names[n_finished], n_finished);
+    }
+    if (n_finished == 0) {
+        return bo_error_set(err, BO_ERR_CANCELLED,
+                            "interrupted before the first of %zu scenes; no summary or report "
+                            "written",
+                            n);
+    }
+    return bo_error_set(err, BO_ERR_CANCELLED,
+                        "interrupted after scene %zu of %zu (%s) finished, before scene %zu "
+                        "(%s); no summary or report written",
+                        n_finished, n, scenes->names[n_finished - 1], n_finished + 1,
+                        scenes->names[n_finished]);
+}
+
+/* The scenes one after another in this process. Ctrl-C during a scene stops it (its
+ * pipeline cancels) and the batch; between scenes it stops the batch before the next
+ * one; either way BO_ERR_CANCELLED saying which scenes finished. A Ctrl-C after the last
+ * scene finished cut nothing short: the batch is judged and reported as usual. */
 static bo_status run_in_process(const batch_options *o, const job__batch_scenes *scenes,
                                 job_batch *batch, const job_cli_io *io, bo_error *err) {
     batch_progress bp;
@@ -312,8 +344,13 @@ static bo_status run_in_process(const batch_options *o, const job__batch_scenes 
     batch_options with_hooks = *o;
     with_hooks.hooks = &hooks;
     bo_status st = BO_OK;
-    size_t k = 0;
-    for (; st == BO_OK && k < scenes->n && !job__cli_interrupted(); ++k) {
+    size_t n_finished = 0;
+    bool cut_short = false, stopped = false;
+    for (size_t k = 0; st == BO_OK && k < scenes->n; ++k) {
+        if (job__cli_interrupted()) {
+            stopped = true; /* before scene k: it never starts */
+            break;
+        }
         bp.k = k;
         bp.name = scenes->names[k];
         bp.phase = "starting";
@@ -322,15 +359,16 @@ static bo_status run_in_process(const batch_options *o, const job__batch_scenes 
         draw_batch_progress(&bp);
         job_batch_row row;
         job__batch_run_scene(&with_hooks, scenes->names[k], &row);
+        if (row_cut_short(&row) && job__cli_interrupted()) {
+            stopped = cut_short = true;
+            break;
+        }
         st = job_batch_add(batch, &row, err);
+        n_finished += st == BO_OK;
     }
     job__cli_progress_finish(&bp.line);
-    if (st == BO_OK && job__cli_interrupted()) {
-        size_t finished = k > 0 ? k - 1 : 0; /* the last one started was cut short */
-        st = bo_error_set(err, BO_ERR_CANCELLED,
-                          "interrupted during scene %zu of %zu (%s); no summary or report "
-                          "written",
-                          finished + 1, scenes->n, scenes->names[finished]);
+    if (st == BO_OK && stopped) {
+        st = interrupted_error(scenes, n_finished, cut_short, err);
     }
     return st;
 }

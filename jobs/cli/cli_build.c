@@ -265,7 +265,7 @@ int job__cli_build(int argc, char **argv, const job_cli_io *io) {
         st = job__build_collapse(&o.spec, &res, &err);
     }
     if (st == BO_OK && o.tree_path) {
-        st = job__cli_tree_file_save(o.tree_path, &o.spec, &res, false, &err);
+        st = job__cli_tree_file_save(o.tree_path, &o.spec, NULL, &res, false, &err);
     }
     if (st != BO_OK) {
         rc = job__cli_fail_error(io, &err);

@@ -34,13 +34,15 @@ int job__cli_tree_file_conflicts(const char *cmd, const job_cli_io *io, const ch
     return -1;
 }
 
-int job__cli_tree_file_peek(const job_cli_io *io, const char *path, job__build_spec *spec) {
+int job__cli_tree_file_peek(const job_cli_io *io, const char *path, job__build_spec *spec,
+                            bvh_file_meta *file) {
     bvh_file_info info;
     bo_error err;
     bo_error_clear(&err);
     if (job_bvh_read_file_info(path, &info, &err) != BO_OK) {
         return job__cli_fail_error(io, &err);
     }
+    *file = info.meta;
     if (info.meta.builder != BVH_FILE_BUILDER_UNKNOWN) {
         spec->build.builder = (bvh_builder)info.meta.builder;
         if (info.meta.n_bins != 0) {
@@ -48,6 +50,20 @@ int job__cli_tree_file_peek(const job_cli_io *io, const char *path, job__build_s
         }
     }
     return -1;
+}
+
+const char *job__cli_tree_builder_name(const job__build_spec *spec, const bvh_file_meta *file) {
+    if (file != NULL && file->builder == BVH_FILE_BUILDER_UNKNOWN) {
+        return "unknown";
+    }
+    return bvh_builder_name(spec->build.builder);
+}
+
+bool job__cli_tree_builder_binned(const job__build_spec *spec, const bvh_file_meta *file) {
+    if (file != NULL && file->builder == BVH_FILE_BUILDER_UNKNOWN) {
+        return false;
+    }
+    return spec->build.builder == BVH_BUILDER_BINNED;
 }
 
 bo_status job__cli_tree_file_load(const char *path, job__build_result *res, bool one_per_leaf,
@@ -76,11 +92,19 @@ bo_status job__cli_tree_file_load(const char *path, job__build_result *res, bool
 }
 
 bo_status job__cli_tree_file_save(const char *path, const job__build_spec *spec,
-                                  const job__build_result *res, bool optimized, bo_error *err) {
+                                  const bvh_file_meta *from, const job__build_result *res,
+                                  bool optimized, bo_error *err) {
     bvh_file_meta meta;
     bvh_file_meta_defaults(&meta);
-    meta.builder = (uint32_t)spec->build.builder;
-    meta.n_bins = spec->build.builder == BVH_BUILDER_BINNED ? spec->build.n_bins : 0;
+    if (from != NULL) {
+        /* Not spec's builder: that is only the command line's default, which never built
+         * this tree. */
+        meta.builder = from->builder;
+        meta.n_bins = from->n_bins;
+    } else {
+        meta.builder = (uint32_t)spec->build.builder;
+        meta.n_bins = spec->build.builder == BVH_BUILDER_BINNED ? spec->build.n_bins : 0;
+    }
     meta.cost = spec->cost;
     meta.collapsed = spec->collapse;
     meta.max_leaf_size = spec->collapse ? spec->max_leaf_size : 1;

@@ -4,12 +4,13 @@
 #include <signal.h>
 #include <string.h>
 
-/* The one piece of process-wide state here, and unavoidably so: a signal handler can
- * reach nothing else. Written only by the handler and by install. */
+/* Process-wide state, and unavoidably so: a signal handler can reach nothing else, and
+ * the disposition it replaces belongs to the process. The flag is written only by the
+ * handler and by install; `previous` and `installed` only by install and restore, from
+ * the one command that runs at a time (not nested, cli_interrupt.h). */
 static volatile sig_atomic_t interrupted_flag;
-
-static struct sigaction previous;
-static bool installed;
+static struct sigaction previous; /* what install replaced, put back by restore */
+static bool installed;            /* previous holds a disposition to put back */
 
 static void on_sigint(int sig) {
     (void)sig;

@@ -27,9 +27,10 @@ typedef struct optimize_options {
     bvh_optimize_config cfg; /* the user's settings; cost and collapse come from spec */
     const char *trace_path;  /* NULL: no --trace */
     bool json;
-    const char *tree_path;  /* -o: write the final tree there; NULL = no file */
-    const char *start_path; /* --start: optimize this stored tree instead of building */
-    bool builder_given;     /* --builder, which --start excludes */
+    const char *tree_path;    /* -o: write the final tree there; NULL = no file */
+    const char *start_path;   /* --start: optimize this stored tree instead of building */
+    bvh_file_meta start_meta; /* --start: the file's header (its builder for the reports) */
+    bool builder_given;       /* --builder, which --start excludes */
 } optimize_options;
 
 static int usage_fail(const job_cli_io *io, const char *msg, const char *arg) {
@@ -104,8 +105,7 @@ static int parse_optimizer_option(int argc, char **argv, int *i, const job_cli_i
 }
 
 /* --threads N: returns -1 when argv[*i] is not it, 0 when parsed, else the exit status. */
-static int parse_threads(int argc, char **argv, int *i, const job_cli_io *io,
-                         optimize_options *o) {
+static int parse_threads(int argc, char **argv, int *i, const job_cli_io *io, optimize_options *o) {
     const char *v = NULL;
     if (!job__cli_option(argc, argv, i, "--threads", &v)) {
         return -1;
@@ -169,7 +169,7 @@ static int parse_optimize_options(int argc, char **argv, const job_cli_io *io,
         rc = job__cli_tree_file_conflicts(CMD, io, "--start", o->builder_given, o->flags.bins_set);
         /* The stored tree's header, checked before the scene is read; its builder goes into
          * the report. */
-        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->start_path, &o->spec);
+        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->start_path, &o->spec, &o->start_meta);
         if (rc >= 0) {
             return rc;
         }
@@ -204,8 +204,7 @@ void job__cli_print_optimize_summary(const job_cli_io *io, const job__build_spec
     job__cli_print(io, "\n");
     if (r->parallel) {
         job__cli_print(io, "parallel:   %u thread%s, %llu searches done again after a conflict\n",
-                       r->threads, r->threads == 1 ? "" : "s",
-                       (unsigned long long)r->moves_redone);
+                       r->threads, r->threads == 1 ? "" : "s", (unsigned long long)r->moves_redone);
     }
 }
 
@@ -241,10 +240,11 @@ static void print_text(const job_cli_io *io, const optimize_options *o,
     job__cli_print(io, "scene:      %s\n", spec->path);
     job__cli_print(io, "triangles:  %u (%u degenerate), %u vertices\n", mesh_n_triangles(res->mesh),
                    res->n_degenerate, mesh_n_vertices(res->mesh));
-    if (spec->build.builder == BVH_BUILDER_BINNED) {
+    const bvh_file_meta *file = o->start_path ? &o->start_meta : NULL;
+    if (job__cli_tree_builder_binned(spec, file)) {
         job__cli_print(io, "builder:    binned, %u bins\n", spec->build.n_bins);
     } else {
-        job__cli_print(io, "builder:    %s\n", bvh_builder_name(spec->build.builder));
+        job__cli_print(io, "builder:    %s\n", job__cli_tree_builder_name(spec, file));
     }
     job__cli_print(io, "optimizer:  select %s, batch %g of the inner nodes, seed %llu, ",
                    bvh_select_measure_name(c->select), c->batch_fraction,
@@ -328,8 +328,9 @@ static bool put_settings(json_t *o, const optimize_options *opt, const job__buil
     ok = ok && put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
     ok = ok && put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
     ok = ok && put(o, "degenerate_triangles", json_integer(res->n_degenerate));
-    ok = ok && put(o, "builder", json_string(bvh_builder_name(spec->build.builder)));
-    if (spec->build.builder == BVH_BUILDER_BINNED) {
+    const bvh_file_meta *from = opt->start_path ? &opt->start_meta : NULL;
+    ok = ok && put(o, "builder", json_string(job__cli_tree_builder_name(spec, from)));
+    if (job__cli_tree_builder_binned(spec, from)) {
         ok = ok && put(o, "bins", json_integer(spec->build.n_bins));
     }
     ok = ok && put(o, "select", json_string(bvh_select_measure_name(c->select)));
@@ -417,7 +418,8 @@ static bo_status run_pipeline(const optimize_options *o, job__build_result *res,
         }
     }
     if (st == BO_OK && o->tree_path) {
-        st = job__cli_tree_file_save(o->tree_path, &o->spec, res, true, err);
+        st = job__cli_tree_file_save(o->tree_path, &o->spec, o->start_path ? &o->start_meta : NULL,
+                                     res, true, err);
     }
     return st;
 }
@@ -457,7 +459,10 @@ int job__cli_optimize(int argc, char **argv, const job_cli_io *io) {
         print_text(io, &o, &res, &run);
         rc = JOB_CLI_EXIT_OK;
     }
-    if (run.interrupted && rc == JOB_CLI_EXIT_OK) {
+    /* 130 only when the report says so: a Ctrl-C after the optimizer had stopped on its
+     * own (during the collapse or the -o write) cut nothing short, and the report names
+     * the real stop reason. */
+    if (rc == JOB_CLI_EXIT_OK && strcmp(job__optimize_stop_name(&run), "interrupted") == 0) {
         rc = JOB__CLI_EXIT_INTERRUPTED;
     }
     job__optimize_run_release(&run);

@@ -6,90 +6,21 @@
  * --reference, render (POV-Ray) or read the reference, compare (section 9), write
  * diff.exr next to OUT and exit 1 on FAIL; --report writes the JSON report. When
  * optimizing, the initial tree renders the image too, and the two images must be
- * bit-identical ("identical" in the report). */
+ * bit-identical ("identical" in the report). The progress line is in
+ * cli_render_progress.c, the report and summary in cli_render_report.c. */
 #include "cli_bvh.h"
-#include "cli_internal.h"
 #include "cli_interrupt.h"
-#include "cli_progress.h"
-#include "compare.h"
-#include "compare_explain.h"
-#include "core/render.h"
-#include "file_atomic.h"
+#include "cli_render_internal.h"
 #include "jobs/img.h"
-#include "optimize_run.h"
 #include "povray_ref.h"
-#include "ray_judge.h"
-#include "render_run.h"
 #include "scene_load.h"
 
-#include <jansson.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #define CMD "render"
-
-typedef struct render_options {
-    job__build_spec spec;
-    job__cli_build_flags flags;
-    bvh_optimize_config opt_cfg;
-    bool optimize;
-    bool builder_given;     /* --builder: else binned when not optimizing, sweep when optimizing */
-    const char *trace_path; /* accepted for symmetry with optimize; unused */
-    const char *out_path;
-    const char *reference; /* NULL, "povray" or an image path */
-    const char *report_path;
-    const char *bvh_path; /* --bvh: render with this stored tree instead of building */
-    bool inspect;         /* --inspect X,Y */
-    uint32_t inspect_x, inspect_y;
-    render_config rc;
-    job_objective objective; /* --objective; default JOB_OBJECTIVE_DEFAULT */
-    uint32_t sample_stride;  /* --sample-stride; 8 */
-    uint32_t render_repeat;  /* --render-repeat: renders of each tree; the median time. 0
-                                (default): 3 when optimizing, else 1 */
-} render_options;
-
-/* The progress line (cli_progress.h) through the phases; during the renders, the
- * renderer's cancel hook redraws it and stops the render on Ctrl-C. */
-typedef struct render_progress {
-    job__cli_progress line;
-    job__cli_optimize_progress opt; /* the optimizer's line */
-    const char *phase;
-    uint32_t renders_total, renders_done; /* of the render_repeat renders of each tree */
-    double render_start, render_seconds;  /* the current render's start; the finished
-                                             renders' time */
-} render_progress;
-
-/* Ranks the trees the sample prices and traces the cheaper one: the job's own rays. */
-#define JOB_OBJECTIVE_DEFAULT JOB_OBJECTIVE_RAYS
-
-typedef struct render_outcome {
-    scene *s;
-    job__build_result res;
-    job__optimize_run run;
-    bvh_tree *initial; /* the unoptimized tree, when optimizing (in the leaf policy) */
-    float *img, *img_initial;
-    render_stats stats, stats_initial;
-    /* Median trace seconds of the render_repeat renders of each tree. */
-    double render_median, render_median_initial;
-    job__ray_judge *judge;
-    ray_sample_cost ray_cost, ray_cost_initial;
-    double sah_initial;   /* the initial tree's SAH cost in the leaf policy */
-    bool used_initial;    /* the initial tree priced lower: its image is the output */
-    bool took_checkpoint; /* objective rays: an earlier checkpoint was kept */
-    bool identical;
-    double parse_seconds, write_seconds, reference_seconds, compare_seconds;
-    bool compared;
-    job__compare_result cmp;
-    job__explain ex;
-    render_pixel_probe probe; /* --inspect */
-    char ref_path[4200];
-    char diff_path[4200];
-    char png_path[4200];
-    render_progress *progress;
-} render_outcome;
 
 static int parse_render_options(int argc, char **argv, const job_cli_io *io, render_options *o) {
     job__build_spec_defaults(&o->spec);
@@ -235,7 +166,7 @@ static int parse_render_options(int argc, char **argv, const job_cli_io *io, ren
     if (o->bvh_path) {
         rc = job__cli_tree_file_conflicts(CMD, io, "--bvh", o->builder_given, o->flags.bins_set);
         /* Checked before the scene is parsed; its builder goes into the report. */
-        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->bvh_path, &o->spec);
+        rc = rc >= 0 ? rc : job__cli_tree_file_peek(io, o->bvh_path, &o->spec, &o->bvh_meta);
         if (rc >= 0) {
             return rc;
         }
@@ -264,60 +195,12 @@ static void next_to(const char *path, const char *name, char *dst, size_t size) 
     }
 }
 
-/* What is left of the renders, once one has finished (their mean time); else -1. */
-static double renders_left(const render_progress *rp) {
-    if (rp->renders_done == 0 || rp->renders_done >= rp->renders_total) {
-        return -1.0;
-    }
-    double mean = rp->render_seconds / rp->renders_done;
-    double left = mean * (rp->renders_total - rp->renders_done) -
-                  (job__build_now_seconds() - rp->render_start);
-    return left > 0.0 ? left : 0.0;
-}
-
-static void draw_progress(render_progress *rp) {
-    char elapsed[32], left[32];
-    bool rendering = rp->renders_total > 0 && rp->renders_done < rp->renders_total;
-    double remaining = rendering ? renders_left(rp) : -1.0;
-    if (rendering) {
-        job__cli_progress_draw(
-            &rp->line, CMD ": rendering %u of %u, %s elapsed, %s left%s", rp->renders_done + 1,
-            rp->renders_total,
-            job__cli_progress_time(job__cli_progress_elapsed(&rp->line), elapsed, sizeof elapsed),
-            job__cli_progress_time(remaining, left, sizeof left),
-            job__cli_interrupted() ? "; interrupted, stopping" : "");
-    } else {
-        job__cli_progress_draw(
-            &rp->line, CMD ": %s, %s elapsed, ? left", rp->phase,
-            job__cli_progress_time(job__cli_progress_elapsed(&rp->line), elapsed, sizeof elapsed));
-    }
-}
-
-/* A new phase: drawn at once. Then a Ctrl-C that came meanwhile stops the run here. */
-static bo_status enter_phase(render_outcome *out, const char *phase, bo_error *err) {
-    out->progress->phase = phase;
-    draw_progress(out->progress);
-    if (job__cli_interrupted()) {
-        return bo_error_set(err, BO_ERR_CANCELLED, "interrupted before %s", phase);
-    }
-    return BO_OK;
-}
-
-/* render_config.cancel: asked after each block of the calling thread. */
-static bool render_cancel(void *user) {
-    render_progress *rp = user;
-    if (job__cli_progress_due(&rp->line)) {
-        draw_progress(rp);
-    }
-    return job__cli_interrupted();
-}
-
 static bo_status render_tree(const render_options *o, render_outcome *out, const bvh_tree *tree,
                              const job__render_price *price, float **img, render_stats *stats,
                              bo_error *err) {
     render_progress *rp = out->progress;
     rp->render_start = job__build_now_seconds();
-    draw_progress(rp);
+    job__cli_render_progress_draw(rp);
     bo_status st = job__render_tree(out->s, out->res.mesh, tree, &o->rc, price, img, stats, err);
     rp->render_seconds += job__build_now_seconds() - rp->render_start;
     rp->renders_done += 1;
@@ -353,8 +236,8 @@ static bo_status compare_reference(const render_options *o, render_outcome *out,
     char dir[4200];
     next_to(o->out_path, NULL, dir, sizeof dir);
     job__render_input in = {out->s, out->res.mesh, out->res.tree, &o->rc};
-    bo_status st = job__compare_reference_file(&in, out->img, ref, out->diff_path, dir,
-                                               &out->cmp, &out->ex, err);
+    bo_status st = job__compare_reference_file(&in, out->img, ref, out->diff_path, dir, &out->cmp,
+                                               &out->ex, err);
     out->compared = st == BO_OK;
     out->compare_seconds = job__build_now_seconds() - t0;
     return st;
@@ -371,7 +254,8 @@ static void finish_preload(img_preload **preload) {
 /* --inspect: the pixel traced again on the rendered tree, with the record of its ray. */
 static bo_status inspect_pixel(const render_options *o, render_outcome *out, bo_error *err) {
     render_scene *rs = NULL;
-    bo_status st = render_scene_create(out->s, out->res.mesh, out->res.tree, &o->rc, &rs, NULL, err);
+    bo_status st =
+        render_scene_create(out->s, out->res.mesh, out->res.tree, &o->rc, &rs, NULL, err);
     if (st == BO_OK) {
         st = render_inspect_pixel(rs, &o->rc, o->inspect_x, o->inspect_y, &out->probe, err);
     }
@@ -465,7 +349,7 @@ static bo_status render_trees(const render_options *o, render_outcome *out, bo_e
 
 static bo_status run_pipeline(const render_options *o, render_outcome *out, img_preload **preload,
                               bo_error *err) {
-    bo_status st = enter_phase(out, "reading the scene", err);
+    bo_status st = job__cli_render_enter_phase(out->progress, "reading the scene", err);
     if (st != BO_OK) {
         return st;
     }
@@ -483,7 +367,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         return st;
     }
     out->res.n_degenerate = mesh_count_degenerate(out->res.mesh);
-    if ((st = enter_phase(out, "building the tree", err)) != BO_OK) {
+    if ((st = job__cli_render_enter_phase(out->progress, "building the tree", err)) != BO_OK) {
         return st;
     }
     /* The build's threads would wait for the image module's load (img_preload_done):
@@ -499,13 +383,13 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
      * load. */
     finish_preload(preload);
     if (st == BO_OK) {
-        st = enter_phase(out, "sampling the job's rays", err);
+        st = job__cli_render_enter_phase(out->progress, "sampling the job's rays", err);
     }
     if (st == BO_OK) {
         st = make_judge(o, out, err);
     }
     if (st == BO_OK && o->optimize) {
-        st = enter_phase(out, "optimizing", err);
+        st = job__cli_render_enter_phase(out->progress, "optimizing", err);
     }
     if (st == BO_OK && o->optimize) {
         st = optimize(o, out, err);
@@ -522,7 +406,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         job__build_measure(&o->spec, &out->res);
     }
     out->progress->renders_total = o->render_repeat * (o->optimize ? 2u : 1u);
-    if ((st = enter_phase(out, "rendering", err)) != BO_OK) {
+    if ((st = job__cli_render_enter_phase(out->progress, "rendering", err)) != BO_OK) {
         return st;
     }
     /* Without optimizing, the render prices the one tree (render_trees). */
@@ -537,7 +421,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
          * go to the optimized tree. The images are the same either way. */
         out->used_initial = out->ray_cost_initial.total < out->ray_cost.total;
     }
-    if ((st = enter_phase(out, "writing the image", err)) != BO_OK) {
+    if ((st = job__cli_render_enter_phase(out->progress, "writing the image", err)) != BO_OK) {
         return st;
     }
     t0 = job__build_now_seconds();
@@ -547,7 +431,7 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
                            o->rc.height, err);
     out->write_seconds = job__build_now_seconds() - t0;
     if (st == BO_OK && o->reference != NULL) {
-        st = enter_phase(out, "comparing with the reference", err);
+        st = job__cli_render_enter_phase(out->progress, "comparing with the reference", err);
     }
     if (st == BO_OK && o->reference != NULL) {
         st = compare_reference(o, out, err);
@@ -556,221 +440,6 @@ static bo_status run_pipeline(const render_options *o, render_outcome *out, img_
         st = inspect_pixel(o, out, err);
     }
     return st;
-}
-
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0;
-}
-
-static json_t *optimize_json(const render_options *o, const render_outcome *out) {
-    if (!o->optimize) {
-        return json_string("skipped");
-    }
-    double a = out->render_median_initial, b = out->render_median;
-    double used = out->used_initial ? a : b;
-    json_t *j = json_object();
-    bool ok = j != NULL;
-    ok = ok && put(j, "objective", json_string(job_objective_name(o->objective)));
-    ok = ok && put(j, "sah_cost_before", json_real(out->run.sah_cost_before));
-    ok = ok && put(j, "sah_cost_after", json_real(out->run.sah_cost_after));
-    ok = ok && put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
-    ok = ok && put(j, "optimize_seconds", json_real(out->run.result.seconds));
-    ok = ok && put(j, "batches", json_integer(out->run.result.batches));
-    ok = ok && put(j, "stop_reason", json_string(job__optimize_stop_name(&out->run)));
-    ok = ok && put(j, "kept_checkpoint", json_boolean(out->took_checkpoint));
-    ok = ok && put(j, "render_repeat", json_integer(o->render_repeat));
-    ok = ok && put(j, "render_seconds_initial", json_real(a));
-    ok = ok && put(j, "render_seconds_optimized", json_real(b));
-    /* The optimized tree against the initial one, and what the job gained with the tree
-     * it traced. */
-    ok = ok && put(j, "render_time_improvement_pct", json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
-    ok = ok && put(j, "render_time_improvement_used_pct",
-                   json_real(a > 0 ? 100.0 * (a - used) / a : 0.0));
-    ok = ok && put(j, "identical", json_boolean(out->identical));
-    ok = ok && put(j, "rays_initial", job__render_stats_json(&out->stats_initial));
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
-}
-
-/* One tree of "trees": its SAH cost, the sample's price and its render time. */
-static json_t *tree_entry(double sah, const ray_sample_cost *c, double render_seconds) {
-    json_t *j = json_object();
-    bool ok = j != NULL;
-    ok = ok && put(j, "sah_cost", json_real(sah));
-    ok = ok && put(j, "ray_cost", job__ray_cost_json(c));
-    ok = ok && put(j, "render_seconds", json_real(render_seconds));
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
-}
-
-/* {"initial": {...}|null, "optimized": {...}|null, "used": ...}: without optimizing
- * the one tree is "initial". */
-static json_t *trees_json(const render_options *o, const render_outcome *out) {
-    json_t *j = json_object();
-    bool ok = j != NULL;
-    if (o->optimize) {
-        ok = ok &&
-             put(j, "initial",
-                 tree_entry(out->sah_initial, &out->ray_cost_initial, out->render_median_initial));
-        ok = ok &&
-             put(j, "optimized", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
-    } else {
-        ok = ok &&
-             put(j, "initial", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
-        ok = ok && put(j, "optimized", json_null());
-    }
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
-}
-
-static const char *tree_used_reason(const render_options *o, const render_outcome *out, char *buf,
-                                    size_t size) {
-    if (!o->optimize) {
-        snprintf(buf, size, "not optimized: the built tree");
-    } else {
-        snprintf(buf, size, "sampled ray cost %.6g (optimized) %s %.6g (initial)",
-                 out->ray_cost.total, out->used_initial ? ">" : "<=", out->ray_cost_initial.total);
-    }
-    return buf;
-}
-
-static json_t *report_json(const render_options *o, const render_outcome *out) {
-    const bvh_stats *t = &out->res.stats;
-    json_t *j = json_object(), *tm = json_object(), *tree = json_object();
-    bool ok = j != NULL && tm != NULL && tree != NULL;
-    ok = ok && put(tm, "parse", json_real(out->parse_seconds));
-    ok = ok && put(tm, "flatten", json_real(out->res.import_seconds));
-    ok = ok && put(tm, "build", json_real(out->res.build_seconds));
-    ok = ok && put(tm, "optimize", json_real(o->optimize ? out->run.result.seconds : 0.0));
-    ok = ok && put(tm, "collapse", json_real(out->res.collapse_seconds));
-    ok = ok && put(tm, "validate", json_real(out->res.validate_seconds));
-    ok = ok && put(tm, "prepare", json_real(out->stats.prepare_seconds));
-    ok = ok && put(tm, "render", json_real(out->render_median));
-    ok = ok && put(tm, "ray_sample",
-                   json_real(out->judge ? job__ray_judge_sample_seconds(out->judge) : 0.0));
-    ok = ok && put(tm, "write", json_real(out->write_seconds));
-    ok = ok && put(tm, "reference", json_real(out->reference_seconds));
-    ok = ok && put(tm, "compare", json_real(out->compare_seconds));
-    ok = ok && put(tree, "builder", json_string(bvh_builder_name(o->spec.build.builder)));
-    ok = ok && put(tree, "nodes", json_integer(t->n_nodes));
-    ok = ok && put(tree, "leaves", json_integer(t->n_leaves));
-    ok = ok && put(tree, "depth", json_integer(t->depth));
-    ok = ok && put(tree, "max_leaf_size", json_integer(t->max_leaf_size));
-    ok = ok && put(tree, "sah_cost", json_real(out->res.sah_cost));
-    ok = ok && put(j, "scene", json_string(o->spec.path));
-    ok = ok && put(j, "output", json_string(o->out_path));
-    ok = ok && put(j, "preview", json_string(out->png_path));
-    ok = ok && put(j, "width", json_integer(o->rc.width));
-    ok = ok && put(j, "height", json_integer(o->rc.height));
-    ok = ok && put(j, "threads", json_integer(o->rc.n_threads));
-    ok = ok && put(j, "intersect", json_string(o->rc.intersect == RENDER_INTERSECT_POVRAY
-                                                   ? "povray"
-                                                   : "watertight"));
-    ok = ok && put(j, "triangles", json_integer(mesh_n_triangles(out->res.mesh)));
-    ok = ok && put(j, "degenerate", json_integer(out->res.n_degenerate));
-    ok = ok && put(j, "lights", json_integer(out->s->n_lights));
-    ok = ok && put(j, "timings", tm);
-    tm = NULL;
-    ok = ok && put(j, "tree", tree);
-    tree = NULL;
-    ok = ok && put(j, "rays", job__render_stats_json(&out->stats));
-    ok = ok && put(j, "optimize", optimize_json(o, out));
-    char why[200];
-    ok = ok && put(j, "trees", trees_json(o, out));
-    ok = ok && put(j, "tree_used",
-                   json_string(out->used_initial || !o->optimize ? "initial" : "optimized"));
-    ok = ok && put(j, "tree_used_reason", json_string(tree_used_reason(o, out, why, sizeof why)));
-    ok = ok && put(j, "ray_sample", out->judge ? job__ray_judge_json(out->judge) : json_null());
-    ok = ok && put(j, "comparison", out->compared ? job__compare_json(&out->cmp, &out->ex,
-                                                                      out->ref_path, out->diff_path)
-                                                  : json_null());
-    ok = ok && put(j, "inspect", o->inspect ? job__pixel_probe_json(&out->probe) : json_null());
-    json_decref(tm);
-    json_decref(tree);
-    if (!ok) {
-        json_decref(j);
-        return NULL;
-    }
-    return j;
-}
-
-static bo_status write_report(const render_options *o, const render_outcome *out, bo_error *err) {
-    json_t *j = report_json(o, out);
-    char *text = j != NULL ? json_dumps(j, JSON_INDENT(2)) : NULL;
-    json_decref(j);
-    if (text == NULL) {
-        return bo_error_set(err, BO_ERR_NOMEM, "cannot build the JSON report");
-    }
-    job__file_atomic *f = NULL;
-    bo_status st = job__file_atomic_open(o->report_path, &f, err);
-    if (st == BO_OK) {
-        (void)fprintf(job__file_atomic_stream(f), "%s\n", text);
-        st = job__file_atomic_commit(f, err);
-    }
-    free(text);
-    return st;
-}
-
-static void print_summary(const job_cli_io *io, const render_options *o,
-                          const render_outcome *out) {
-    const render_stats *s = &out->stats;
-    uint64_t all = job__render_total_rays(s);
-    job__cli_print(io, "scene:      %s (%u triangles, %u lights)\n", o->spec.path,
-                   mesh_n_triangles(out->res.mesh), out->s->n_lights);
-    job__cli_print(io, "image:      %s and %s, %u x %u, %u threads\n", o->out_path, out->png_path,
-                   o->rc.width, o->rc.height, o->rc.n_threads);
-    job__cli_print(io, "rays:       %llu primary, %llu shadow, %llu cache tests; %.2f Mrays/s\n",
-                   (unsigned long long)s->primary_rays, (unsigned long long)s->shadow_rays,
-                   (unsigned long long)s->cache_tests,
-                   s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0);
-    job__cli_print(io, "time:       parse %.4f s, build %.4f s, prepare %.4f s, render %.4f s\n",
-                   out->parse_seconds, out->res.build_seconds, s->prepare_seconds,
-                   s->trace_seconds);
-    if (o->optimize) {
-        job__cli_print_optimize_summary(io, &o->spec, &out->run);
-        job__cli_print(io, "render:     initial tree %.4f s, optimized %.4f s, images %s\n",
-                       out->render_median_initial, out->render_median,
-                       out->identical ? "identical" : "DIFFERENT");
-        job__cli_print(io,
-                       "rays:       sampled cost initial %.4g, optimized %.4g (primary %.4g, "
-                       "shadow %.4g): traced the %s tree\n",
-                       out->ray_cost_initial.total, out->ray_cost.total, out->ray_cost.primary,
-                       out->ray_cost.shadow, out->used_initial ? "initial" : "optimized");
-    }
-    if (out->compared) {
-        const job__compare_result *c = &out->cmp;
-        job__cli_print(io,
-                       "compare:    %s vs %s: nfail %llu (max %llu), nwarn %llu (max %llu), "
-                       "mean %.3g, rms %.3g, psnr %.2f, max %.4g at (%u, %u) channel %u: %s\n",
-                       o->out_path, out->ref_path, (unsigned long long)c->nfail,
-                       (unsigned long long)c->allowed_fail, (unsigned long long)c->nwarn,
-                       (unsigned long long)c->allowed_warn, c->mean_error, c->rms_error,
-                       isinf(c->psnr) ? 999.0 : c->psnr, c->max_error, c->max_x, c->max_y, c->max_c,
-                       c->pass ? "PASS" : "FAIL");
-        const job__explain *ex = &out->ex;
-        job__cli_print(io,
-                       "explained:  %llu pixels above 0.001: %llu POV-Ray precision artefacts%s, "
-                       "%llu ties, %llu unexplained (%llu > 0.004); mean %.3g: %s\n",
-                       (unsigned long long)ex->flagged,
-                       (unsigned long long)ex->count[JOB_PIXEL_ARTEFACT],
-                       ex->retraced ? "" : " (not re-traced: already POV-Ray's test)",
-                       (unsigned long long)ex->count[JOB_PIXEL_TIE],
-                       (unsigned long long)ex->count[JOB_PIXEL_UNEXPLAINED],
-                       (unsigned long long)ex->nfail, ex->mean_error, ex->pass ? "PASS" : "FAIL");
-        job__cli_print(io, "diff:       %s\n", out->diff_path);
-    }
-    if (o->inspect) {
-        job__cli_print_probe(io, &out->probe);
-    }
 }
 
 int job__cli_render(int argc, char **argv, const job_cli_io *io) {
@@ -798,7 +467,7 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     memset(&rp, 0, sizeof rp);
     job__cli_progress_start(&rp.line, io->err);
     out->progress = &rp;
-    o.rc.cancel = render_cancel;
+    o.rc.cancel = job__cli_render_cancel;
     o.rc.cancel_user = &rp;
     job__cli_interrupt_install();
     bo_error err;
@@ -807,7 +476,7 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     img_preload_join(preload);
     bool interrupted = job__cli_interrupted();
     if (st == BO_OK && o.report_path != NULL) {
-        st = write_report(&o, out, &err);
+        st = job__cli_render_write_report(&o, out, &err);
         if (st != BO_OK) {
             bo_error_prefix(&err, "--report: ");
         }
@@ -820,7 +489,7 @@ int job__cli_render(int argc, char **argv, const job_cli_io *io) {
     } else if (st != BO_OK) {
         rc = job__cli_fail_error(io, &err);
     } else {
-        print_summary(io, &o, out);
+        job__cli_render_print_summary(io, &o, out);
         rc = JOB_CLI_EXIT_OK;
         if (o.optimize && !out->identical) {
             rc = job__cli_fail(io, JOB_CLI_EXIT_INTERNAL,

@@ -3,6 +3,7 @@
 
 #include "file_atomic.h"
 #include "jobs/img.h"
+#include "jobs/job_pipeline.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -10,6 +11,10 @@
 #include <string.h>
 
 #define HEAT_LEVELS 256
+
+/* Room for DIR (a job's out_dir: up to JOB_PIPELINE_PATH_SIZE) and the longest name
+ * joined here, "/reference.png.tmp.png" (22 bytes), as write_images sizes its own. */
+#define PNG_PATH_SIZE (JOB_PIPELINE_PATH_SIZE + 32)
 
 /* The map's colours in sRGB codes, at t = 0, 1/4, 1/2, 3/4, 1 (close to matplotlib's
  * "inferno", whose brightness rises steadily, so the order of errors reads in grey too). */
@@ -55,13 +60,28 @@ void job__diff_heat(const float *diff, uint32_t width, uint32_t height, float *r
     }
 }
 
+/* dst = DIR/NAME SUFFIX; a path that does not fit is BO_ERR_LIMIT (never written to a
+ * cut name, which add_artifact would not find). */
+static bo_status join_path(char *dst, size_t size, const char *dir, const char *name,
+                           const char *suffix, bo_error *err) {
+    int n = snprintf(dst, size, "%s/%s%s", dir, name, suffix);
+    if (n < 0 || (size_t)n >= size) {
+        return bo_error_set(err, BO_ERR_LIMIT, "%s: the path of %s%s is longer than %zu bytes", dir,
+                            name, suffix, size - 1);
+    }
+    return BO_OK;
+}
+
 /* Writes rgb (3 channels) as DIR/NAME through a temp file. */
 static bo_status publish_png(const char *dir, const char *name, const float *rgb, uint32_t w,
                              uint32_t h, bo_error *err) {
-    char path[4200], tmp[4210];
-    (void)snprintf(path, sizeof path, "%s/%s", dir, name);
-    (void)snprintf(tmp, sizeof tmp, "%s.tmp.png", path);
-    bo_status st = img_write_png(tmp, rgb, w, h, err);
+    char path[PNG_PATH_SIZE], tmp[PNG_PATH_SIZE];
+    bo_status st = join_path(path, sizeof path, dir, name, "", err);
+    st = st == BO_OK ? join_path(tmp, sizeof tmp, dir, name, ".tmp.png", err) : st;
+    if (st != BO_OK) {
+        return st;
+    }
+    st = img_write_png(tmp, rgb, w, h, err);
     st = st == BO_OK ? job__file_atomic_publish(tmp, path, err) : st;
     if (st != BO_OK) {
         (void)remove(tmp);
@@ -72,9 +92,9 @@ static bo_status publish_png(const char *dir, const char *name, const float *rgb
 /* Reads DIR/NAME as a w x h image of 3 channels or more (*px: img_free). */
 static bo_status read_rgb(const char *dir, const char *name, float **px, uint32_t *w, uint32_t *h,
                           uint32_t *ch, bo_error *err) {
-    char path[4200];
-    (void)snprintf(path, sizeof path, "%s/%s", dir, name);
-    bo_status st = img_read(path, px, w, h, ch, err);
+    char path[PNG_PATH_SIZE];
+    bo_status st = join_path(path, sizeof path, dir, name, "", err);
+    st = st == BO_OK ? img_read(path, px, w, h, ch, err) : st;
     if (st == BO_OK && *ch < 3) {
         img_free(*px);
         *px = NULL;

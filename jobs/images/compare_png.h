@@ -19,7 +19,8 @@
 void job__diff_heat(const float *diff, uint32_t width, uint32_t height, float *rgb /* out */);
 
 /* Reads DIR/reference.exr and DIR/diff.exr and publishes DIR/reference.png and
- * DIR/diff.png (each written to a temp file, then renamed). */
+ * DIR/diff.png (each written to a temp file, then renamed). DIR may be as long as a
+ * job's out_dir (JOB_PIPELINE_PATH_SIZE); a longer one is BO_ERR_LIMIT, never a cut path. */
 bo_status job__compare_write_pngs(const char *dir, bo_error *err);
 
 #endif

@@ -214,14 +214,15 @@ target_compile_definitions(test_job_bvh PRIVATE _POSIX_C_SOURCE=200809L)
 target_include_directories(test_job_bvh PRIVATE ${BO_JOBS_PRIVATE_DIRS})
 
 # bvhopt's progress line on a terminal (a pty), Ctrl-C (SIGINT: exit 130, stop reason
-# "interrupted"), no progress output without a terminal, and every command's own --help
+# "interrupted", -o still written; a second SIGINT kills; batch stops without writing its
+# summary), no progress output without a terminal, and every command's own --help
 # naming every option its parser takes (test_cli_progress.py).
 find_package(Python3 COMPONENTS Interpreter QUIET)
 set(_bo_progress_python python3)
 if(Python3_Interpreter_FOUND)
     set(_bo_progress_python ${Python3_EXECUTABLE})
 endif()
-foreach(what interrupt quiet help)
+foreach(what interrupt kill batch quiet help)
     add_test(NAME test_jobs_cli_progress_${what} COMMAND ${_bo_progress_python}
         ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_progress.py --bvhopt $<TARGET_FILE:bvhopt>
         --source ${CMAKE_SOURCE_DIR} ${what})

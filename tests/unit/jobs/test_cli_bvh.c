@@ -1,12 +1,17 @@
 /* Tree files on the command line: `build -o` and `optimize -o` write the tree, `optimize
- * --start` continues from it (the same tree: the same starting cost), `render --bvh`
- * renders with it and gives the image it gives without, byte for byte; a truncated,
+ * --start` continues from it (the same tree: the same starting cost, which a fresh
+ * build with optimize's default builder would not give), `render --bvh` renders with it
+ * and gives the image it gives without, byte for byte, while its report names the
+ * stored tree (nodes, SAH cost, builder, collapsed); a file that does not know its
+ * builder is reported as "unknown" and `optimize -o` keeps it unknown; a truncated,
  * corrupted, missing or mismatched file, or a collapsed tree for the optimizer, is one
  * "bvhopt: " line and exit 1; misuse is exit 2. Also a one-triangle scene and a flat one.
  * No POV-Ray needed. */
 #include "check.h"
 #include "cli_run.h"
+#include "core/bvh_file.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -45,6 +50,57 @@ static bool same_bytes(const char *a, const char *b) {
     return same;
 }
 
+/* The header of the tree file at path (bvh_file_read_info); false when it cannot be read. */
+static bool read_info(const char *path, bvh_file_info *info) {
+    size_t len = 0;
+    char *buf = NULL;
+    FILE *f = fopen(path, "rb");
+    if (f != NULL && fseek(f, 0, SEEK_END) == 0) {
+        long n = ftell(f);
+        buf = n > 0 ? malloc((size_t)n) : NULL;
+        rewind(f);
+        len = buf != NULL ? fread(buf, 1, (size_t)n, f) : 0;
+    }
+    if (f != NULL) {
+        fclose(f);
+    }
+    bo_error err;
+    bo_error_clear(&err);
+    bool ok = buf != NULL && bvh_file_read_info(buf, len, info, &err) == BO_OK;
+    if (!ok) {
+        fprintf(stderr, "  (%s: %s)\n", path, err.message);
+    }
+    CHECK(ok);
+    free(buf);
+    return ok;
+}
+
+/* A copy of the tree file src at dst whose header says its builder is unknown (the
+ * checksum recomputed, so the copy is a valid file). src must not be binned (n_bins 0). */
+static void unknown_builder_copy(const char *src, const char *dst) {
+    static unsigned char buf[1 << 20];
+    FILE *f = fopen(src, "rb");
+    size_t len = f != NULL ? fread(buf, 1, sizeof buf, f) : 0;
+    if (f != NULL) {
+        fclose(f);
+    }
+    CHECK(len > 100 && len < sizeof buf);
+    if (len <= 100 || len >= sizeof buf) {
+        return;
+    }
+    memset(buf + 60, 0xFF, 4); /* builder: 0xFFFFFFFF (bvh_file.h) */
+    uint32_t crc = bvh_file_crc32(buf, len - 4);
+    for (int k = 0; k < 4; ++k) {
+        buf[len - 4 + k] = (unsigned char)(crc >> (8 * k));
+    }
+    f = fopen(dst, "wb");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        CHECK_EQ(fwrite(buf, 1, len, f), len);
+        CHECK_EQ(fclose(f), 0);
+    }
+}
+
 static void run_ok(const char *const *args) {
     run_result r = run_bvhopt(args);
     CHECK_EQ(r.status, 0);
@@ -67,14 +123,22 @@ static void test_build_then_optimize_start(void) {
     char tree[600], tree2[600];
     tmp("bunny.bvh", tree);
     tmp("bunny_opt.bvh", tree2);
-    json_t *b = run_json((const char *[]){"build", bunny, "-o", tree, "--json", NULL});
+    /* A median tree: optimize's own build (sweep) has another cost, so only the stored
+     * tree can give the same cost before. */
+    json_t *b = run_json(
+        (const char *[]){"build", bunny, "--builder", "median", "-o", tree, "--json", NULL});
+    json_t *sweep = run_json((const char *[]){"build", bunny, "--json", NULL});
     CHECK_GT(file_size(tree), 0);
+    if (b && sweep) {
+        CHECK(get_num(b, "sah_cost") != get_num(sweep, "sah_cost"));
+    }
+    json_decref(sweep);
     /* The stored tree is where optimize starts: its cost before is the build's cost. */
     json_t *o = run_json((const char *[]){"optimize", bunny, "--start", tree, "--max-batches", "10",
                                           "-o", tree2, "--json", NULL});
     if (b && o) {
         CHECK_DBL_EQ(get_num(o, "sah_cost_before"), get_num(b, "sah_cost"));
-        CHECK_STR_EQ(get_str(o, "builder"), "sweep");
+        CHECK_STR_EQ(get_str(o, "builder"), "median");
         CHECK_DBL_LT(get_num(o, "sah_cost_after"), get_num(o, "sah_cost_before"));
     }
     /* And again from the optimized tree: it goes on from where the last run stopped. */
@@ -188,12 +252,15 @@ static void test_bad_files(void) {
     remove(flat);
 }
 
-/* render with and without --bvh: the same image file, byte for byte. */
+/* render with and without --bvh: the same image file, byte for byte (the image does not
+ * depend on the tree); the --report of the --bvh render describes the stored tree, which
+ * the default binned build would not match. */
 static void check_render_same(const char *scene, const char *const *build_extra) {
-    char tree[600], a[600], b[600];
+    char tree[600], a[600], b[600], report[600];
     tmp("r.bvh", tree);
     tmp("a.exr", a);
     tmp("b.exr", b);
+    tmp("r.json", report);
     const char *args[16] = {"build", scene, "-o", tree};
     size_t n = 4;
     for (size_t i = 0; build_extra[i] != NULL; ++i) {
@@ -203,10 +270,67 @@ static void check_render_same(const char *scene, const char *const *build_extra)
     run_ok(args);
     run_ok((const char *[]){"render", scene, "-o", a, "--width", "40", "--height", "30", NULL});
     run_ok((const char *[]){"render", scene, "-o", b, "--width", "40", "--height", "30", "--bvh",
-                            tree, NULL});
+                            tree, "--report", report, NULL});
     CHECK(file_size(a) > 0 && same_bytes(a, b));
+    bvh_file_info info;
+    json_t *r = load_report(report);
+    const json_t *t = json_object_get(r, "tree");
+    if (read_info(tree, &info) && t != NULL) {
+        CHECK_EQ(get_int(t, "nodes"), info.n_nodes);
+        CHECK_NEAR(get_num(t, "sah_cost"), info.sah_cost, 1e-9 * info.sah_cost);
+        const char *names[3] = {"median", "sweep", "binned"};
+        CHECK(info.meta.builder < 3);
+        if (info.meta.builder < 3) {
+            CHECK_STR_EQ(get_str(t, "builder"), names[info.meta.builder]);
+        }
+        CHECK_STR_EQ(get_str(t, "source"), "file");
+        CHECK_EQ(json_is_true(json_object_get(t, "collapsed")), info.meta.collapsed);
+    }
+    CHECK(t != NULL);
+    json_decref(r);
+    remove(report);
     remove_image("a.exr");
     remove_image("b.exr");
+    remove(tree);
+}
+
+/* A file that does not say which builder made its tree: the reports say "unknown" (not
+ * the command line's default builder) and `optimize -o` writes it unknown again. */
+static void test_unknown_builder(void) {
+    const char *scene = SCENES "a_flat_mesh2_shadows.pov";
+    char tree[600], unknown[600], out[600], image[600], report[600];
+    tmp("known.bvh", tree);
+    tmp("unknown.bvh", unknown);
+    tmp("unknown_opt.bvh", out);
+    tmp("u.exr", image);
+    tmp("u.json", report);
+    run_ok((const char *[]){"build", scene, "-o", tree, NULL});
+    unknown_builder_copy(tree, unknown);
+    json_t *o = run_json((const char *[]){"optimize", scene, "--start", unknown, "--max-batches",
+                                          "2", "-o", out, "--json", NULL});
+    if (o) {
+        CHECK_STR_EQ(get_str(o, "builder"), "unknown");
+        CHECK(json_object_get(o, "bins") == NULL);
+    }
+    json_decref(o);
+    bvh_file_info info;
+    if (read_info(out, &info)) {
+        CHECK_EQ(info.meta.builder, BVH_FILE_BUILDER_UNKNOWN);
+        CHECK(info.meta.optimized);
+    }
+    run_ok((const char *[]){"render", scene, "-o", image, "--width", "20", "--height", "15",
+                            "--bvh", unknown, "--report", report, NULL});
+    json_t *r = load_report(report);
+    const json_t *t = json_object_get(r, "tree");
+    CHECK(t != NULL);
+    if (t) {
+        CHECK_STR_EQ(get_str(t, "builder"), "unknown");
+    }
+    json_decref(r);
+    remove(report);
+    remove_image("u.exr");
+    remove(out);
+    remove(unknown);
     remove(tree);
 }
 
@@ -270,7 +394,8 @@ int main(int argc, char **argv) {
     }
     static const bo_test_case cases[] = {
         BO_TEST(test_build_then_optimize_start), BO_TEST(test_bad_files),
-        BO_TEST(test_render_with_stored_tree), BO_TEST(test_degenerate_scenes)};
+        BO_TEST(test_render_with_stored_tree), BO_TEST(test_unknown_builder),
+        BO_TEST(test_degenerate_scenes)};
     int rc = bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
     cli_run_teardown();
     return rc;

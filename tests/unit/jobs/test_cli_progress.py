@@ -6,8 +6,14 @@
              cost, its reduction and the elapsed time; SIGINT after the first one stops the
              run: exit 130, the --json report (stdout, a pipe) has stop_reason "interrupted"
              and an SAH cost not above the start, and the line is cleared before the end. The
-             text report says "stopped:    interrupted". `render` interrupted while it
-             optimizes exits 130 and leaves no image.
+             text report says "stopped:    interrupted". With -o the best tree so far is
+             still written: `optimize --start` on it starts at the reported sah_cost_after.
+             `render` interrupted while it optimizes exits 130 and leaves no image.
+  kill       a second SIGINT while the first one waits for a long optimizer batch to end
+             kills the process at once (SIGINT's default: killed by the signal, not 130).
+  batch      `bvhopt batch` interrupted during its first scene: exit 130, one line saying
+             which scene it stopped at and that nothing was written, and no --json,
+             --markdown or summary file.
   quiet      the same commands with stderr a pipe (not a terminal): nothing on stderr, and
              stdout exactly one JSON object / the usual report; BVHOPT_PROGRESS=0 on a pty
              draws nothing either, and BVHOPT_PROGRESS=1 on a pipe draws the line.
@@ -47,16 +53,18 @@ def env_without_progress(**extra):
     return env
 
 
-def run_on_pty(argv, env, interrupt_on=None, timeout=60.0):
+def run_on_pty(argv, env, interrupt_on=None, timeout=60.0, again_after=None):
     """Runs argv with stderr on a new pty (stdout a pipe). When interrupt_on (a regex) first
-    matches the pty's text, sends SIGINT. Returns (exit status, stdout, pty text, interrupted
-    at all)."""
+    matches the pty's text, sends SIGINT, and when again_after is a number of seconds, a
+    second SIGINT that long after the first. Returns (exit status, stdout, pty text,
+    interrupted at all)."""
     master, slave = pty.openpty()
     proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=slave, env=env)
     os.close(slave)
     out, tty = b"", b""
     sent = False
+    sent_at, again_sent = None, False
     deadline = time.monotonic() + timeout
     fds = [master, proc.stdout.fileno()]
     while fds and time.monotonic() < deadline:
@@ -76,6 +84,11 @@ def run_on_pty(argv, env, interrupt_on=None, timeout=60.0):
                 re.search(interrupt_on, tty.decode("utf-8", "replace"))):
             proc.send_signal(signal.SIGINT)
             sent = True
+            sent_at = time.monotonic()
+        if (again_after is not None and sent and not again_sent and proc.poll() is None and
+                time.monotonic() - sent_at >= again_after):
+            proc.send_signal(signal.SIGINT)
+            again_sent = True
         if proc.poll() is not None and not ready:
             break
     try:
@@ -112,7 +125,8 @@ FIRST_BATCH = r"optimize: batch \d+, cost [0-9.e+]+ \([-+][0-9.]+%\), [0-9.]+ s 
 def test_interrupt(bvhopt, tmp):
     scene = make_scene(bvhopt, tmp)
     t0 = time.monotonic()
-    rc, out, tty, sent = run_on_pty([bvhopt, "optimize", scene, "--json"] + LONG,
+    best = os.path.join(tmp, "best.bvh")
+    rc, out, tty, sent = run_on_pty([bvhopt, "optimize", scene, "--json", "-o", best] + LONG,
                                     env_without_progress(), interrupt_on=FIRST_BATCH)
     took = time.monotonic() - t0
     check(sent, "no progress line on the terminal before the run ended: %r" % tty[-300:])
@@ -137,6 +151,17 @@ def test_interrupt(bvhopt, tmp):
         check(isinstance(before, float) and isinstance(after, float) and after <= before,
               "SAH cost after %r above the start %r" % (after, before))
         check(report.get("batches", 0) >= 1, "no batch ran: %r" % report.get("batches"))
+        # -o still wrote the best tree so far: the one the report's cost after is of.
+        check(os.path.exists(best), "optimize -o wrote no tree after SIGINT")
+        if os.path.exists(best) and isinstance(after, float):
+            r = subprocess.run([bvhopt, "optimize", scene, "--start", best, "--max-batches", "1",
+                                "--json"], capture_output=True, text=True, timeout=60,
+                               env=env_without_progress())
+            again = json.loads(r.stdout) if r.returncode == 0 else {}
+            start = again.get("sah_cost_before")
+            check(isinstance(start, float) and abs(start - after) <= 1e-9 * after,
+                  "the tree -o wrote starts at %r, the report's sah_cost_after is %r (exit %d)"
+                  % (start, after, r.returncode))
     # The text report says it too.
     rc, out, tty, sent = run_on_pty([bvhopt, "optimize", scene] + LONG,
                                     env_without_progress(), interrupt_on=FIRST_BATCH)
@@ -155,6 +180,57 @@ def test_interrupt(bvhopt, tmp):
     check(not os.path.exists(image) and not os.path.exists(image[:-4] + ".png"),
           "render wrote an image after SIGINT")
     check(out == "", "render printed a report after SIGINT: %r" % out[:200])
+
+
+def test_kill(bvhopt, tmp):
+    # Batches of every inner node of 40000 triangles take about a second each (0.3 s at
+    # 20000 on the 2-core CI machine), far longer than the 0.3 s between the signals.
+    scene = os.path.join(tmp, "big.pov")
+    r = subprocess.run([bvhopt, "generate", "hairball", "-o", scene, "--size", "40000"],
+                       capture_output=True, text=True, timeout=60)
+    check(r.returncode == 0, "generate: %s" % r.stderr)
+    t0 = time.monotonic()
+    rc, out, tty, sent = run_on_pty([bvhopt, "optimize", scene, "--batch", "1", "--json"] + LONG,
+                                    env_without_progress(), interrupt_on=r"optimize: batch \d+",
+                                    again_after=0.3)
+    took = time.monotonic() - t0
+    check(sent, "no progress line before the run ended: %r" % tty[-300:])
+    check(rc == -signal.SIGINT, "second SIGINT: exit %r, expected killed by SIGINT (%d)"
+          % (rc, -signal.SIGINT))
+    check(took < 30, "the second SIGINT took %.1f s to end the run" % took)
+    check(out == "", "a report after the second SIGINT: %r" % out[:200])
+
+
+def test_batch(bvhopt, tmp):
+    scenes = os.path.join(tmp, "scenes")
+    os.mkdir(scenes)
+    for name in ("a.pov", "b.pov"):
+        r = subprocess.run([bvhopt, "generate", "hairball", "-o", os.path.join(scenes, name),
+                            "--size", "20000"], capture_output=True, text=True, timeout=60)
+        check(r.returncode == 0, "generate: %s" % r.stderr)
+    out_dir = os.path.join(tmp, "out")
+    summary, markdown = os.path.join(tmp, "summary.json"), os.path.join(tmp, "summary.md")
+    t0 = time.monotonic()
+    rc, out, tty, sent = run_on_pty(
+        [bvhopt, "batch", scenes, "--out", out_dir, "--json", summary, "--markdown", markdown,
+         "--width", "320", "--height", "240", "--time-limit", "60"],
+        env_without_progress(), interrupt_on=r"batch: 1/2 a\.pov: ")
+    took = time.monotonic() - t0
+    check(sent, "no batch progress line before the run ended: %r" % tty[-300:])
+    check(rc == 130, "batch after SIGINT: exit %d, expected 130" % rc)
+    check(took < 30, "batch took %.1f s after SIGINT (a 60 s limit per scene)" % took)
+    # During scene 1, or (if it was that quick) after it and before scene 2: never scene 2.
+    m = re.search(r"bvhopt: batch: (interrupted [^\r\n]*)", tty)
+    check(m is not None, "batch: no 'interrupted' line: %r" % tty[-300:])
+    if m:
+        msg = m.group(1)
+        check(msg.startswith("interrupted during scene 1 of 2 (a.pov), 0 finished") or
+              msg.startswith("interrupted after scene 1 of 2 (a.pov) finished, before scene 2"),
+              "batch: the message names the wrong scene: %r" % msg)
+        check("no summary or report written" in msg, "batch: %r" % msg)
+    check(not os.path.exists(summary) and not os.path.exists(markdown),
+          "batch wrote its summary after SIGINT")
+    check(out == "", "batch printed a report after SIGINT: %r" % out[:200])
 
 
 def test_quiet(bvhopt, tmp):
@@ -295,11 +371,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bvhopt", required=True)
     ap.add_argument("--source", required=True, help="the source tree (for the parsers)")
-    ap.add_argument("what", choices=["interrupt", "quiet", "help"])
+    ap.add_argument("what", choices=["interrupt", "kill", "batch", "quiet", "help"])
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bvhopt-progress-") as tmp:
         if args.what == "interrupt":
             test_interrupt(args.bvhopt, tmp)
+        elif args.what == "kill":
+            test_kill(args.bvhopt, tmp)
+        elif args.what == "batch":
+            test_batch(args.bvhopt, tmp)
         elif args.what == "quiet":
             test_quiet(args.bvhopt, tmp)
         else:
