@@ -105,6 +105,51 @@ bo_status bvh__file_check_meta(const bvh_file_meta *meta, bo_status status, bo_e
     return BO_OK;
 }
 
+bo_status bvh__file_check_depth(const bvh_tree *tree, bo_status status, bo_error *err) {
+    /* A preorder walk of (node, depth) pairs. When a node at depth d is popped, the stack
+     * holds at most one pending sibling per level above it, so with the walk stopping at
+     * the first node past the cap it never holds more than BVH_FILE_MAX_DEPTH + 2 pairs:
+     * a few hundred KB at most, whatever the tree's size. */
+    size_t cap = (size_t)BVH_FILE_MAX_DEPTH + 3;
+    if ((size_t)tree->n_nodes + 1 < cap) {
+        cap = (size_t)tree->n_nodes + 1;
+    }
+    uint32_t *stack = malloc(sizeof(uint32_t) * 2 * cap);
+    if (stack == NULL) {
+        return bo_error_set(err, BO_ERR_NOMEM, "out of memory measuring a tree of %u nodes",
+                            tree->n_nodes);
+    }
+    bo_status st = BO_OK;
+    size_t sp = 0;
+    stack[sp++] = tree->root;
+    stack[sp++] = 0;
+    while (sp > 0) {
+        uint32_t depth = stack[--sp];
+        uint32_t id = stack[--sp];
+        if (depth > BVH_FILE_MAX_DEPTH) {
+            st = bo_error_set(err, status,
+                              "tree too deep: node %u is %u levels below the root, a tree file "
+                              "holds at most %u (BVH_FILE_MAX_DEPTH)",
+                              id, depth, BVH_FILE_MAX_DEPTH);
+            break;
+        }
+        const bvh_node *n = &tree->nodes[id];
+        if (bvh__is_leaf(n)) {
+            continue;
+        }
+        if (sp + 4 > 2 * cap) { /* cannot happen on a tree bvh_validate accepted */
+            st = bo_error_set(err, BO_ERR_INTERNAL, "node %u: depth walk stack full", id);
+            break;
+        }
+        for (int c = 0; c < 2; ++c) {
+            stack[sp++] = n->child[c];
+            stack[sp++] = depth + 1;
+        }
+    }
+    free(stack);
+    return st;
+}
+
 /* The leaf policy of meta on the tree's actual leaves. */
 static bo_status check_leaves(const bvh_tree *tree, const bvh_file_meta *meta, bo_error *err) {
     for (uint32_t i = 0; i < tree->n_nodes; ++i) {
@@ -185,6 +230,9 @@ bo_status bvh_file_encode(const bvh_tree *tree, const mesh *m, const bvh_file_me
     bo_status st = bvh__file_check_meta(meta, BO_ERR_INVALID_ARG, err);
     if (st == BO_OK) {
         st = check_leaves(tree, meta, err);
+    }
+    if (st == BO_OK) {
+        st = bvh__file_check_depth(tree, BO_ERR_LIMIT, err); /* the decoder's own cap */
     }
     if (st != BO_OK) {
         return st;

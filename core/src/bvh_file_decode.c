@@ -6,7 +6,6 @@
 #include "bvh_internal.h"
 
 #include <math.h>
-#include <stdlib.h>
 
 /* The first checks: magic, byte order, version, then the header's own size. */
 static bo_status check_prefix(const uint8_t *p, size_t len, bo_error *err) {
@@ -236,84 +235,22 @@ static bo_status read_nodes(const uint8_t *p, const bvh_file_info *in, bvh_tree 
     return BO_OK;
 }
 
-/* The node graph from the root: every node reached exactly once through links whose
- * parent matches, and every triangle in exactly one leaf. Links are in range by now. */
-static bo_status check_shape(const bvh_tree *t, bo_error *err) {
-    bo_status st = BO_OK;
-    uint8_t *seen = calloc((size_t)t->n_nodes + 1, 1);
-    uint8_t *held = calloc((size_t)t->n_prims + 1, 1);
-    uint32_t *stack = malloc(sizeof(uint32_t) * (2 * (size_t)t->n_nodes + 2));
-    if (!seen || !held || !stack) {
-        st = bo_error_set(err, BO_ERR_NOMEM, "out of memory checking a tree of %u nodes",
-                          t->n_nodes);
-        goto done;
-    }
-    uint32_t reached = 0;
-    size_t sp = 0;
-    stack[sp++] = t->root;
-    while (sp) {
-        uint32_t id = stack[--sp];
-        if (seen[id]) {
-            st = bo_error_set(err, BO_ERR_PARSE,
-                              "node %u is reached twice: the node links "
-                              "form no tree",
-                              id);
-            goto done;
-        }
-        seen[id] = 1;
-        ++reached;
-        const bvh_node *n = &t->nodes[id];
-        if (bvh__is_leaf(n)) {
-            for (uint32_t k = 0; k < n->n_prims; ++k) {
-                uint32_t tri = t->prim_idx[n->child[0] + k];
-                if (held[tri]) {
-                    st = bo_error_set(err, BO_ERR_PARSE, "triangle %u is in two leaves", tri);
-                    goto done;
-                }
-                held[tri] = 1;
-            }
-            continue;
-        }
-        for (int c = 0; c < 2; ++c) {
-            uint32_t ch = n->child[c];
-            if (t->nodes[ch].parent != id) {
-                st = bo_error_set(err, BO_ERR_PARSE,
-                                  "node %u is a child of %u but names %u as "
-                                  "its parent",
-                                  ch, id, t->nodes[ch].parent);
-                goto done;
-            }
-            stack[sp++] = ch;
-        }
-    }
-    for (uint32_t i = 0; reached != t->n_nodes && i < t->n_nodes; ++i) {
-        if (!seen[i]) {
-            st = bo_error_set(err, BO_ERR_PARSE, "node %u is not reachable from the root %u", i,
-                              t->root);
-            goto done;
-        }
-    }
-    for (uint32_t i = 0; i < t->n_prims; ++i) {
-        if (!held[i]) {
-            st = bo_error_set(err, BO_ERR_PARSE, "triangle %u is in no leaf", i);
-            goto done;
-        }
-    }
-done:
-    free(stack);
-    free(held);
-    free(seen);
-    return st;
-}
-
-/* The boxes (bvh_validate_mesh) and the stored cost, on a tree whose shape is sound. */
-static bo_status check_boxes_and_cost(const bvh_tree *t, const mesh *m, const bvh_file_info *in,
-                                      bo_error *err) {
+/* The tree as a whole, on records each in range by now: bvh_validate_mesh's one walk
+ * checks the shape (every node reached once from the root with matching parent links,
+ * each triangle in exactly one leaf; it stops at the first node reached twice, so cycles
+ * end) and the boxes against m's triangles. Then the depth (only once the shape is a
+ * tree), then the stored cost. */
+static bo_status check_tree(const bvh_tree *t, const mesh *m, const bvh_file_info *in,
+                            bo_error *err) {
     bo_error local;
     bo_error_clear(&local);
     if (bvh_validate_mesh(t, m, &local) != BO_OK) {
-        return bo_error_set(err, BO_ERR_PARSE, "the stored boxes do not fit the mesh: %s",
+        return bo_error_set(err, BO_ERR_PARSE, "the stored tree does not fit the mesh: %s",
                             local.message);
+    }
+    bo_status st = bvh__file_check_depth(t, BO_ERR_PARSE, err);
+    if (st != BO_OK) {
+        return st;
     }
     double cost = bvh_cost_sah(t, &in->meta.cost);
     double tol = 1e-9 * fmax(fabs(cost), fabs(in->sah_cost));
@@ -351,10 +288,7 @@ bo_status bvh_file_decode(const void *buf, size_t len, const mesh *m, bvh_tree *
     t->root = in.root;
     st = read_nodes(buf, &in, t, err);
     if (st == BO_OK) {
-        st = check_shape(t, err);
-    }
-    if (st == BO_OK) {
-        st = check_boxes_and_cost(t, m, &in, err);
+        st = check_tree(t, m, &in, err);
     }
     if (st != BO_OK) {
         bvh_destroy(t);

@@ -103,4 +103,9 @@ static inline uint64_t bvh__file_size_for(uint32_t n_nodes, uint32_t n_entries) 
  * encoding, BO_ERR_PARSE when reading (status), naming the field. */
 bo_status bvh__file_check_meta(const bvh_file_meta *meta, bo_status status, bo_error *err);
 
+/* Checks that tree, which bvh_validate accepted, is at most BVH_FILE_MAX_DEPTH deep:
+ * status (BO_ERR_LIMIT encoding, BO_ERR_PARSE reading) naming the first node found past
+ * it, or BO_ERR_NOMEM. Linear; its stack is bounded by the cap, not the tree's size. */
+bo_status bvh__file_check_depth(const bvh_tree *tree, bo_status status, bo_error *err);
+
 #endif

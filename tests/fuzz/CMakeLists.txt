@@ -1,4 +1,4 @@
-# Fuzzing (clang-14 with libFuzzer; targets bvh, scene_parse, request, scene_tar):
+# Fuzzing (clang-14 with libFuzzer; targets bvh, bvh_file, scene_parse, request, scene_tar):
 #   cmake --preset fuzz && cmake --build --preset fuzz
 #   mkdir -p /tmp/fz && build/fuzz/tests/fuzz/fuzz_request /tmp/fz tests/fuzz/corpus/request \
 #       -dict=tests/fuzz/request.dict -max_total_time=300 -jobs=1 -artifact_prefix=/tmp/fz-
@@ -43,6 +43,12 @@ function(bo_add_fuzz_target name)
 endfunction()
 
 bo_add_fuzz_target(bvh SOURCES fuzz_bvh.c LIBS bvhopt_core)
+# The tree-file decoder against a fixed mesh; its seeds come from make_bvh_file_corpus
+# (a C writer: the files need core's builders and the mesh's hash):
+#   build/dev/tests/fuzz/make_bvh_file_corpus tests/fuzz/corpus/bvh_file
+bo_add_fuzz_target(bvh_file SOURCES fuzz_bvh_file.c LIBS bvhopt_core)
+add_executable(make_bvh_file_corpus make_bvh_file_corpus.c)
+target_link_libraries(make_bvh_file_corpus PRIVATE bo_warnings bvhopt_core)
 bo_add_fuzz_target(scene_parse SOURCES fuzz_scene_parse.c LIBS bvhopt_scenes)
 # Router, query parameters and JSON job specs (white-box: svc_route.h and svc_query.h
 # are private to the service, as for tests/unit/service).

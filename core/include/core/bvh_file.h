@@ -39,6 +39,17 @@
  *   leaf-index entries (n_entries u32 triangle ids: leaf i holds entries a .. a+n_prims-1)
  *   checksum (4 bytes): u32 CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it
  *
+ * Depth: the tree is at most BVH_FILE_MAX_DEPTH (16384) edges from the root to any leaf;
+ * the encoder refuses a deeper tree and the decoder a deeper file. Without a cap a
+ * hand-made file could be a chain as deep as its triangle count, and the ray sample's
+ * tree walk (core/src/ray_sample_trace.c walk_from) nests one C call per 256 levels, each
+ * 3248 bytes of stack (gcc 12 -O2, x86-64: its prologue in `objdump -d`), so 650k levels
+ * overflow an 8 MB stack. At the cap it nests at most 65 calls (211 KB), far inside even
+ * a 2 MB thread stack; the other traversals (flattening, the raycaster's stacks,
+ * collapse, optimizer) size their stacks on the heap. The builders stop at 128 levels
+ * (BVH__BUILD_MAX_DEPTH); the optimizer has no cap of its own, so only an optimized tree
+ * (on a pathological mesh, such as nested boxes) can reach this one.
+ *
  * Boxes are float because the in-memory tree's boxes are (core/aabb.h): they bound the
  * float32 vertices exactly, so float stores them without loss and a read tree is the
  * written one bit for bit; double would double the node records and add nothing. Costs
@@ -98,6 +109,8 @@ extern "C" {
 #define BVH_FILE_BUILDER_UNKNOWN UINT32_MAX
 #define BVH_FILE_FLAG_COLLAPSED  1u
 #define BVH_FILE_FLAG_OPTIMIZED  2u
+/* Most edges on a root-to-leaf path of a stored tree (see "Depth" above). */
+#define BVH_FILE_MAX_DEPTH 16384u
 
 /* What the file says about how the tree was made, besides the tree itself. */
 typedef struct bvh_file_meta {
@@ -129,7 +142,8 @@ typedef struct bvh_file_info {
  * bvh_validate_mesh, so a file that cannot be read back is never made. meta NULL means
  * bvh_file_meta_defaults; meta->collapsed false needs one triangle per leaf. The SAH cost
  * is computed here with meta->cost. Fails with BO_ERR_INVALID_ARG for a tree of another
- * mesh, an invalid tree or bad meta (naming it), BO_ERR_NOMEM. On failure *buf is NULL. */
+ * mesh, an invalid tree or bad meta (naming it), BO_ERR_LIMIT for a tree deeper than
+ * BVH_FILE_MAX_DEPTH (naming a node past it), BO_ERR_NOMEM. On failure *buf is NULL. */
 bo_status bvh_file_encode(const bvh_tree *tree, const mesh *m, const bvh_file_meta *meta,
                           void **buf /* out */, size_t *len /* out */, bo_error *err);
 
@@ -144,8 +158,9 @@ bo_status bvh_file_read_info(const void *buf, size_t len, bvh_file_info *info /*
  * mismatch, with both), every node link and leaf range in range, the node graph a tree
  * from the root (each node reached once, parent links matching), every triangle in
  * exactly one leaf, leaf sizes within the leaf policy, the boxes those of m's triangles
- * (bvh_validate_mesh) and the stored SAH cost the tree's (to 1e-9, relative: another
- * build's rounding may differ in the last bits). Each is BO_ERR_PARSE naming the node.
+ * (bvh_validate_mesh), the depth at most BVH_FILE_MAX_DEPTH ("tree too deep") and the
+ * stored SAH cost the tree's (to 1e-9, relative: another build's rounding may differ in
+ * the last bits). Each is BO_ERR_PARSE naming the node.
  * On success *out is the tree (caller destroys; it does not borrow m or buf), with the
  * same node ids, leaf entries and bounds as the encoded one. info may be NULL. On
  * failure *out is NULL. */

@@ -3,7 +3,9 @@ foreach(t aabb mesh build build_binned cost degenerate scene optimize_checkpoint
 endforeach()
 
 # The tree as a file: round trips of every builder and corruption at every byte.
+# White-box for the depth cap: a caterpillar tree by hand (caterpillar.h).
 bo_add_test(test_core_bvh_file SOURCES test_bvh_file.c LIBS bvhopt_core LABELS unit TIMEOUT 60)
+target_include_directories(test_core_bvh_file PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # White-box: the optimizer test also checks the reinsertion search against an
 # exhaustive one, through core's private header.

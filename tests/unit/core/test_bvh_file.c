@@ -2,6 +2,7 @@
  * optimized one round-trip node for node with the same SAH cost; truncation at every
  * length, every flipped byte, a wrong version or byte order, another mesh and crafted
  * files with a valid checksum each fail with their own message and never crash. */
+#include "caterpillar.h"
 #include "check.h"
 #include "core/build.h"
 #include "core/bvh_file.h"
@@ -352,8 +353,9 @@ static void test_crafted(void) {
         {"leaf cap without collapse", 68, 8, BO_ERR_PARSE, "leaf cap 8 without collapse"},
         {"child out of range", NODE(root) + 32, 1000, BO_ERR_PARSE, "child 1000 out of range"},
         {"child is itself", NODE(root) + 32, root, BO_ERR_PARSE, "out of range"},
-        {"same child twice", NODE(root) + 36, c0, BO_ERR_PARSE, "reached twice"},
-        {"parent link mismatch", NODE(c1) + 24, c0, BO_ERR_PARSE, "names"},
+        /* bvh_validate's walk meets the root's box (c0's alone) before c0's second visit. */
+        {"same child twice", NODE(root) + 36, c0, BO_ERR_PARSE, "is not the union"},
+        {"parent link mismatch", NODE(c1) + 24, c0, BO_ERR_PARSE, "but is a child of"},
         {"second root", NODE(c0) + 24, UINT32_MAX, BO_ERR_PARSE, "parent 4294967295"},
         {"root with a parent", NODE(root) + 24, c0, BO_ERR_PARSE, "root"},
         {"leaf entries out of range", NODE(leaf) + 32, 40, BO_ERR_PARSE, "entries 40+1"},
@@ -362,9 +364,9 @@ static void test_crafted(void) {
          "leaf policy allows 1"},
         {"entry names no triangle", ENTRY(0), 40, BO_ERR_PARSE, "names triangle 40"},
         {"triangle twice", ENTRY(0), get_u32(orig + ENTRY(1)), BO_ERR_PARSE, "in two leaves"},
-        {"box moved", NODE(leaf) + 0, 0x3f800001u, BO_ERR_PARSE, "stored boxes do not fit"},
+        {"box moved", NODE(leaf) + 0, 0x3f800001u, BO_ERR_PARSE, "stored tree does not fit"},
         {"parent box moved", NODE(leaf_parent) + 12, 0x7f000000u, BO_ERR_PARSE,
-         "stored boxes do not fit"},
+         "stored tree does not fit"},
         {"cost doubled", 92, get_u32(orig + 92) + 0x00100000u, BO_ERR_PARSE, "stored SAH cost"},
         {"C_T zero", 76, 0, BO_ERR_PARSE, "C_T = 0"},
     };
@@ -453,6 +455,90 @@ static void test_encode_refuses(void) {
     mesh_destroy(m);
 }
 
+/* The file bytes of t over m (default meta), written field by field without
+ * bvh_file_encode and its checks: a hand-made file. */
+static uint8_t *raw_file(const bvh_tree *t, const mesh *m, size_t *len) {
+    *len =
+        BVH_FILE_HEADER_SIZE + BVH_FILE_NODE_SIZE * (size_t)t->n_nodes + 4 * (size_t)t->n_prims + 4;
+    uint8_t *p = calloc(*len, 1);
+    static const uint8_t magic[8] = {0x89, 0x42, 0x56, 0x48, 0x0D, 0x0A, 0x1A, 0x0A};
+    memcpy(p, magic, 8);
+    put_u32(p + 8, 0x0A0B0C0Du);
+    put_u32(p + 12, BVH_FILE_VERSION);
+    put_u32(p + 16, (uint32_t)*len); /* u64: the high half stays 0 */
+    put_u32(p + 24, BVH_FILE_HEADER_SIZE);
+    put_u32(p + 32, mesh_n_triangles(m));
+    put_u32(p + 36, mesh_n_vertices(m));
+    uint64_t hash = bvh_file_mesh_hash(m);
+    put_u32(p + 40, (uint32_t)hash);
+    put_u32(p + 44, (uint32_t)(hash >> 32));
+    put_u32(p + 48, t->n_nodes);
+    put_u32(p + 52, t->n_prims);
+    put_u32(p + 56, t->root);
+    put_u32(p + 60, BVH_FILE_BUILDER_UNKNOWN);
+    put_u32(p + 68, 1);
+    bvh_cost_params cost;
+    bvh_cost_params_defaults(&cost);
+    double d[3] = {cost.ct, cost.ci, bvh_cost_sah(t, &cost)};
+    memcpy(p + 72, d, sizeof d); /* little-endian host (x86-64, as the CI) */
+    for (uint32_t i = 0; i < t->n_nodes; ++i) {
+        uint8_t *q = p + NODE(i);
+        const bvh_node *n = &t->nodes[i];
+        memcpy(q, n->box.min, 12);
+        memcpy(q + 12, n->box.max, 12);
+        put_u32(q + 24, n->parent);
+        put_u32(q + 28, n->n_prims);
+        put_u32(q + 32, n->child[0]);
+        put_u32(q + 36, n->n_prims ? 0 : n->child[1]);
+    }
+    for (uint32_t i = 0; i < t->n_prims; ++i) {
+        put_u32(p + BVH_FILE_HEADER_SIZE + BVH_FILE_NODE_SIZE * (size_t)t->n_nodes + 4 * i,
+                t->prim_idx[i]);
+    }
+    reseal(p, *len);
+    return p;
+}
+
+/* A caterpillar (the deepest shape a tree over n triangles has: n - 1 levels) exactly
+ * BVH_FILE_MAX_DEPTH deep round-trips, and its hand-made bytes are the encoder's; one
+ * level deeper, the encoder refuses it and the decoder refuses its hand-made file. */
+static void test_depth_cap(void) {
+    bvh_file_meta meta;
+    bvh_file_meta_defaults(&meta);
+    for (uint32_t extra = 0; extra < 2; ++extra) {
+        mesh *m = soup_random(BVH_FILE_MAX_DEPTH + 1 + extra, 5, 50.0, 1.0);
+        bvh_tree *t = caterpillar(m);
+        bvh_stats stats;
+        bvh_stats_compute(t, &stats);
+        CHECK_EQ(stats.depth, BVH_FILE_MAX_DEPTH + extra);
+        size_t raw_len = 0;
+        uint8_t *raw = raw_file(t, m, &raw_len);
+        void *buf = (void *)&buf;
+        size_t len = 1;
+        bo_error err;
+        bo_error_clear(&err);
+        bo_status st = bvh_file_encode(t, m, &meta, &buf, &len, &err);
+        if (extra == 0) {
+            CHECK_OK(st, &err);
+            CHECK(len == raw_len && buf != NULL && memcmp(buf, raw, len) == 0);
+            free(buf);
+            round_trip(t, m, &meta);
+        } else {
+            CHECK_EQ(st, BO_ERR_LIMIT);
+            CHECK(buf == NULL && len == 0);
+            CHECK_CONTAINS(err.message, "tree too deep: node ");
+            CHECK_CONTAINS(err.message, "16385 levels below the root");
+            expect_decode_error(raw, raw_len, m, BO_ERR_PARSE,
+                                "16385 levels below the root, a tree file holds at most "
+                                "16384 (BVH_FILE_MAX_DEPTH)",
+                                "caterpillar one level too deep");
+        }
+        free(raw);
+        bvh_destroy(t);
+        mesh_destroy(m);
+    }
+}
+
 static void test_checksum_and_hash(void) {
     CHECK_EQ(bvh_file_crc32("123456789", 9), 0xCBF43926u); /* the CRC-32 check value */
     CHECK_EQ(bvh_file_crc32("", 0), 0u);
@@ -466,12 +552,17 @@ static void test_checksum_and_hash(void) {
 }
 
 int main(int argc, char **argv) {
-    static const bo_test_case cases[] = {
-        BO_TEST(test_round_trip_builders),   BO_TEST(test_round_trip_optimized),
-        BO_TEST(test_round_trip_degenerate), BO_TEST(test_truncated),
-        BO_TEST(test_flipped_bytes),         BO_TEST(test_version_and_byte_order),
-        BO_TEST(test_mesh_mismatch),         BO_TEST(test_crafted),
-        BO_TEST(test_random_edits_resealed), BO_TEST(test_encode_refuses),
-        BO_TEST(test_checksum_and_hash)};
+    static const bo_test_case cases[] = {BO_TEST(test_round_trip_builders),
+                                         BO_TEST(test_round_trip_optimized),
+                                         BO_TEST(test_round_trip_degenerate),
+                                         BO_TEST(test_truncated),
+                                         BO_TEST(test_flipped_bytes),
+                                         BO_TEST(test_version_and_byte_order),
+                                         BO_TEST(test_mesh_mismatch),
+                                         BO_TEST(test_crafted),
+                                         BO_TEST(test_random_edits_resealed),
+                                         BO_TEST(test_encode_refuses),
+                                         BO_TEST(test_depth_cap),
+                                         BO_TEST(test_checksum_and_hash)};
     return bo_test_run(argc, argv, cases, sizeof cases / sizeof cases[0]);
 }
