@@ -38,6 +38,10 @@ void bo_error_clear(bo_error *err) {
     }
 }
 
+/* fmt is the caller's printf format (checked at bo_error_set's call sites). */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 0)))
+#endif
 static void error_format(bo_error *err, bo_status status, const char *fmt, va_list ap) {
     err->status = status;
     vsnprintf(err->message, sizeof err->message, fmt, ap);
