@@ -125,7 +125,7 @@ bo_status bench_judge_create(const mesh *m, const bvh_tree *start, bench_objecti
     j->h = h;
     j->stride = stride;
     j->n_threads = n_threads;
-    j->best_total = INFINITY;
+    j->best_total = (double)INFINITY;
     bo_error_clear(&j->ck_err);
     scene *s = NULL;
     bo_status st = bench_scene(m, w, h, &s, err);

@@ -151,7 +151,7 @@ static double collapsed_now(opt_state *s, uint32_t batch, bool force) {
         return c;
     }
     if (!force && batch > TRACK_ALWAYS_FIRST && batch % TRACK_STRIDE != 0) {
-        return NAN;
+        return (double)NAN;
     }
     double t = s->cfg->clock(s->cfg->clock_user);
     double c = bvh__collapse_cost(s->tree, s->cfg->track_collapsed, s->collapse);
@@ -244,7 +244,7 @@ static bool checkpoint_due(uint32_t batch) {
  * the hook asked to stop. */
 static bool checkpoint_now(opt_state *s, uint32_t batch, bool force, double seconds,
                            double value[2]) {
-    value[0] = value[1] = NAN;
+    value[0] = value[1] = (double)NAN;
     if (!s->cfg->checkpoint || !(force || checkpoint_due(batch))) {
         return true;
     }
@@ -301,7 +301,7 @@ static bo_status state_init(opt_state *s, bvh_tree *tree, const bvh_optimize_con
         if (st != BO_OK) {
             return st;
         }
-        s->best_collapsed = INFINITY;
+        s->best_collapsed = (double)INFINITY;
         s->best_nodes = malloc(sizeof(bvh_node) * ((size_t)nn + 1));
         if (!s->best_nodes) {
             return bo_error_set(err, BO_ERR_NOMEM, "cannot allocate the best-tree snapshot");

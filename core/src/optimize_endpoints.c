@@ -26,8 +26,8 @@ static bo_status scan_points(const bvh_end_points *pts, const aabb *clip, double
     *n_kept = 0;
     *w_max = 0.0;
     for (int a = 0; a < 3; ++a) {
-        lo[a] = INFINITY;
-        hi[a] = -INFINITY;
+        lo[a] = (double)INFINITY;
+        hi[a] = -(double)INFINITY;
     }
     for (uint32_t i = 0; i < pts->n; ++i) {
         const float *p = pts->xyz + 3 * (size_t)i;

@@ -239,7 +239,7 @@ SEARCH_INLINE uint32_t find_insertion(const bvh_tree *tree, const bvh__ep_grid *
      * the growth in full-area units like the rest of the optimizer. */
     const double half_x = ep ? bvh__ep_half_measure(ep, x, aabb_half_area(x)) : aabb_half_area(x);
     search_state st = {tree->nodes, search_box_load(x), half_x,    heap->items,
-                       0,           INFINITY,           tree->root};
+                       0,           (double)INFINITY,   tree->root};
     /* While the hint holds the best value, a node that ties with it still wins (as the
      * first one found would without a hint): ties are common on flat geometry, and
      * keeping the subtree in place on every tie was measured to cost conference 0.3%. */

@@ -280,7 +280,7 @@ static void on_phase(void *user, const char *phase, double progress) {
     batch_progress *bp = user;
     bool changed = bp->phase == NULL || strcmp(bp->phase, phase) != 0;
     if (changed) {
-        bp->cost = bp->best = NAN;
+        bp->cost = bp->best = (double)NAN;
     }
     bp->phase = phase;
     bp->share = progress >= 0.0 && progress <= 1.0 ? progress : bp->share;
@@ -355,7 +355,7 @@ static bo_status run_in_process(const batch_options *o, const job__batch_scenes 
         bp.name = scenes->names[k];
         bp.phase = "starting";
         bp.share = 0.0;
-        bp.cost = bp.best = NAN;
+        bp.cost = bp.best = (double)NAN;
         draw_batch_progress(&bp);
         job_batch_row row;
         job__batch_run_scene(&with_hooks, scenes->names[k], &row);

@@ -130,7 +130,7 @@ bool job__cli_optimize_progress_fn(void *user, uint32_t batch, double seconds, d
     bool stop = job__cli_interrupted();
     if (op->line != NULL && (stop || job__cli_progress_due(op->line))) {
         const job__optimize_run *run = op->run;
-        double start = NAN;
+        double start = (double)NAN;
         if (run->trace != NULL && bvh_trace_count(run->trace) > 0) {
             start = bvh_trace_points(run->trace)[0].cost; /* batch 0: before any move */
         }

@@ -51,7 +51,7 @@ void job__compare_images(const float *ours, uint32_t ours_channels, const float 
                 float b = ref[p * ref_channels + c];
                 double e = fabs((double)a - (double)b);
                 if (isnan(e)) {
-                    e = INFINITY;
+                    e = (double)INFINITY;
                 }
                 if (diff != NULL) {
                     diff[p * 3 + c] = (float)e;

@@ -280,7 +280,7 @@ bo_status job_spec_set(job_spec *spec, const char *key, const char *value, bo_er
     char *end = NULL;
     double v = strtod(value, &end);
     if (value[0] == '\0' || end == NULL || *end != '\0' || errno == ERANGE) {
-        v = NAN;
+        v = (double)NAN;
     }
     /* Integers are written without a fraction or exponent. */
     bool integral = strspn(value, "0123456789") == strlen(value);

@@ -42,7 +42,7 @@ bo_status job__ray_judge_create(const scene *s, const mesh *world, const bvh_tre
     }
     j->spec = *spec;
     j->world = world;
-    j->best_total = INFINITY;
+    j->best_total = (double)INFINITY;
     bo_error_clear(&j->ck_err);
     ray_sample_config rc;
     ray_sample_config_defaults(&rc);

@@ -275,7 +275,7 @@ static void test_search_matches_exhaustive(void) {
             }
             double got;
             uint32_t y = bvh__find_insertion(t, &x, &heap, &got);
-            double best = INFINITY;
+            double best = (double)INFINITY;
             for (uint32_t i = 0; i < bvh_n_nodes(t); ++i) {
                 double c = insertion_cost_exhaustive(t, i, &x);
                 best = c < best ? c : best;
@@ -402,19 +402,19 @@ static double ray_tri(const double o[3], const double d[3], const float *a, cons
     p[2] = d[0] * e2[1] - d[1] * e2[0];
     double det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2];
     if (det == 0.0) {
-        return INFINITY;
+        return (double)INFINITY;
     }
     double inv = 1.0 / det;
     double u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) * inv;
     if (u < 0.0 || u > 1.0) {
-        return INFINITY;
+        return (double)INFINITY;
     }
     q[0] = s[1] * e1[2] - s[2] * e1[1];
     q[1] = s[2] * e1[0] - s[0] * e1[2];
     q[2] = s[0] * e1[1] - s[1] * e1[0];
     double v = (d[0] * q[0] + d[1] * q[1] + d[2] * q[2]) * inv;
     if (v < 0.0 || u + v > 1.0) {
-        return INFINITY;
+        return (double)INFINITY;
     }
     double t = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) * inv;
     return t > 0.0 ? t : HUGE_VAL;
@@ -454,7 +454,7 @@ static void closest_hit_tree(const bvh_tree *t, const mesh *m, const double o[3]
     uint32_t stack[4096];
     size_t sp = 0;
     stack[sp++] = bvh_root(t);
-    *best_t = INFINITY;
+    *best_t = (double)INFINITY;
     *best_tri = UINT32_MAX;
     while (sp) {
         uint32_t id = stack[--sp];
@@ -510,7 +510,7 @@ static void test_rays_match_brute_force(void) {
         for (int k = 0; k < 3; ++k) {
             d[k] /= len;
         }
-        double bt = INFINITY;
+        double bt = (double)INFINITY;
         uint32_t btri = UINT32_MAX;
         for (uint32_t i = 0; i < mesh_n_triangles(m); ++i) {
             float a[3], b[3], cc[3];
@@ -592,7 +592,7 @@ static void test_collapsed_sampling_schedule(void) {
         CHECK_EQ(!isnan(p[i].collapsed_cost), sampled);
     }
     /* The returned tree is the best sampled one, and the final state was costed too. */
-    double best = INFINITY;
+    double best = (double)INFINITY;
     for (uint32_t i = 0; i < bvh_trace_count(tr); ++i) {
         if (!isnan(p[i].collapsed_cost) && p[i].collapsed_cost < best) {
             best = p[i].collapsed_cost;
@@ -792,7 +792,7 @@ static void test_skip_settled_and_random_below(void) {
     bvh_optimize_config c = test_config();
     mesh *m = soup_random(100, 43, 10.0, 2.0);
     bvh_tree *t = test_build_tree(m, BVH_BUILDER_SWEEP);
-    c.random_below = NAN;
+    c.random_below = (double)NAN;
     CHECK_EQ(bvh_optimize(t, &c, NULL, NULL, NULL), BO_ERR_INVALID_ARG);
     c.random_below = -0.5;
     CHECK_EQ(bvh_optimize(t, &c, NULL, NULL, NULL), BO_ERR_INVALID_ARG);
@@ -805,7 +805,7 @@ static void test_trace_decimate(void) {
     CHECK_OK(bvh_trace_create(&tr, NULL), (bo_error *)NULL);
     for (uint32_t i = 0; i <= 5000; ++i) {
         double c = 100.0 + 50.0 * exp(-(double)i / 300.0);
-        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0, NAN, NAN};
+        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0, (double)NAN, (double)NAN};
         CHECK_OK(bvh_trace_append(tr, &p, NULL), (bo_error *)NULL);
     }
     bvh_trace_point out[300];

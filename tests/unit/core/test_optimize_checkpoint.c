@@ -204,7 +204,7 @@ static void test_decimate_keeps_checkpoints(void) {
         double c = 100.0 + 50.0 * exp(-(double)i / 300.0);
         bool ck = i > 0 && i < 5000 && is_pow2_or_zero(i) && i >= 1;
         n_ckpt += ck;
-        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0, ck ? c : (double)NAN, NAN};
+        bvh_trace_point p = {i, 0.001 * i, c, c, 10, 0.0, ck ? c : (double)NAN, (double)NAN};
         CHECK_OK(bvh_trace_append(tr, &p, NULL), (bo_error *)NULL);
     }
     CHECK_EQ(n_ckpt, 13); /* 1, 2, ..., 4096 */

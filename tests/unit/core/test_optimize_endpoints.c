@@ -222,7 +222,7 @@ static void test_search_matches_exhaustive(void) {
                 x.min[k] = a;
                 x.max[k] = a + (float)(bo_test_rand01(&s) * (q < 5 ? 1.0 : 8.0));
             }
-            double best = INFINITY;
+            double best = (double)INFINITY;
             for (uint32_t i = 0; i < bvh_n_nodes(t); ++i) {
                 double c = insertion_cost_exhaustive(t, &g, i, &x);
                 best = c < best ? c : best;

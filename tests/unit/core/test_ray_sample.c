@@ -41,7 +41,7 @@ static scene *camera_scene(const double eye[3], double view_scale, const double 
 /* The nearest hit of r over every triangle, as raycast.h defines it. */
 static bool brute_hit(const mesh *m, const ray *r, double *t_out, uint32_t *tri) {
     bool any = false;
-    double best = INFINITY;
+    double best = (double)INFINITY;
     for (uint32_t i = 0; i < mesh_n_triangles(m); ++i) {
         float v0[3], v1[3], v2[3];
         mesh_triangle(m, i, v0, v1, v2);

@@ -146,7 +146,7 @@ static ray gen_ray(const mesh *m, const bvh_tree *t, const aabb *b, uint64_t *s,
                 o[k] =
                     (double)nb.min[k] + bo_test_rand01(s) * ((double)nb.max[k] - (double)nb.min[k]);
             }
-            o[a] = (bo_test_rand_u64(s) & 1) ? nb.min[a] : nb.max[a];
+            o[a] = (bo_test_rand_u64(s) & 1) ? (double)nb.min[a] : (double)nb.max[a];
             if (bo_test_rand_u64(s) & 1) {
                 d[a] = 0.0; /* in the face's plane: 0 * inf in the slab test */
             }
@@ -163,7 +163,7 @@ static ray gen_ray(const mesh *m, const bvh_tree *t, const aabb *b, uint64_t *s,
             mesh_triangle(m, (uint32_t)(bo_test_rand_u64(s) % n), q[0], q[1], q[2]);
             int i = (int)(bo_test_rand_u64(s) % 3), j = (int)(bo_test_rand_u64(s) % 3);
             for (int k = 0; k < 3; ++k) {
-                o[k] = p[i][k];
+                o[k] = (double)p[i][k];
                 d[k] = (double)q[j][k] - (double)p[i][k];
             }
             if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0) {
@@ -319,7 +319,7 @@ static double moller(const double o[3], const double d[3], const float *a, const
     p[2] = d[0] * e2[1] - d[1] * e2[0];
     double det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2];
     if (det == 0.0) {
-        return INFINITY;
+        return (double)INFINITY;
     }
     double u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) / det;
     q[0] = s[1] * e1[2] - s[2] * e1[1];
@@ -330,7 +330,7 @@ static double moller(const double o[3], const double d[3], const float *a, const
     *u_out = u;
     *v_out = v;
     if (u < 0.0 || v < 0.0 || u + v > 1.0 || t < 0.0) {
-        return INFINITY;
+        return (double)INFINITY;
     }
     return t;
 }
@@ -345,11 +345,12 @@ static void test_triangle_vs_moller(void) {
             for (int j = 0; j < 3; ++j) {
                 v[j][k] = (float)(bo_test_rand01(&s) * 2 - 1);
             }
-            o[k] = (float)(bo_test_rand01(&s) * 6 - 3);
-            d[k] = (float)(bo_test_rand01(&s) * 2 - 1 - o[k] * 0.3);
+            o[k] = (double)(float)(bo_test_rand01(&s) * 6 - 3);
+            d[k] = (double)(float)(bo_test_rand01(&s) * 2 - 1 - o[k] * 0.3);
         }
         ray r = make_ray(o, d);
-        double dd[3] = {r.dir[0], r.dir[1], r.dir[2]}, oo[3] = {r.org[0], r.org[1], r.org[2]};
+        double dd[3] = {(double)r.dir[0], (double)r.dir[1], (double)r.dir[2]},
+               oo[3] = {(double)r.org[0], (double)r.org[1], (double)r.org[2]};
         double mu = 0.0, mv = 0.0;
         double mt = moller(oo, dd, v[0], v[1], v[2], &mu, &mv);
         ray_hit h;
@@ -1078,8 +1079,10 @@ static void test_keyed_queries(void) {
             int hits = 0, bad = 0;
             for (int k = 0; k < 300; ++k) {
                 ray r = gen_ray(m, t, &b, &s, k % 4);
-                ray_precise rp = {{r.org[0], r.org[1], r.org[2]},
-                                  {r.dir[0], r.dir[1], r.dir[2]}, r.tmin, r.tmax};
+                ray_precise rp = {{(double)r.org[0], (double)r.org[1], (double)r.org[2]},
+                                  {r.dir[0], r.dir[1], r.dir[2]},
+                                  r.tmin,
+                                  r.tmax};
                 for (size_t g = 0; g < sizeof ranges / sizeof ranges[0]; ++g) {
                     q.key_lo = ranges[g][0];
                     q.key_hi = ranges[g][1];

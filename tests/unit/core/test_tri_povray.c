@@ -185,7 +185,7 @@ static void test_depth_window(void) {
         CHECK(!hit(&t[i], 1, 1, nextafter(lo, 0.0), 0, 0, -1, &depth));
         CHECK(hit(&t[i], 1, 1, hi, 0, 0, -1, &depth));
         CHECK_DBL_EQ(depth, hi);
-        CHECK(!hit(&t[i], 1, 1, nextafter(hi, INFINITY), 0, 0, -1, &depth));
+        CHECK(!hit(&t[i], 1, 1, nextafter(hi, (double)INFINITY), 0, 0, -1, &depth));
         CHECK(!hit(&t[i], 1, 1, 5, 0, 0, 1, &depth)); /* behind the origin */
     }
 }

@@ -174,7 +174,7 @@ static inline double get_num(const json_t *j, const char *key) {
     if (!json_is_number(v)) {
         fprintf(stderr, "%s:%d: key '%s' missing or not a number\n", __FILE__, __LINE__, key);
         ++bo_test_failures;
-        return NAN;
+        return (double)NAN;
     }
     return json_number_value(v);
 }

@@ -209,8 +209,9 @@ static void check_framing(const char *w_text, const char *h_text, double aspect)
         }
         CHECK(!inside_box);
         for (int c = 0; c < 8; ++c) {
-            double p[3] = {(c & 1) ? box.max[0] : box.min[0], (c & 2) ? box.max[1] : box.min[1],
-                           (c & 4) ? box.max[2] : box.min[2]};
+            double p[3] = {(c & 1) ? (double)box.max[0] : (double)box.min[0],
+                           (c & 2) ? (double)box.max[1] : (double)box.min[1],
+                           (c & 4) ? (double)box.max[2] : (double)box.min[2]};
             double a = 0, b = 0, e = 0;
             for (int k = 0; k < 3; ++k) {
                 double q = p[k] - v.location[k];

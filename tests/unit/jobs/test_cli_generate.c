@@ -150,7 +150,7 @@ static void sharedvert_property(const scene *s, const mesh *m) {
     const float *p = mesh_positions(m);
     uint32_t on_rays = 0;
     for (uint32_t v = 0; v < mesh_n_vertices(m); ++v) {
-        double x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
+        double x = (double)p[3 * v], y = (double)p[3 * v + 1], z = (double)p[3 * v + 2];
         if (z == 480.0) {
             on_rays += fmod(fabs(x), 2.0) == 1.0 && fmod(fabs(y), 2.0) == 1.0;
         } else if (z == 240.0) {

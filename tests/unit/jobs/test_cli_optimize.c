@@ -207,7 +207,7 @@ static void test_optimize_json_collapse(void) {
     json_t *full = json_load_file(trace_path, 0, &jerr);
     CHECK(json_is_array(full));
     CHECK_EQ(json_array_size(full), get_int(j, "batches") + 1);
-    double best = INFINITY;
+    double best = (double)INFINITY;
     size_t sampled = 0;
     for (size_t i = 0; i < json_array_size(full); ++i) {
         json_t *c = json_object_get(json_array_get(full, i), "collapsed_cost");
@@ -325,7 +325,7 @@ static double field_num(const char *s) {
     if (!*s || *end != '\0') {
         fprintf(stderr, "%s:%d: '%s' is not a number\n", __FILE__, __LINE__, s);
         ++bo_test_failures;
-        return NAN;
+        return (double)NAN;
     }
     return v;
 }
@@ -344,7 +344,7 @@ static void check_trace_csv(const char *path, const json_t *report, bool collaps
     CHECK_EQ(count_lines(text), batches + 2); /* header + batch 0 + one per batch */
     char *line = strchr(text, '\n');
     long long row = 0;
-    double prev_cost = INFINITY, prev_best = INFINITY, last_cost = NAN;
+    double prev_cost = (double)INFINITY, prev_best = (double)INFINITY, last_cost = (double)NAN;
     while (line && line[1] && row < MAX_TRACE_LINES) {
         char *start = line + 1;
         line = strchr(start, '\n');

@@ -104,7 +104,7 @@ static void test_state_machine(void) {
     job_record_free(r);
     CHECK_EQ(job_store_set_progress(s, a, "x", 1.5, NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_set_progress(s, a, "x", -0.1, NULL), BO_ERR_INVALID_ARG);
-    CHECK_EQ(job_store_set_progress(s, a, "x", NAN, NULL), BO_ERR_INVALID_ARG);
+    CHECK_EQ(job_store_set_progress(s, a, "x", (double)NAN, NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_finish(s, a, JOB_STATE_RUNNING, NULL, NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_finish(s, a, JOB_STATE_QUEUED, NULL, NULL), BO_ERR_INVALID_ARG);
     CHECK_EQ(job_store_finish(s, a, JOB_STATE_CANCEL_REQUESTED, NULL, NULL), BO_ERR_INVALID_ARG);
