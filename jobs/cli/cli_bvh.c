@@ -72,10 +72,11 @@ bo_status job__cli_tree_file_load(const char *path, job__build_result *res, bool
     res->tree = NULL;
     res->n_builds = 0;
     res->build_seconds = 0.0;
+    /* Its own phase: reading, checking and decoding the file (the decoder validates the
+     * tree against the mesh), in place of the build. */
     double t0 = job__build_now_seconds();
     bo_status st = job_bvh_read_file(path, res->mesh, &res->tree, NULL, err);
-    /* The decoder validated the tree against the mesh (bvh_validate_mesh). */
-    res->validate_seconds += job__build_now_seconds() - t0;
+    res->load_seconds = job__build_now_seconds() - t0;
     if (st != BO_OK || !one_per_leaf) {
         return st;
     }

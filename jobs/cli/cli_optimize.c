@@ -270,8 +270,9 @@ static void print_text(const job_cli_io *io, const optimize_options *o,
     }
     job__cli_print(io, "tree:       %u nodes (%u inner, %u leaves), depth %u, largest leaf %u\n",
                    st->n_nodes, st->n_inner, st->n_leaves, st->depth, st->max_leaf_size);
-    job__cli_print(io, "time:       import %.4f s, build %.4f s, optimize %.4f s",
-                   res->import_seconds, res->build_seconds, run->result.seconds);
+    job__cli_print(io, "time:       import %.4f s, %s %.4f s, optimize %.4f s",
+                   res->import_seconds, o->start_path ? "load" : "build",
+                   o->start_path ? res->load_seconds : res->build_seconds, run->result.seconds);
     if (spec->collapse) {
         job__cli_print(io, ", collapse %.4f s", res->collapse_seconds);
     }
@@ -362,6 +363,7 @@ static json_t *report_json(const optimize_options *opt, const job__build_result 
     ok = ok && put(o, "opt_cost_after", json_real(r->cost_after));
     ok = ok && put(o, "import_seconds", json_real(res->import_seconds));
     ok = ok && put(o, "build_seconds", json_real(res->build_seconds));
+    ok = ok && put(o, "load_seconds", json_real(res->load_seconds));
     ok = ok && put(o, "optimize_seconds", json_real(r->seconds));
     ok = ok && put(o, "optimize_wall_seconds", json_real(run->wall_seconds));
     ok = ok && put(o, "collapse_seconds", json_real(res->collapse_seconds));

@@ -101,6 +101,7 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     ok = ok && put(tm, "parse", json_real(out->parse_seconds));
     ok = ok && put(tm, "flatten", json_real(out->res.import_seconds));
     ok = ok && put(tm, "build", json_real(out->res.build_seconds));
+    ok = ok && put(tm, "load", json_real(out->res.load_seconds));
     ok = ok && put(tm, "optimize", json_real(o->optimize ? out->run.result.seconds : 0.0));
     ok = ok && put(tm, "collapse", json_real(out->res.collapse_seconds));
     ok = ok && put(tm, "validate", json_real(out->res.validate_seconds));
@@ -190,9 +191,10 @@ void job__cli_render_print_summary(const job_cli_io *io, const render_options *o
                    (unsigned long long)s->primary_rays, (unsigned long long)s->shadow_rays,
                    (unsigned long long)s->cache_tests,
                    s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0);
-    job__cli_print(io, "time:       parse %.4f s, build %.4f s, prepare %.4f s, render %.4f s\n",
-                   out->parse_seconds, out->res.build_seconds, s->prepare_seconds,
-                   s->trace_seconds);
+    job__cli_print(io, "time:       parse %.4f s, %s %.4f s, prepare %.4f s, render %.4f s\n",
+                   out->parse_seconds, o->bvh_path ? "load" : "build",
+                   o->bvh_path ? out->res.load_seconds : out->res.build_seconds,
+                   s->prepare_seconds, s->trace_seconds);
     if (o->optimize) {
         job__cli_print_optimize_summary(io, &o->spec, &out->run);
         job__cli_print(io, "render:     initial tree %.4f s, optimized %.4f s, images %s\n",

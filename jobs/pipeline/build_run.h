@@ -40,6 +40,8 @@ typedef struct job__build_result {
     double *build_seconds_all; /* owned, n_builds entries, in build order */
     uint32_t n_builds;
     double validate_seconds; /* all bvh_validate_mesh calls together */
+    double load_seconds;     /* reading a stored tree instead of building (0 when built):
+                                the decoder's own validation included */
     double collapse_seconds; /* 0 without collapse */
 } job__build_result;
 

@@ -140,6 +140,9 @@ static void test_build_then_optimize_start(void) {
         CHECK_DBL_EQ(get_num(o, "sah_cost_before"), get_num(b, "sah_cost"));
         CHECK_STR_EQ(get_str(o, "builder"), "median");
         CHECK_DBL_LT(get_num(o, "sah_cost_after"), get_num(o, "sah_cost_before"));
+        /* Reading the file is its own phase: nothing was built, and the load is timed. */
+        CHECK_DBL_EQ(get_num(o, "build_seconds"), 0.0);
+        CHECK_DBL_LT(0.0, get_num(o, "load_seconds"));
     }
     /* And again from the optimized tree: it goes on from where the last run stopped. */
     json_t *o2 = run_json((const char *[]){"optimize", bunny, "--start", tree2, "--max-batches",
