@@ -3,16 +3,12 @@
  * either as a baseline. */
 #include "batch_internal.h"
 #include "jobs/batch_eval.h"
+#include "json_put.h"
 
 #include <jansson.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* json_object_set_new that reports failure (and always takes value). */
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return value != NULL && json_object_set_new(obj, key, value) == 0;
-}
 
 static bool append(json_t *arr, json_t *value) {
     return value != NULL && json_array_append_new(arr, value) == 0;
@@ -26,19 +22,19 @@ static json_t *string_or_null(const char *s) {
 static json_t *row_json(const job_batch_row *row) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "name", json_string(row->name));
-    ok = ok && put(j, "status", json_string(row->failed ? "failed" : "ok"));
-    ok = ok && put(j, "fail_reason", string_or_null(row->fail_reason));
-    ok = ok && put(j, "error", string_or_null(row->error));
-    ok = ok && put(j, "triangles", json_integer(row->triangles));
-    ok = ok && put(j, "sah_cost_before", json_real(row->sah_cost_before));
-    ok = ok && put(j, "sah_cost_after", json_real(row->sah_cost_after));
-    ok = ok && put(j, "render_seconds", json_real(row->render_seconds));
-    ok = ok && put(j, "compared", json_boolean(row->compared));
-    ok = ok && put(j, "pass", json_boolean(row->pass));
-    ok = ok && put(j, "mean_error", json_real(row->mean_error));
-    ok = ok && put(j, "total_seconds", json_real(row->total_seconds));
-    ok = ok && (row->ran_on[0] == '\0' || put(j, "ran_on", json_string(row->ran_on)));
+    ok = ok && job__json_put(j, "name", json_string(row->name));
+    ok = ok && job__json_put(j, "status", json_string(row->failed ? "failed" : "ok"));
+    ok = ok && job__json_put(j, "fail_reason", string_or_null(row->fail_reason));
+    ok = ok && job__json_put(j, "error", string_or_null(row->error));
+    ok = ok && job__json_put(j, "triangles", json_integer(row->triangles));
+    ok = ok && job__json_put(j, "sah_cost_before", json_real(row->sah_cost_before));
+    ok = ok && job__json_put(j, "sah_cost_after", json_real(row->sah_cost_after));
+    ok = ok && job__json_put(j, "render_seconds", json_real(row->render_seconds));
+    ok = ok && job__json_put(j, "compared", json_boolean(row->compared));
+    ok = ok && job__json_put(j, "pass", json_boolean(row->pass));
+    ok = ok && job__json_put(j, "mean_error", json_real(row->mean_error));
+    ok = ok && job__json_put(j, "total_seconds", json_real(row->total_seconds));
+    ok = ok && (row->ran_on[0] == '\0' || job__json_put(j, "ran_on", json_string(row->ran_on)));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -49,9 +45,9 @@ static json_t *row_json(const job_batch_row *row) {
 static json_t *document(void) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "format", json_string(JOB_BATCH_FORMAT));
-    ok = ok && put(j, "version", json_integer(JOB_BATCH_FORMAT_VERSION));
-    ok = ok && put(j, "scenes", json_array());
+    ok = ok && job__json_put(j, "format", json_string(JOB_BATCH_FORMAT));
+    ok = ok && job__json_put(j, "version", json_integer(JOB_BATCH_FORMAT_VERSION));
+    ok = ok && job__json_put(j, "scenes", json_array());
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -96,8 +92,9 @@ static json_t *reasons_json(const job_batch_row_eval *r) {
     for (size_t k = 0; ok && k < r->n_reasons; ++k) {
         json_t *o = json_object();
         ok = append(arr, o);
-        ok = ok && put(o, "level", json_string(job_batch_verdict_name(r->reasons[k].level)));
-        ok = ok && put(o, "text", json_string(r->reasons[k].text));
+        ok = ok &&
+             job__json_put(o, "level", json_string(job_batch_verdict_name(r->reasons[k].level)));
+        ok = ok && job__json_put(o, "text", json_string(r->reasons[k].text));
     }
     if (!ok) {
         json_decref(arr);
@@ -109,12 +106,12 @@ static json_t *reasons_json(const job_batch_row_eval *r) {
 static json_t *thresholds_json(const job_batch_thresholds *th) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "cost_fail_pct", json_real(th->cost_fail_pct));
-    ok = ok && put(j, "cost_warn_pct", json_real(th->cost_warn_pct));
-    ok = ok && put(j, "mean_error_fail", json_real(th->mean_error_fail));
-    ok = ok && put(j, "comparison_fail", json_boolean(th->comparison_fail));
-    ok = ok && put(j, "render_warn_pct", json_real(th->render_warn_pct));
-    ok = ok && put(j, "render_warn_min_seconds", json_real(th->render_warn_min_seconds));
+    ok = ok && job__json_put(j, "cost_fail_pct", json_real(th->cost_fail_pct));
+    ok = ok && job__json_put(j, "cost_warn_pct", json_real(th->cost_warn_pct));
+    ok = ok && job__json_put(j, "mean_error_fail", json_real(th->mean_error_fail));
+    ok = ok && job__json_put(j, "comparison_fail", json_boolean(th->comparison_fail));
+    ok = ok && job__json_put(j, "render_warn_pct", json_real(th->render_warn_pct));
+    ok = ok && job__json_put(j, "render_warn_min_seconds", json_real(th->render_warn_min_seconds));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -125,13 +122,13 @@ static json_t *thresholds_json(const job_batch_thresholds *th) {
 static json_t *summary_json(const job_batch_eval *ev) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "scenes", json_integer((json_int_t)ev->n_rows));
-    ok = ok && put(j, "pass", json_integer((json_int_t)ev->n_pass));
-    ok = ok && put(j, "warn", json_integer((json_int_t)ev->n_warn));
-    ok = ok && put(j, "fail", json_integer((json_int_t)ev->n_fail));
-    ok = ok && put(j, "verdict", json_string(job_batch_verdict_name(ev->overall)));
-    ok = ok && put(j, "baseline", json_boolean(ev->has_baseline));
-    ok = ok && put(j, "total_seconds", json_real(ev->total_seconds));
+    ok = ok && job__json_put(j, "scenes", json_integer((json_int_t)ev->n_rows));
+    ok = ok && job__json_put(j, "pass", json_integer((json_int_t)ev->n_pass));
+    ok = ok && job__json_put(j, "warn", json_integer((json_int_t)ev->n_warn));
+    ok = ok && job__json_put(j, "fail", json_integer((json_int_t)ev->n_fail));
+    ok = ok && job__json_put(j, "verdict", json_string(job_batch_verdict_name(ev->overall)));
+    ok = ok && job__json_put(j, "baseline", json_boolean(ev->has_baseline));
+    ok = ok && job__json_put(j, "total_seconds", json_real(ev->total_seconds));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -144,17 +141,17 @@ bo_status job_batch_report_json(const job_batch_eval *ev, char **out, bo_error *
     json_t *j = document();
     json_t *scenes = json_object_get(j, "scenes");
     json_t *missing = json_array();
-    bool ok = j != NULL && put(j, "missing", missing);
+    bool ok = j != NULL && job__json_put(j, "missing", missing);
     for (size_t k = 0; ok && k < ev->n_rows; ++k) {
         const job_batch_row_eval *r = &ev->rows[k];
         json_t *o = r->in_batch ? row_json(&r->current) : json_object();
         ok = append(r->in_batch ? scenes : missing, o);
-        ok = ok && (r->in_batch || put(o, "name", json_string(r->name)));
-        ok = ok && put(o, "verdict", json_string(job_batch_verdict_name(r->verdict)));
-        ok = ok && put(o, "reasons", reasons_json(r));
+        ok = ok && (r->in_batch || job__json_put(o, "name", json_string(r->name)));
+        ok = ok && job__json_put(o, "verdict", json_string(job_batch_verdict_name(r->verdict)));
+        ok = ok && job__json_put(o, "reasons", reasons_json(r));
     }
-    ok = ok && put(j, "thresholds", thresholds_json(&ev->thresholds));
-    ok = ok && put(j, "summary", summary_json(ev));
+    ok = ok && job__json_put(j, "thresholds", thresholds_json(&ev->thresholds));
+    ok = ok && job__json_put(j, "summary", summary_json(ev));
     if (!ok) {
         json_decref(j);
         j = NULL;

@@ -3,6 +3,7 @@
 #include "build_run.h"
 #include "cli_bvh.h"
 #include "cli_internal.h"
+#include "json_put.h"
 
 #include <jansson.h>
 #include <stdlib.h>
@@ -185,10 +186,6 @@ void job__cli_print_report(const job_cli_io *io, const job__build_spec *spec,
     job__cli_print(io, ", validate %.4f s\n", res->validate_seconds);
 }
 
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0; /* also false for a NULL value */
-}
-
 static json_t *timings_array(const job__build_result *res) {
     json_t *arr = json_array();
     for (uint32_t i = 0; arr && i < res->n_builds; ++i) {
@@ -208,32 +205,33 @@ static json_t *report_json(const job__build_spec *spec, const job__build_result 
         return NULL;
     }
     json_t *file = json_string(spec->path); /* NULL for a path that is not UTF-8 */
-    bool ok = put(o, "file", file ? file : json_null());
-    ok = ok && put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
-    ok = ok && put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
-    ok = ok && put(o, "degenerate_triangles", json_integer(res->n_degenerate));
-    ok = ok && put(o, "builder", json_string(bvh_builder_name(spec->build.builder)));
+    bool ok = job__json_put(o, "file", file ? file : json_null());
+    ok = ok && job__json_put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
+    ok = ok && job__json_put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
+    ok = ok && job__json_put(o, "degenerate_triangles", json_integer(res->n_degenerate));
+    ok = ok && job__json_put(o, "builder", json_string(bvh_builder_name(spec->build.builder)));
     if (spec->build.builder == BVH_BUILDER_BINNED) {
-        ok = ok && put(o, "bins", json_integer(spec->build.n_bins));
+        ok = ok && job__json_put(o, "bins", json_integer(spec->build.n_bins));
     }
-    ok = ok && put(o, "leaf_policy", json_string(spec->collapse ? "sah_collapse" : "one_per_leaf"));
-    ok = ok && put(o, "max_leaf_size", json_integer(spec->max_leaf_size));
-    ok = ok && put(o, "largest_leaf", json_integer(st->max_leaf_size));
-    ok = ok && put(o, "nodes", json_integer(st->n_nodes));
-    ok = ok && put(o, "inner_nodes", json_integer(st->n_inner));
-    ok = ok && put(o, "leaves", json_integer(st->n_leaves));
-    ok = ok && put(o, "depth", json_integer(st->depth));
-    ok = ok && put(o, "sah_cost", json_real(res->sah_cost));
-    ok = ok && put(o, "ct", json_real(spec->cost.ct));
-    ok = ok && put(o, "ci", json_real(spec->cost.ci));
-    ok = ok && put(o, "repeat", json_integer(res->n_builds));
+    ok = ok && job__json_put(o, "leaf_policy",
+                             json_string(spec->collapse ? "sah_collapse" : "one_per_leaf"));
+    ok = ok && job__json_put(o, "max_leaf_size", json_integer(spec->max_leaf_size));
+    ok = ok && job__json_put(o, "largest_leaf", json_integer(st->max_leaf_size));
+    ok = ok && job__json_put(o, "nodes", json_integer(st->n_nodes));
+    ok = ok && job__json_put(o, "inner_nodes", json_integer(st->n_inner));
+    ok = ok && job__json_put(o, "leaves", json_integer(st->n_leaves));
+    ok = ok && job__json_put(o, "depth", json_integer(st->depth));
+    ok = ok && job__json_put(o, "sah_cost", json_real(res->sah_cost));
+    ok = ok && job__json_put(o, "ct", json_real(spec->cost.ct));
+    ok = ok && job__json_put(o, "ci", json_real(spec->cost.ci));
+    ok = ok && job__json_put(o, "repeat", json_integer(res->n_builds));
     uint32_t threads = spec->build.n_threads > 1 ? spec->build.n_threads : 1;
-    ok = ok && put(o, "threads", json_integer(threads));
-    ok = ok && put(o, "build_seconds", json_real(res->build_seconds));
-    ok = ok && put(o, "build_seconds_all", timings_array(res));
-    ok = ok && put(o, "import_seconds", json_real(res->import_seconds));
-    ok = ok && put(o, "collapse_seconds", json_real(res->collapse_seconds));
-    ok = ok && put(o, "validate_seconds", json_real(res->validate_seconds));
+    ok = ok && job__json_put(o, "threads", json_integer(threads));
+    ok = ok && job__json_put(o, "build_seconds", json_real(res->build_seconds));
+    ok = ok && job__json_put(o, "build_seconds_all", timings_array(res));
+    ok = ok && job__json_put(o, "import_seconds", json_real(res->import_seconds));
+    ok = ok && job__json_put(o, "collapse_seconds", json_real(res->collapse_seconds));
+    ok = ok && job__json_put(o, "validate_seconds", json_real(res->validate_seconds));
     if (!ok) {
         json_decref(o);
         return NULL;

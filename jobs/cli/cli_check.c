@@ -3,6 +3,7 @@
  * resolves it, warnings with their positions), as text or as one JSON object. A scene
  * error is the one stderr line "bvhopt: file:line:column: message" and exit status 1. */
 #include "cli_internal.h"
+#include "json_put.h"
 #include "scene_load.h"
 
 #include <jansson.h>
@@ -140,10 +141,6 @@ static void print_text(const job_cli_io *io, const check_options *o, const scene
     job__cli_print(io, "time:       parse %.4f s\n", sum->parse_seconds);
 }
 
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0; /* also false for a NULL value */
-}
-
 static json_t *vec_json(const double v[3]) {
     json_t *a = json_array();
     for (int k = 0; a && k < 3; ++k) {
@@ -164,13 +161,13 @@ static json_t *name_json(const char *s) {
 static json_t *camera_json(const scene *s, const check_summary *sum) {
     const scene_camera *c = &s->camera;
     json_t *o = json_object();
-    bool ok = o && put(o, "given", json_boolean(s->has_camera));
-    ok = ok && put(o, "location", vec_json(sum->view.location));
-    ok = ok && put(o, "direction", vec_json(sum->view.direction));
-    ok = ok && put(o, "up", vec_json(sum->view.up));
-    ok = ok && put(o, "right", vec_json(sum->view.right));
-    ok = ok && put(o, "angle", c->has_angle ? json_real(c->angle) : json_null());
-    ok = ok && put(o, "look_at", c->has_look_at ? vec_json(c->look_at) : json_null());
+    bool ok = o && job__json_put(o, "given", json_boolean(s->has_camera));
+    ok = ok && job__json_put(o, "location", vec_json(sum->view.location));
+    ok = ok && job__json_put(o, "direction", vec_json(sum->view.direction));
+    ok = ok && job__json_put(o, "up", vec_json(sum->view.up));
+    ok = ok && job__json_put(o, "right", vec_json(sum->view.right));
+    ok = ok && job__json_put(o, "angle", c->has_angle ? json_real(c->angle) : json_null());
+    ok = ok && job__json_put(o, "look_at", c->has_look_at ? vec_json(c->look_at) : json_null());
     if (!ok) {
         json_decref(o);
         return NULL;
@@ -183,10 +180,10 @@ static json_t *warnings_json(const scene_warnings *w) {
     for (size_t i = 0; a && i < scene_warnings_count(w); ++i) {
         const scene_warning *x = scene_warnings_get(w, i);
         json_t *o = json_object();
-        bool ok = o && put(o, "file", name_json(x->file));
-        ok = ok && put(o, "line", json_integer(x->line));
-        ok = ok && put(o, "column", json_integer(x->column));
-        ok = ok && put(o, "message", name_json(x->message));
+        bool ok = o && job__json_put(o, "file", name_json(x->file));
+        ok = ok && job__json_put(o, "line", json_integer(x->line));
+        ok = ok && job__json_put(o, "column", json_integer(x->column));
+        ok = ok && job__json_put(o, "message", name_json(x->message));
         if (!ok) {
             json_decref(o);
         }
@@ -202,30 +199,33 @@ static json_t *warnings_json(const scene_warnings *w) {
 static json_t *report_json(const check_options *opt, const scene *s, const check_summary *sum,
                            const scene_warnings *w) {
     json_t *o = json_object();
-    bool ok = o && put(o, "file", name_json(opt->path));
-    ok = ok && put(o, "version", s->has_version ? json_real(s->version) : json_null());
-    ok = ok &&
-         put(o, "assumed_gamma", s->has_assumed_gamma ? json_real(s->assumed_gamma) : json_null());
-    ok = ok && put(o, "objects", json_integer(s->n_objects));
-    ok = ok && put(o, "instances", json_integer(s->n_instances));
-    ok = ok && put(o, "meshes", json_integer(s->n_meshes));
+    bool ok = o && job__json_put(o, "file", name_json(opt->path));
+    ok = ok && job__json_put(o, "version", s->has_version ? json_real(s->version) : json_null());
+    ok = ok && job__json_put(o, "assumed_gamma",
+                             s->has_assumed_gamma ? json_real(s->assumed_gamma) : json_null());
+    ok = ok && job__json_put(o, "objects", json_integer(s->n_objects));
+    ok = ok && job__json_put(o, "instances", json_integer(s->n_instances));
+    ok = ok && job__json_put(o, "meshes", json_integer(s->n_meshes));
     for (int k = 0; k < 4; ++k) {
         char key[32];
         (void)snprintf(key, sizeof key, "%s_meshes", kind_names[k]);
-        ok = ok && put(o, key, json_integer(sum->n_by_kind[k]));
+        ok = ok && job__json_put(o, key, json_integer(sum->n_by_kind[k]));
     }
-    ok = ok && put(o, "triangles", json_integer((json_int_t)sum->triangles));
-    ok = ok && put(o, "stored_triangles", json_integer((json_int_t)sum->stored_triangles));
-    ok = ok && put(o, "degenerate_triangles", json_integer((json_int_t)sum->degenerate));
-    ok = ok && put(o, "vertices", json_integer((json_int_t)sum->vertices));
-    ok = ok && put(o, "lights", json_integer(s->n_lights));
-    ok = ok && put(o, "shadowless_lights", json_integer(sum->n_shadowless));
-    ok = ok && put(o, "materials", json_integer(s->n_materials));
-    ok = ok && put(o, "camera", camera_json(s, sum));
-    ok = ok && put(o, "background", s->has_background ? vec_json(s->background) : json_null());
-    ok = ok && put(o, "parse_seconds", json_real(sum->parse_seconds));
-    ok = ok && put(o, "warnings_total", json_integer((json_int_t)scene_warnings_total(w)));
-    ok = ok && put(o, "warnings", warnings_json(w));
+    ok = ok && job__json_put(o, "triangles", json_integer((json_int_t)sum->triangles));
+    ok =
+        ok && job__json_put(o, "stored_triangles", json_integer((json_int_t)sum->stored_triangles));
+    ok = ok && job__json_put(o, "degenerate_triangles", json_integer((json_int_t)sum->degenerate));
+    ok = ok && job__json_put(o, "vertices", json_integer((json_int_t)sum->vertices));
+    ok = ok && job__json_put(o, "lights", json_integer(s->n_lights));
+    ok = ok && job__json_put(o, "shadowless_lights", json_integer(sum->n_shadowless));
+    ok = ok && job__json_put(o, "materials", json_integer(s->n_materials));
+    ok = ok && job__json_put(o, "camera", camera_json(s, sum));
+    ok = ok &&
+         job__json_put(o, "background", s->has_background ? vec_json(s->background) : json_null());
+    ok = ok && job__json_put(o, "parse_seconds", json_real(sum->parse_seconds));
+    ok =
+        ok && job__json_put(o, "warnings_total", json_integer((json_int_t)scene_warnings_total(w)));
+    ok = ok && job__json_put(o, "warnings", warnings_json(w));
     if (!ok) {
         json_decref(o);
         return NULL;

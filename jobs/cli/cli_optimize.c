@@ -6,6 +6,7 @@
 #include "cli_internal.h"
 #include "cli_interrupt.h"
 #include "cli_progress.h"
+#include "json_put.h"
 #include "optimize_run.h"
 #include "trace_file.h"
 
@@ -283,10 +284,6 @@ static void print_text(const job_cli_io *io, const optimize_options *o,
     }
 }
 
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0; /* also false for a NULL value */
-}
-
 /* The decimated trace for --json; NULL when out of memory. */
 static json_t *trace_json(const job__optimize_run *run, bool with_collapsed) {
     bvh_trace_point *pts = malloc(sizeof *pts * JSON_TRACE_POINTS);
@@ -294,15 +291,15 @@ static json_t *trace_json(const job__optimize_run *run, bool with_collapsed) {
     uint32_t n = arr ? bvh_trace_decimate(run->trace, JSON_TRACE_POINTS, pts) : 0;
     for (uint32_t i = 0; i < n; ++i) {
         json_t *p = json_object();
-        bool ok = p && put(p, "batch", json_integer(pts[i].batch));
-        ok = ok && put(p, "seconds", json_real(pts[i].seconds));
-        ok = ok && put(p, "cost", json_real(pts[i].cost));
+        bool ok = p && job__json_put(p, "batch", json_integer(pts[i].batch));
+        ok = ok && job__json_put(p, "seconds", json_real(pts[i].seconds));
+        ok = ok && job__json_put(p, "cost", json_real(pts[i].cost));
         /* null where the collapsed cost was not sampled in that batch. */
         if (with_collapsed) {
             double c = pts[i].collapsed_cost;
-            ok = ok && put(p, "collapsed_cost", isnan(c) ? json_null() : json_real(c));
+            ok = ok && job__json_put(p, "collapsed_cost", isnan(c) ? json_null() : json_real(c));
         }
-        ok = ok && put(p, "moved", json_integer(pts[i].nodes_moved));
+        ok = ok && job__json_put(p, "moved", json_integer(pts[i].nodes_moved));
         if (!ok) {
             json_decref(p);
         }
@@ -325,27 +322,29 @@ static bool put_settings(json_t *o, const optimize_options *opt, const job__buil
     const job__build_spec *spec = &opt->spec;
     const bvh_optimize_config *c = &opt->cfg;
     json_t *file = json_string(spec->path); /* NULL for a path that is not UTF-8 */
-    bool ok = put(o, "file", file ? file : json_null());
-    ok = ok && put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
-    ok = ok && put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
-    ok = ok && put(o, "degenerate_triangles", json_integer(res->n_degenerate));
+    bool ok = job__json_put(o, "file", file ? file : json_null());
+    ok = ok && job__json_put(o, "triangles", json_integer(mesh_n_triangles(res->mesh)));
+    ok = ok && job__json_put(o, "vertices", json_integer(mesh_n_vertices(res->mesh)));
+    ok = ok && job__json_put(o, "degenerate_triangles", json_integer(res->n_degenerate));
     const bvh_file_meta *from = opt->start_path ? &opt->start_meta : NULL;
-    ok = ok && put(o, "builder", json_string(job__cli_tree_builder_name(spec, from)));
+    ok = ok && job__json_put(o, "builder", json_string(job__cli_tree_builder_name(spec, from)));
     if (job__cli_tree_builder_binned(spec, from)) {
-        ok = ok && put(o, "bins", json_integer(spec->build.n_bins));
+        ok = ok && job__json_put(o, "bins", json_integer(spec->build.n_bins));
     }
-    ok = ok && put(o, "select", json_string(bvh_select_measure_name(c->select)));
-    ok = ok && put(o, "batch_fraction", json_real(c->batch_fraction));
-    ok = ok && put(o, "seed", json_integer((json_int_t)c->seed));
-    ok = ok && put(o, "converge_batches", json_integer(c->converge_batches));
-    ok = ok && put(o, "random_after", json_integer(c->random_after));
-    ok = ok && put(o, "time_limit", limit_real(c->time_limit));
-    ok = ok && put(o, "max_batches", c->max_batches ? json_integer(c->max_batches) : json_null());
-    ok = ok && put(o, "target_cost", limit_real(c->target_cost));
-    ok = ok && put(o, "ct", json_real(spec->cost.ct));
-    ok = ok && put(o, "ci", json_real(spec->cost.ci));
-    ok = ok && put(o, "leaf_policy", json_string(spec->collapse ? "sah_collapse" : "one_per_leaf"));
-    ok = ok && put(o, "max_leaf_size", json_integer(spec->max_leaf_size));
+    ok = ok && job__json_put(o, "select", json_string(bvh_select_measure_name(c->select)));
+    ok = ok && job__json_put(o, "batch_fraction", json_real(c->batch_fraction));
+    ok = ok && job__json_put(o, "seed", json_integer((json_int_t)c->seed));
+    ok = ok && job__json_put(o, "converge_batches", json_integer(c->converge_batches));
+    ok = ok && job__json_put(o, "random_after", json_integer(c->random_after));
+    ok = ok && job__json_put(o, "time_limit", limit_real(c->time_limit));
+    ok = ok && job__json_put(o, "max_batches",
+                             c->max_batches ? json_integer(c->max_batches) : json_null());
+    ok = ok && job__json_put(o, "target_cost", limit_real(c->target_cost));
+    ok = ok && job__json_put(o, "ct", json_real(spec->cost.ct));
+    ok = ok && job__json_put(o, "ci", json_real(spec->cost.ci));
+    ok = ok && job__json_put(o, "leaf_policy",
+                             json_string(spec->collapse ? "sah_collapse" : "one_per_leaf"));
+    ok = ok && job__json_put(o, "max_leaf_size", json_integer(spec->max_leaf_size));
     return ok;
 }
 
@@ -356,34 +355,35 @@ static json_t *report_json(const optimize_options *opt, const job__build_result 
     const bvh_stats *st = &res->stats;
     json_t *o = json_object();
     bool ok = o && put_settings(o, opt, res);
-    ok = ok && put(o, "sah_cost_before", json_real(run->sah_cost_before));
-    ok = ok && put(o, "sah_cost_after", json_real(run->sah_cost_after));
-    ok = ok && put(o, "reduction_pct", json_real(job__optimize_reduction_pct(run)));
-    ok = ok && put(o, "opt_cost_before", json_real(r->cost_before));
-    ok = ok && put(o, "opt_cost_after", json_real(r->cost_after));
-    ok = ok && put(o, "import_seconds", json_real(res->import_seconds));
-    ok = ok && put(o, "build_seconds", json_real(res->build_seconds));
-    ok = ok && put(o, "load_seconds", json_real(res->load_seconds));
-    ok = ok && put(o, "optimize_seconds", json_real(r->seconds));
-    ok = ok && put(o, "optimize_wall_seconds", json_real(run->wall_seconds));
-    ok = ok && put(o, "collapse_seconds", json_real(res->collapse_seconds));
-    ok = ok && put(o, "validate_seconds", json_real(res->validate_seconds));
-    ok = ok && put(o, "batches", json_integer(r->batches));
-    ok = ok && put(o, "moves_tried", json_integer((json_int_t)r->moves_tried));
-    ok = ok && put(o, "moves_kept", json_integer((json_int_t)r->moves_kept));
-    ok = ok && put(o, "optimizer_mode", json_string(r->parallel ? "parallel" : "sequential"));
-    ok = ok && put(o, "threads", json_integer(r->threads));
-    ok = ok && put(o, "moves_redone", json_integer((json_int_t)r->moves_redone));
-    ok = ok && put(o, "stop_reason", json_string(job__optimize_stop_name(run)));
-    ok = ok && put(o, "switched_to_random", json_boolean(r->switched_to_random));
-    ok = ok && put(o, "switch_batch", json_integer(r->switch_batch));
-    ok = ok && put(o, "nodes", json_integer(st->n_nodes));
-    ok = ok && put(o, "inner_nodes", json_integer(st->n_inner));
-    ok = ok && put(o, "leaves", json_integer(st->n_leaves));
-    ok = ok && put(o, "largest_leaf", json_integer(st->max_leaf_size));
-    ok = ok && put(o, "depth", json_integer(st->depth));
-    ok = ok && put(o, "trace_points", json_integer(bvh_trace_count(run->trace)));
-    ok = ok && put(o, "trace", trace_json(run, opt->spec.collapse));
+    ok = ok && job__json_put(o, "sah_cost_before", json_real(run->sah_cost_before));
+    ok = ok && job__json_put(o, "sah_cost_after", json_real(run->sah_cost_after));
+    ok = ok && job__json_put(o, "reduction_pct", json_real(job__optimize_reduction_pct(run)));
+    ok = ok && job__json_put(o, "opt_cost_before", json_real(r->cost_before));
+    ok = ok && job__json_put(o, "opt_cost_after", json_real(r->cost_after));
+    ok = ok && job__json_put(o, "import_seconds", json_real(res->import_seconds));
+    ok = ok && job__json_put(o, "build_seconds", json_real(res->build_seconds));
+    ok = ok && job__json_put(o, "load_seconds", json_real(res->load_seconds));
+    ok = ok && job__json_put(o, "optimize_seconds", json_real(r->seconds));
+    ok = ok && job__json_put(o, "optimize_wall_seconds", json_real(run->wall_seconds));
+    ok = ok && job__json_put(o, "collapse_seconds", json_real(res->collapse_seconds));
+    ok = ok && job__json_put(o, "validate_seconds", json_real(res->validate_seconds));
+    ok = ok && job__json_put(o, "batches", json_integer(r->batches));
+    ok = ok && job__json_put(o, "moves_tried", json_integer((json_int_t)r->moves_tried));
+    ok = ok && job__json_put(o, "moves_kept", json_integer((json_int_t)r->moves_kept));
+    ok = ok &&
+         job__json_put(o, "optimizer_mode", json_string(r->parallel ? "parallel" : "sequential"));
+    ok = ok && job__json_put(o, "threads", json_integer(r->threads));
+    ok = ok && job__json_put(o, "moves_redone", json_integer((json_int_t)r->moves_redone));
+    ok = ok && job__json_put(o, "stop_reason", json_string(job__optimize_stop_name(run)));
+    ok = ok && job__json_put(o, "switched_to_random", json_boolean(r->switched_to_random));
+    ok = ok && job__json_put(o, "switch_batch", json_integer(r->switch_batch));
+    ok = ok && job__json_put(o, "nodes", json_integer(st->n_nodes));
+    ok = ok && job__json_put(o, "inner_nodes", json_integer(st->n_inner));
+    ok = ok && job__json_put(o, "leaves", json_integer(st->n_leaves));
+    ok = ok && job__json_put(o, "largest_leaf", json_integer(st->max_leaf_size));
+    ok = ok && job__json_put(o, "depth", json_integer(st->depth));
+    ok = ok && job__json_put(o, "trace_points", json_integer(bvh_trace_count(run->trace)));
+    ok = ok && job__json_put(o, "trace", trace_json(run, opt->spec.collapse));
     if (!ok) {
         json_decref(o);
         return NULL;

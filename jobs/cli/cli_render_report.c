@@ -3,15 +3,12 @@
 #include "cli_bvh.h"
 #include "cli_render_internal.h"
 #include "file_atomic.h"
+#include "json_put.h"
 
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
-
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0;
-}
 
 static json_t *optimize_json(const render_options *o, const render_outcome *out) {
     if (!o->optimize) {
@@ -21,24 +18,26 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
     double used = out->used_initial ? a : b;
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "objective", json_string(job_objective_name(o->objective)));
-    ok = ok && put(j, "sah_cost_before", json_real(out->run.sah_cost_before));
-    ok = ok && put(j, "sah_cost_after", json_real(out->run.sah_cost_after));
-    ok = ok && put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
-    ok = ok && put(j, "optimize_seconds", json_real(out->run.result.seconds));
-    ok = ok && put(j, "batches", json_integer(out->run.result.batches));
-    ok = ok && put(j, "stop_reason", json_string(job__optimize_stop_name(&out->run)));
-    ok = ok && put(j, "kept_checkpoint", json_boolean(out->took_checkpoint));
-    ok = ok && put(j, "render_repeat", json_integer(o->render_repeat));
-    ok = ok && put(j, "render_seconds_initial", json_real(a));
-    ok = ok && put(j, "render_seconds_optimized", json_real(b));
+    ok = ok && job__json_put(j, "objective", json_string(job_objective_name(o->objective)));
+    ok = ok && job__json_put(j, "sah_cost_before", json_real(out->run.sah_cost_before));
+    ok = ok && job__json_put(j, "sah_cost_after", json_real(out->run.sah_cost_after));
+    ok = ok &&
+         job__json_put(j, "sah_reduction_pct", json_real(job__optimize_reduction_pct(&out->run)));
+    ok = ok && job__json_put(j, "optimize_seconds", json_real(out->run.result.seconds));
+    ok = ok && job__json_put(j, "batches", json_integer(out->run.result.batches));
+    ok = ok && job__json_put(j, "stop_reason", json_string(job__optimize_stop_name(&out->run)));
+    ok = ok && job__json_put(j, "kept_checkpoint", json_boolean(out->took_checkpoint));
+    ok = ok && job__json_put(j, "render_repeat", json_integer(o->render_repeat));
+    ok = ok && job__json_put(j, "render_seconds_initial", json_real(a));
+    ok = ok && job__json_put(j, "render_seconds_optimized", json_real(b));
     /* The optimized tree against the initial one, and what the job gained with the tree
      * it traced. */
-    ok = ok && put(j, "render_time_improvement_pct", json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
-    ok = ok && put(j, "render_time_improvement_used_pct",
-                   json_real(a > 0 ? 100.0 * (a - used) / a : 0.0));
-    ok = ok && put(j, "identical", json_boolean(out->identical));
-    ok = ok && put(j, "rays_initial", job__render_stats_json(&out->stats_initial));
+    ok = ok && job__json_put(j, "render_time_improvement_pct",
+                             json_real(a > 0 ? 100.0 * (a - b) / a : 0.0));
+    ok = ok && job__json_put(j, "render_time_improvement_used_pct",
+                             json_real(a > 0 ? 100.0 * (a - used) / a : 0.0));
+    ok = ok && job__json_put(j, "identical", json_boolean(out->identical));
+    ok = ok && job__json_put(j, "rays_initial", job__render_stats_json(&out->stats_initial));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -50,9 +49,9 @@ static json_t *optimize_json(const render_options *o, const render_outcome *out)
 static json_t *tree_entry(double sah, const ray_sample_cost *c, double render_seconds) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "sah_cost", json_real(sah));
-    ok = ok && put(j, "ray_cost", job__ray_cost_json(c));
-    ok = ok && put(j, "render_seconds", json_real(render_seconds));
+    ok = ok && job__json_put(j, "sah_cost", json_real(sah));
+    ok = ok && job__json_put(j, "ray_cost", job__ray_cost_json(c));
+    ok = ok && job__json_put(j, "render_seconds", json_real(render_seconds));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -66,15 +65,15 @@ static json_t *trees_json(const render_options *o, const render_outcome *out) {
     json_t *j = json_object();
     bool ok = j != NULL;
     if (o->optimize) {
-        ok = ok &&
-             put(j, "initial",
-                 tree_entry(out->sah_initial, &out->ray_cost_initial, out->render_median_initial));
-        ok = ok &&
-             put(j, "optimized", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
+        ok = ok && job__json_put(j, "initial",
+                                 tree_entry(out->sah_initial, &out->ray_cost_initial,
+                                            out->render_median_initial));
+        ok = ok && job__json_put(j, "optimized",
+                                 tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
     } else {
-        ok = ok &&
-             put(j, "initial", tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
-        ok = ok && put(j, "optimized", json_null());
+        ok = ok && job__json_put(j, "initial",
+                                 tree_entry(out->res.sah_cost, &out->ray_cost, out->render_median));
+        ok = ok && job__json_put(j, "optimized", json_null());
     }
     if (!ok) {
         json_decref(j);
@@ -98,60 +97,69 @@ static json_t *report_json(const render_options *o, const render_outcome *out) {
     const bvh_stats *t = &out->res.stats;
     json_t *j = json_object(), *tm = json_object(), *tree = json_object();
     bool ok = j != NULL && tm != NULL && tree != NULL;
-    ok = ok && put(tm, "parse", json_real(out->parse_seconds));
-    ok = ok && put(tm, "flatten", json_real(out->res.import_seconds));
-    ok = ok && put(tm, "build", json_real(out->res.build_seconds));
-    ok = ok && put(tm, "load", json_real(out->res.load_seconds));
-    ok = ok && put(tm, "optimize", json_real(o->optimize ? out->run.result.seconds : 0.0));
-    ok = ok && put(tm, "collapse", json_real(out->res.collapse_seconds));
-    ok = ok && put(tm, "validate", json_real(out->res.validate_seconds));
-    ok = ok && put(tm, "prepare", json_real(out->stats.prepare_seconds));
-    ok = ok && put(tm, "render", json_real(out->render_median));
-    ok = ok && put(tm, "ray_sample",
-                   json_real(out->judge ? job__ray_judge_sample_seconds(out->judge) : 0.0));
-    ok = ok && put(tm, "write", json_real(out->write_seconds));
-    ok = ok && put(tm, "reference", json_real(out->reference_seconds));
-    ok = ok && put(tm, "compare", json_real(out->compare_seconds));
+    ok = ok && job__json_put(tm, "parse", json_real(out->parse_seconds));
+    ok = ok && job__json_put(tm, "flatten", json_real(out->res.import_seconds));
+    ok = ok && job__json_put(tm, "build", json_real(out->res.build_seconds));
+    ok = ok && job__json_put(tm, "load", json_real(out->res.load_seconds));
+    ok =
+        ok && job__json_put(tm, "optimize", json_real(o->optimize ? out->run.result.seconds : 0.0));
+    ok = ok && job__json_put(tm, "collapse", json_real(out->res.collapse_seconds));
+    ok = ok && job__json_put(tm, "validate", json_real(out->res.validate_seconds));
+    ok = ok && job__json_put(tm, "prepare", json_real(out->stats.prepare_seconds));
+    ok = ok && job__json_put(tm, "render", json_real(out->render_median));
+    ok = ok &&
+         job__json_put(tm, "ray_sample",
+                       json_real(out->judge ? job__ray_judge_sample_seconds(out->judge) : 0.0));
+    ok = ok && job__json_put(tm, "write", json_real(out->write_seconds));
+    ok = ok && job__json_put(tm, "reference", json_real(out->reference_seconds));
+    ok = ok && job__json_put(tm, "compare", json_real(out->compare_seconds));
     const bvh_file_meta *file = o->bvh_path ? &o->bvh_meta : NULL;
-    ok = ok && put(tree, "builder", json_string(job__cli_tree_builder_name(&o->spec, file)));
-    ok = ok && put(tree, "source", json_string(file ? "file" : "built"));
+    ok = ok &&
+         job__json_put(tree, "builder", json_string(job__cli_tree_builder_name(&o->spec, file)));
+    ok = ok && job__json_put(tree, "source", json_string(file ? "file" : "built"));
     /* Collapsed here (--collapse) or before it was stored: a stored collapsed tree is
      * traced as it is, with its multi-triangle leaves (max_leaf_size below). */
-    ok = ok && put(tree, "collapsed", json_boolean(o->spec.collapse || (file && file->collapsed)));
-    ok = ok && put(tree, "nodes", json_integer(t->n_nodes));
-    ok = ok && put(tree, "leaves", json_integer(t->n_leaves));
-    ok = ok && put(tree, "depth", json_integer(t->depth));
-    ok = ok && put(tree, "max_leaf_size", json_integer(t->max_leaf_size));
-    ok = ok && put(tree, "sah_cost", json_real(out->res.sah_cost));
-    ok = ok && put(j, "scene", json_string(o->spec.path));
-    ok = ok && put(j, "output", json_string(o->out_path));
-    ok = ok && put(j, "preview", json_string(out->png_path));
-    ok = ok && put(j, "width", json_integer(o->rc.width));
-    ok = ok && put(j, "height", json_integer(o->rc.height));
-    ok = ok && put(j, "threads", json_integer(o->rc.n_threads));
+    ok = ok && job__json_put(tree, "collapsed",
+                             json_boolean(o->spec.collapse || (file && file->collapsed)));
+    ok = ok && job__json_put(tree, "nodes", json_integer(t->n_nodes));
+    ok = ok && job__json_put(tree, "leaves", json_integer(t->n_leaves));
+    ok = ok && job__json_put(tree, "depth", json_integer(t->depth));
+    ok = ok && job__json_put(tree, "max_leaf_size", json_integer(t->max_leaf_size));
+    ok = ok && job__json_put(tree, "sah_cost", json_real(out->res.sah_cost));
+    ok = ok && job__json_put(j, "scene", json_string(o->spec.path));
+    ok = ok && job__json_put(j, "output", json_string(o->out_path));
+    ok = ok && job__json_put(j, "preview", json_string(out->png_path));
+    ok = ok && job__json_put(j, "width", json_integer(o->rc.width));
+    ok = ok && job__json_put(j, "height", json_integer(o->rc.height));
+    ok = ok && job__json_put(j, "threads", json_integer(o->rc.n_threads));
     ok = ok &&
-         put(j, "intersect",
+         job__json_put(
+             j, "intersect",
              json_string(o->rc.intersect == RENDER_INTERSECT_POVRAY ? "povray" : "watertight"));
-    ok = ok && put(j, "triangles", json_integer(mesh_n_triangles(out->res.mesh)));
-    ok = ok && put(j, "degenerate", json_integer(out->res.n_degenerate));
-    ok = ok && put(j, "lights", json_integer(out->s->n_lights));
-    ok = ok && put(j, "timings", tm);
+    ok = ok && job__json_put(j, "triangles", json_integer(mesh_n_triangles(out->res.mesh)));
+    ok = ok && job__json_put(j, "degenerate", json_integer(out->res.n_degenerate));
+    ok = ok && job__json_put(j, "lights", json_integer(out->s->n_lights));
+    ok = ok && job__json_put(j, "timings", tm);
     tm = NULL;
-    ok = ok && put(j, "tree", tree);
+    ok = ok && job__json_put(j, "tree", tree);
     tree = NULL;
-    ok = ok && put(j, "rays", job__render_stats_json(&out->stats));
-    ok = ok && put(j, "optimize", optimize_json(o, out));
+    ok = ok && job__json_put(j, "rays", job__render_stats_json(&out->stats));
+    ok = ok && job__json_put(j, "optimize", optimize_json(o, out));
     char why[200];
-    ok = ok && put(j, "trees", trees_json(o, out));
-    ok = ok && put(j, "tree_used",
-                   json_string(out->used_initial || !o->optimize ? "initial" : "optimized"));
-    ok = ok && put(j, "tree_used_reason", json_string(tree_used_reason(o, out, why, sizeof why)));
-    ok = ok && put(j, "ray_sample", out->judge ? job__ray_judge_json(out->judge) : json_null());
+    ok = ok && job__json_put(j, "trees", trees_json(o, out));
     ok = ok &&
-         put(j, "comparison",
-             out->compared ? job__compare_json(&out->cmp, &out->ex, out->ref_path, out->diff_path)
-                           : json_null());
-    ok = ok && put(j, "inspect", o->inspect ? job__pixel_probe_json(&out->probe) : json_null());
+         job__json_put(j, "tree_used",
+                       json_string(out->used_initial || !o->optimize ? "initial" : "optimized"));
+    ok = ok && job__json_put(j, "tree_used_reason",
+                             json_string(tree_used_reason(o, out, why, sizeof why)));
+    ok = ok &&
+         job__json_put(j, "ray_sample", out->judge ? job__ray_judge_json(out->judge) : json_null());
+    ok = ok && job__json_put(j, "comparison",
+                             out->compared ? job__compare_json(&out->cmp, &out->ex, out->ref_path,
+                                                               out->diff_path)
+                                           : json_null());
+    ok = ok &&
+         job__json_put(j, "inspect", o->inspect ? job__pixel_probe_json(&out->probe) : json_null());
     json_decref(tm);
     json_decref(tree);
     if (!ok) {
@@ -193,8 +201,8 @@ void job__cli_render_print_summary(const job_cli_io *io, const render_options *o
                    s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0);
     job__cli_print(io, "time:       parse %.4f s, %s %.4f s, prepare %.4f s, render %.4f s\n",
                    out->parse_seconds, o->bvh_path ? "load" : "build",
-                   o->bvh_path ? out->res.load_seconds : out->res.build_seconds,
-                   s->prepare_seconds, s->trace_seconds);
+                   o->bvh_path ? out->res.load_seconds : out->res.build_seconds, s->prepare_seconds,
+                   s->trace_seconds);
     if (o->optimize) {
         job__cli_print_optimize_summary(io, &o->spec, &out->run);
         job__cli_print(io, "render:     initial tree %.4f s, optimized %.4f s, images %s\n",

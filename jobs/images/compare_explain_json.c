@@ -1,11 +1,8 @@
 /* The report JSON of the explaining verdict and of one inspected pixel. */
 #include "compare_explain.h"
+#include "json_put.h"
 
 #include <math.h>
-
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0;
-}
 
 /* A number, or null when not finite (JSON has no infinity or NaN). */
 static json_t *real_or_null(double v) {
@@ -36,27 +33,27 @@ static json_t *index_or_null(uint32_t i) {
 static json_t *light_json(const render_light_probe *lp, uint32_t l) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "light", json_integer(l));
-    ok = ok && put(j, "distance", json_real(lp->dist));
-    ok = ok && put(j, "cos_angle", json_real(lp->cos_angle));
-    ok = ok && put(j, "lit_side", json_boolean(lp->lit_side));
-    ok = ok && put(j, "shadowless", json_boolean(lp->shadowless));
-    ok = ok && put(j, "blocked", json_boolean(lp->blocked));
+    ok = ok && job__json_put(j, "light", json_integer(l));
+    ok = ok && job__json_put(j, "distance", json_real(lp->dist));
+    ok = ok && job__json_put(j, "cos_angle", json_real(lp->cos_angle));
+    ok = ok && job__json_put(j, "lit_side", json_boolean(lp->lit_side));
+    ok = ok && job__json_put(j, "shadowless", json_boolean(lp->shadowless));
+    ok = ok && job__json_put(j, "blocked", json_boolean(lp->blocked));
     if (lp->blocked) {
         json_t *b = json_object();
         ok = ok && b != NULL;
-        ok = ok && put(b, "object", json_integer(lp->blocker_object));
-        ok = ok && put(b, "instance", json_integer(lp->blocker_instance));
-        ok = ok && put(b, "triangle", json_integer(lp->blocker_triangle));
-        ok = ok && put(b, "depth", json_real(lp->blocker_depth));
-        ok = ok && put(b, "found_by", json_string(lp->by_cache ? "cache" : "shadow_ray"));
-        ok = ok && put(j, "blocker", b);
+        ok = ok && job__json_put(b, "object", json_integer(lp->blocker_object));
+        ok = ok && job__json_put(b, "instance", json_integer(lp->blocker_instance));
+        ok = ok && job__json_put(b, "triangle", json_integer(lp->blocker_triangle));
+        ok = ok && job__json_put(b, "depth", json_real(lp->blocker_depth));
+        ok = ok && job__json_put(b, "found_by", json_string(lp->by_cache ? "cache" : "shadow_ray"));
+        ok = ok && job__json_put(j, "blocker", b);
     } else {
-        ok = ok && put(j, "blocker", json_null());
+        ok = ok && job__json_put(j, "blocker", json_null());
     }
-    ok = ok && put(j, "diffuse", vec3(lp->diffuse));
-    ok = ok && put(j, "phong", vec3(lp->phong));
-    ok = ok && put(j, "specular", vec3(lp->specular));
+    ok = ok && job__json_put(j, "diffuse", vec3(lp->diffuse));
+    ok = ok && job__json_put(j, "phong", vec3(lp->phong));
+    ok = ok && job__json_put(j, "specular", vec3(lp->specular));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -67,31 +64,31 @@ static json_t *light_json(const render_light_probe *lp, uint32_t l) {
 json_t *job__pixel_probe_json(const render_pixel_probe *p) {
     json_t *j = json_object(), *lights = json_array();
     bool ok = j != NULL && lights != NULL;
-    ok = ok && put(j, "x", json_integer(p->x));
-    ok = ok && put(j, "y", json_integer(p->y));
-    ok = ok && put(j, "origin", vec3(p->origin));
-    ok = ok && put(j, "direction", vec3(p->dir));
-    ok = ok && put(j, "hit", json_boolean(p->hit));
-    ok = ok && put(j, "object", index_or_null(p->object));
-    ok = ok && put(j, "instance", index_or_null(p->instance));
-    ok = ok && put(j, "mesh", index_or_null(p->mesh));
-    ok = ok && put(j, "mesh_triangle", index_or_null(p->mesh_triangle));
-    ok = ok && put(j, "triangle", index_or_null(p->triangle));
+    ok = ok && job__json_put(j, "x", json_integer(p->x));
+    ok = ok && job__json_put(j, "y", json_integer(p->y));
+    ok = ok && job__json_put(j, "origin", vec3(p->origin));
+    ok = ok && job__json_put(j, "direction", vec3(p->dir));
+    ok = ok && job__json_put(j, "hit", json_boolean(p->hit));
+    ok = ok && job__json_put(j, "object", index_or_null(p->object));
+    ok = ok && job__json_put(j, "instance", index_or_null(p->instance));
+    ok = ok && job__json_put(j, "mesh", index_or_null(p->mesh));
+    ok = ok && job__json_put(j, "mesh_triangle", index_or_null(p->mesh_triangle));
+    ok = ok && job__json_put(j, "triangle", index_or_null(p->triangle));
     if (p->hit) {
-        ok = ok && put(j, "depth", json_real(p->depth));
-        ok = ok && put(j, "point", vec3(p->point));
-        ok = ok && put(j, "normal", vec3(p->normal));
-        ok = ok && put(j, "normal_kind", json_string(p->smooth ? "smooth" : "face"));
-        ok = ok && put(j, "same_depth_hits", json_integer(p->n_same_depth));
-        ok = ok && put(j, "ambient", vec3(p->ambient));
+        ok = ok && job__json_put(j, "depth", json_real(p->depth));
+        ok = ok && job__json_put(j, "point", vec3(p->point));
+        ok = ok && job__json_put(j, "normal", vec3(p->normal));
+        ok = ok && job__json_put(j, "normal_kind", json_string(p->smooth ? "smooth" : "face"));
+        ok = ok && job__json_put(j, "same_depth_hits", json_integer(p->n_same_depth));
+        ok = ok && job__json_put(j, "ambient", vec3(p->ambient));
         for (uint32_t l = 0; ok && l < p->n_lights; ++l) {
             json_t *lj = light_json(&p->lights[l], l);
             ok = lj != NULL && json_array_append_new(lights, lj) == 0;
         }
     }
-    ok = ok && put(j, "lights", lights);
+    ok = ok && job__json_put(j, "lights", lights);
     lights = NULL;
-    ok = ok && put(j, "rgb", rgb3(p->rgb));
+    ok = ok && job__json_put(j, "rgb", rgb3(p->rgb));
     json_decref(lights);
     if (!ok) {
         json_decref(j);
@@ -123,14 +120,16 @@ static json_t *class_json(const job__explain *ex, job__pixel_class c) {
             }
         }
     }
-    ok = ok && put(j, "count", json_integer((json_int_t)ex->count[c]));
-    ok = ok && put(j, "pixels", pos);
+    ok = ok && job__json_put(j, "count", json_integer((json_int_t)ex->count[c]));
+    ok = ok && job__json_put(j, "pixels", pos);
     pos = NULL;
-    ok = ok && put(j, "bbox", ex->count[c] > 0 ? json_pack("[iiii]", (int)x0, (int)y0, (int)x1,
-                                                           (int)y1)
-                                               : json_null());
-    ok = ok && put(j, "image", ex->image_written[c] ? json_string(job__explain_image_name(c))
-                                                    : json_null());
+    ok = ok &&
+         job__json_put(j, "bbox",
+                       ex->count[c] > 0 ? json_pack("[iiii]", (int)x0, (int)y0, (int)x1, (int)y1)
+                                        : json_null());
+    ok = ok && job__json_put(j, "image",
+                             ex->image_written[c] ? json_string(job__explain_image_name(c))
+                                                  : json_null());
     json_decref(pos);
     if (!ok) {
         json_decref(j);
@@ -142,14 +141,14 @@ static json_t *class_json(const job__explain *ex, job__pixel_class c) {
 static json_t *worst_json(const job__explain_pixel *w) {
     json_t *j = json_object();
     bool ok = j != NULL;
-    ok = ok && put(j, "x", json_integer(w->x));
-    ok = ok && put(j, "y", json_integer(w->y));
-    ok = ok && put(j, "error", real_or_null(w->error));
-    ok = ok && put(j, "class", json_string(class_names[w->cls]));
-    ok = ok && put(j, "ours", rgb3(w->ours));
-    ok = ok && put(j, "reference", rgb3(w->ref));
-    ok = ok && put(j, "povray_mode", w->retraced ? rgb3(w->povray_mode) : json_null());
-    ok = ok && put(j, "ray", job__pixel_probe_json(&w->probe));
+    ok = ok && job__json_put(j, "x", json_integer(w->x));
+    ok = ok && job__json_put(j, "y", json_integer(w->y));
+    ok = ok && job__json_put(j, "error", real_or_null(w->error));
+    ok = ok && job__json_put(j, "class", json_string(class_names[w->cls]));
+    ok = ok && job__json_put(j, "ours", rgb3(w->ours));
+    ok = ok && job__json_put(j, "reference", rgb3(w->ref));
+    ok = ok && job__json_put(j, "povray_mode", w->retraced ? rgb3(w->povray_mode) : json_null());
+    ok = ok && job__json_put(j, "ray", job__pixel_probe_json(&w->probe));
     if (!ok) {
         json_decref(j);
         return NULL;
@@ -160,23 +159,24 @@ static json_t *worst_json(const job__explain_pixel *w) {
 json_t *job__explain_json(const job__explain *ex) {
     json_t *j = json_object(), *worst = json_array();
     bool ok = j != NULL && worst != NULL;
-    ok = ok && put(j, "flagged", json_integer((json_int_t)ex->flagged));
-    ok = ok && put(j, "retraced_with", ex->retraced ? json_string("povray") : json_null());
-    ok = ok && put(j, "retraced_in_povray_order", json_boolean(ex->retraced_in_order));
-    ok = ok && put(j, "tie_checked", json_integer((json_int_t)ex->tie_checked));
-    ok = ok && put(j, "artefacts", class_json(ex, JOB_PIXEL_ARTEFACT));
-    ok = ok && put(j, "ties", class_json(ex, JOB_PIXEL_TIE));
-    ok = ok && put(j, "unexplained", class_json(ex, JOB_PIXEL_UNEXPLAINED));
-    ok = ok && put(j, "nfail", json_integer((json_int_t)ex->nfail));
-    ok = ok && put(j, "nwarn", json_integer((json_int_t)ex->nwarn));
-    ok = ok && put(j, "mean_error", json_real(ex->mean_error));
-    ok = ok && put(j, "verdict", json_string(ex->pass ? "PASS" : "FAIL"));
-    ok = ok && put(j, "seconds", json_real(ex->seconds));
+    ok = ok && job__json_put(j, "flagged", json_integer((json_int_t)ex->flagged));
+    ok =
+        ok && job__json_put(j, "retraced_with", ex->retraced ? json_string("povray") : json_null());
+    ok = ok && job__json_put(j, "retraced_in_povray_order", json_boolean(ex->retraced_in_order));
+    ok = ok && job__json_put(j, "tie_checked", json_integer((json_int_t)ex->tie_checked));
+    ok = ok && job__json_put(j, "artefacts", class_json(ex, JOB_PIXEL_ARTEFACT));
+    ok = ok && job__json_put(j, "ties", class_json(ex, JOB_PIXEL_TIE));
+    ok = ok && job__json_put(j, "unexplained", class_json(ex, JOB_PIXEL_UNEXPLAINED));
+    ok = ok && job__json_put(j, "nfail", json_integer((json_int_t)ex->nfail));
+    ok = ok && job__json_put(j, "nwarn", json_integer((json_int_t)ex->nwarn));
+    ok = ok && job__json_put(j, "mean_error", json_real(ex->mean_error));
+    ok = ok && job__json_put(j, "verdict", json_string(ex->pass ? "PASS" : "FAIL"));
+    ok = ok && job__json_put(j, "seconds", json_real(ex->seconds));
     for (uint32_t k = 0; ok && k < ex->n_worst; ++k) {
         json_t *w = worst_json(&ex->worst[k]);
         ok = w != NULL && json_array_append_new(worst, w) == 0;
     }
-    ok = ok && put(j, "worst_pixels", worst);
+    ok = ok && job__json_put(j, "worst_pixels", worst);
     worst = NULL;
     json_decref(worst);
     if (!ok) {

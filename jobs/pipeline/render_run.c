@@ -2,6 +2,7 @@
 #include "render_run.h"
 
 #include "jobs/img.h"
+#include "json_put.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -76,31 +77,30 @@ static double per_ray(uint64_t n, uint64_t rays) {
     return rays > 0 ? (double)n / (double)rays : 0.0;
 }
 
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0;
-}
-
 json_t *job__render_stats_json(const render_stats *s) {
     json_t *j = json_object();
     uint64_t all = job__render_total_rays(s);
     bool ok = j != NULL;
-    ok = ok && put(j, "primary_rays", json_integer((json_int_t)s->primary_rays));
-    ok = ok && put(j, "primary_hits", json_integer((json_int_t)s->primary_hits));
-    ok = ok && put(j, "shadow_rays", json_integer((json_int_t)s->shadow_rays));
-    ok = ok && put(j, "shadow_blocked", json_integer((json_int_t)s->shadow_blocked));
-    ok = ok && put(j, "cache_tests", json_integer((json_int_t)s->cache_tests));
-    ok = ok && put(j, "cache_hits", json_integer((json_int_t)s->cache_hits));
-    ok = ok && put(j, "total_rays", json_integer((json_int_t)all));
-    ok = ok && put(j, "primary_node_visits_per_ray",
-                   json_real(per_ray(s->primary.node_visits, s->primary_rays)));
-    ok = ok && put(j, "primary_tri_tests_per_ray",
-                   json_real(per_ray(s->primary.tri_tests, s->primary_rays)));
+    ok = ok && job__json_put(j, "primary_rays", json_integer((json_int_t)s->primary_rays));
+    ok = ok && job__json_put(j, "primary_hits", json_integer((json_int_t)s->primary_hits));
+    ok = ok && job__json_put(j, "shadow_rays", json_integer((json_int_t)s->shadow_rays));
+    ok = ok && job__json_put(j, "shadow_blocked", json_integer((json_int_t)s->shadow_blocked));
+    ok = ok && job__json_put(j, "cache_tests", json_integer((json_int_t)s->cache_tests));
+    ok = ok && job__json_put(j, "cache_hits", json_integer((json_int_t)s->cache_hits));
+    ok = ok && job__json_put(j, "total_rays", json_integer((json_int_t)all));
+    ok = ok && job__json_put(j, "primary_node_visits_per_ray",
+                             json_real(per_ray(s->primary.node_visits, s->primary_rays)));
+    ok = ok && job__json_put(j, "primary_tri_tests_per_ray",
+                             json_real(per_ray(s->primary.tri_tests, s->primary_rays)));
     uint64_t ns = s->shadow_rays + s->cache_tests;
-    ok = ok && put(j, "shadow_node_visits_per_ray", json_real(per_ray(s->shadow.node_visits, ns)));
-    ok = ok && put(j, "shadow_tri_tests_per_ray", json_real(per_ray(s->shadow.tri_tests, ns)));
-    ok = ok && put(j, "prepare_seconds", json_real(s->prepare_seconds));
-    ok = ok && put(j, "render_seconds", json_real(s->trace_seconds));
-    ok = ok && put(j, "mrays_per_second",
+    ok = ok && job__json_put(j, "shadow_node_visits_per_ray",
+                             json_real(per_ray(s->shadow.node_visits, ns)));
+    ok = ok &&
+         job__json_put(j, "shadow_tri_tests_per_ray", json_real(per_ray(s->shadow.tri_tests, ns)));
+    ok = ok && job__json_put(j, "prepare_seconds", json_real(s->prepare_seconds));
+    ok = ok && job__json_put(j, "render_seconds", json_real(s->trace_seconds));
+    ok = ok && job__json_put(
+                   j, "mrays_per_second",
                    json_real(s->trace_seconds > 0 ? 1e-6 * (double)all / s->trace_seconds : 0.0));
     if (!ok) {
         json_decref(j);
@@ -114,26 +114,26 @@ json_t *job__compare_json(const job__compare_result *c, const job__explain *ex,
     json_t *j = json_object();
     bool ok = j != NULL;
     if (reference != NULL) {
-        ok = ok && put(j, "reference", json_string(reference));
+        ok = ok && job__json_put(j, "reference", json_string(reference));
     }
     if (diff != NULL) {
-        ok = ok && put(j, "diff", json_string(diff));
+        ok = ok && job__json_put(j, "diff", json_string(diff));
     }
-    ok = ok && put(j, "nfail", json_integer((json_int_t)c->nfail));
-    ok = ok && put(j, "nwarn", json_integer((json_int_t)c->nwarn));
-    ok = ok && put(j, "allowed_fail", json_integer((json_int_t)c->allowed_fail));
-    ok = ok && put(j, "allowed_warn", json_integer((json_int_t)c->allowed_warn));
-    ok = ok && put(j, "mean_error", json_real(c->mean_error));
-    ok = ok && put(j, "rms_error", json_real(c->rms_error));
-    ok = ok && put(j, "psnr", isinf(c->psnr) ? json_null() : json_real(c->psnr));
-    ok = ok && put(j, "max_error", json_real(c->max_error));
-    ok = ok && put(j, "max_x", json_integer(c->max_x));
-    ok = ok && put(j, "max_y", json_integer(c->max_y));
-    ok = ok && put(j, "max_c", json_integer(c->max_c));
-    ok = ok && put(j, "raw_verdict", json_string(c->pass ? "PASS" : "FAIL"));
+    ok = ok && job__json_put(j, "nfail", json_integer((json_int_t)c->nfail));
+    ok = ok && job__json_put(j, "nwarn", json_integer((json_int_t)c->nwarn));
+    ok = ok && job__json_put(j, "allowed_fail", json_integer((json_int_t)c->allowed_fail));
+    ok = ok && job__json_put(j, "allowed_warn", json_integer((json_int_t)c->allowed_warn));
+    ok = ok && job__json_put(j, "mean_error", json_real(c->mean_error));
+    ok = ok && job__json_put(j, "rms_error", json_real(c->rms_error));
+    ok = ok && job__json_put(j, "psnr", isinf(c->psnr) ? json_null() : json_real(c->psnr));
+    ok = ok && job__json_put(j, "max_error", json_real(c->max_error));
+    ok = ok && job__json_put(j, "max_x", json_integer(c->max_x));
+    ok = ok && job__json_put(j, "max_y", json_integer(c->max_y));
+    ok = ok && job__json_put(j, "max_c", json_integer(c->max_c));
+    ok = ok && job__json_put(j, "raw_verdict", json_string(c->pass ? "PASS" : "FAIL"));
     bool pass = ex != NULL ? ex->pass : c->pass;
-    ok = ok && put(j, "verdict", json_string(pass ? "PASS" : "FAIL"));
-    ok = ok && put(j, "explained", ex != NULL ? job__explain_json(ex) : json_null());
+    ok = ok && job__json_put(j, "verdict", json_string(pass ? "PASS" : "FAIL"));
+    ok = ok && job__json_put(j, "explained", ex != NULL ? job__explain_json(ex) : json_null());
     if (!ok) {
         json_decref(j);
         return NULL;

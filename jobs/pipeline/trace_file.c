@@ -2,6 +2,7 @@
 #include "trace_file.h"
 
 #include "file_atomic.h"
+#include "json_put.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -41,10 +42,6 @@ static void write_csv(FILE *f, const bvh_trace *trace, bool with_collapsed) {
     }
 }
 
-static bool put(json_t *obj, const char *key, json_t *value) {
-    return json_object_set_new(obj, key, value) == 0; /* also false for a NULL value */
-}
-
 /* NULL when out of memory. */
 static json_t *trace_json(const bvh_trace *trace, bool with_collapsed) {
     const bvh_trace_point *p = bvh_trace_points(trace);
@@ -52,15 +49,15 @@ static json_t *trace_json(const bvh_trace *trace, bool with_collapsed) {
     json_t *arr = json_array();
     for (uint32_t i = 0; arr && i < n; ++i) {
         json_t *o = json_object();
-        bool ok = o && put(o, "batch", json_integer(p[i].batch));
-        ok = ok && put(o, "seconds", json_real(p[i].seconds));
-        ok = ok && put(o, "cost", json_real(p[i].cost));
-        ok = ok && put(o, "best_cost", json_real(p[i].best_cost));
+        bool ok = o && job__json_put(o, "batch", json_integer(p[i].batch));
+        ok = ok && job__json_put(o, "seconds", json_real(p[i].seconds));
+        ok = ok && job__json_put(o, "cost", json_real(p[i].cost));
+        ok = ok && job__json_put(o, "best_cost", json_real(p[i].best_cost));
         if (with_collapsed) {
             double c = p[i].collapsed_cost;
-            ok = ok && put(o, "collapsed_cost", isnan(c) ? json_null() : json_real(c));
+            ok = ok && job__json_put(o, "collapsed_cost", isnan(c) ? json_null() : json_real(c));
         }
-        ok = ok && put(o, "nodes_moved", json_integer(p[i].nodes_moved));
+        ok = ok && job__json_put(o, "nodes_moved", json_integer(p[i].nodes_moved));
         if (!ok || json_array_append_new(arr, o) != 0) {
             if (!ok) {
                 json_decref(o); /* json_array_append_new releases o itself on failure */
