@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Several bvhoptd sharing one queue (--store postgresql://..., one --data folder).
 
-ThreeDaemons: three daemons (--node d1/d2/d3, --lease-seconds 3, one worker each) take
+ThreeDaemons: three daemons (--node d1/d2/d3, --lease-seconds 8, one worker each) take
 300 jobs submitted through all three APIs; one daemon is SIGKILLed while it runs a job and
 stays dead. Every job ends succeeded, exactly once (counted in the three daemons' JSON
 logs), the interrupted job is re-run by a survivor with attempt 2, and every job's
@@ -39,6 +39,11 @@ import pg_cluster  # noqa: E402
 from daemon import Daemon, job_id_of, small_spec  # noqa: E402
 
 LEASE_SECONDS = 3
+# ThreeDaemons asserts that no job but the killed daemon's ran twice, so its survivors'
+# leases must outlast any stall of a heartbeat (one every lease/3) on a loaded 2-core CI
+# machine. With 3 s the test failed once in 11 runs while a build ran beside it (its
+# message was not kept); a survivor's lost lease is the one load-dependent cause found.
+THREE_DAEMONS_LEASE_SECONDS = 8
 N_JOBS = 300
 LONG_EVERY = 20  # every 20th job of ThreeDaemons optimizes for LONG_SECONDS
 LONG_SECONDS = 1.0
@@ -80,7 +85,7 @@ def node_of(ran_on):
 class Group:
     """Daemons over one store and one data folder, each with its own --node."""
 
-    def __init__(self, test, store, nodes, workers=1):
+    def __init__(self, test, store, nodes, workers=1, lease_seconds=LEASE_SECONDS):
         self.tmp = tempfile.mkdtemp(prefix="bvhoptd-shared-")
         self.data = os.path.join(self.tmp, "data")
         os.makedirs(self.data)
@@ -90,7 +95,7 @@ class Group:
         for n in nodes:
             d = Daemon(workers=workers, data_dir=self.data,
                        extra_args=["--store", store, "--node", n,
-                                   "--lease-seconds", str(LEASE_SECONDS)])
+                                   "--lease-seconds", str(lease_seconds)])
             test.addCleanup(d.close)
             self.d[n] = d
         for d in self.d.values():
@@ -162,7 +167,8 @@ def check_artifacts(test, group, nodes, job):
 class ThreeDaemons(unittest.TestCase):
     def test_kill_one_of_three(self):
         t0 = time.monotonic()
-        g = Group(self, fresh_store(), ("d1", "d2", "d3"))
+        g = Group(self, fresh_store(), ("d1", "d2", "d3"),
+                  lease_seconds=THREE_DAEMONS_LEASE_SECONDS)
         nodes = list(g.d)
         # 300 jobs, a third through each API, each with its Idempotency-Key
         specs = [long_job(LONG_SECONDS, i + 1) if i % LONG_EVERY == LONG_EVERY // 2
@@ -203,7 +209,7 @@ class ThreeDaemons(unittest.TestCase):
         g.d[victim_node].kill()
         survivors = [n for n in nodes if n != victim_node]
         # what the killed daemon was running at the kill: still `running` under its name
-        # (its lease lasts LEASE_SECONDS more)
+        # (its lease lasts THREE_DAEMONS_LEASE_SECONDS more)
         interrupted = {j["id"] for j in g.running(survivors[0])
                        if node_of(j["ran_on"]) == victim_node}
         print(f"killed {victim_node} running {sorted(interrupted)} after "
